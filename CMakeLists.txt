@@ -1,0 +1,32 @@
+cmake_minimum_required(VERSION 3.20)
+project(sharp_embedded VERSION 0.1.0 LANGUAGES CXX)
+
+# Tests, examples and benchmarks are on by default only when this is the top-level project.
+option(SHARP_BUILD_TESTS "Build the test suite" ${PROJECT_IS_TOP_LEVEL})
+option(SHARP_BUILD_EXAMPLES "Build the examples and tools" ${PROJECT_IS_TOP_LEVEL})
+option(SHARP_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ${PROJECT_IS_TOP_LEVEL})
+option(SHARP_NATIVE "Compile for the host's instruction set (-march=native); default is any x86-64" OFF)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# Python tools (codegen/) always run with Debian's interpreter: it is the one with python3-torch.
+set(SHARP_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with torch and numpy for codegen/")
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+
+add_subdirectory(platform)
+add_subdirectory(core)
+
+if(SHARP_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+
+if(SHARP_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,163 @@
+"""Write and read SHARP weight blobs (format: docs/blob_format.md).
+
+The writer takes already-converted float32 tensors keyed by their layout
+name; `convert.py` is what turns a checkpoint into those. The reader is used
+by tests and tools, and checks the same things as the C++ loader except the
+comparison with a compiled configuration.
+"""
+from __future__ import annotations
+
+import struct
+import zlib
+from typing import Dict, List, Mapping, Tuple
+
+import numpy as np
+
+from . import layout as L
+
+_HEADER = struct.Struct("<8sIIIIIIQQQQQQQ32s8s")
+assert _HEADER.size == L.HEADER_SIZE
+_TENSOR = struct.Struct("<80sII4IQQQ")
+assert _TENSOR.size == L.TENSOR_ENTRY_SIZE
+
+
+class BlobError(ValueError):
+    pass
+
+
+def _align(n: int) -> int:
+    return (n + L.ALIGNMENT - 1) // L.ALIGNMENT * L.ALIGNMENT
+
+
+def _pad_str(s: str, n: int) -> bytes:
+    b = s.encode()
+    if len(b) >= n:
+        raise BlobError(f"string too long for {n} bytes: {s!r}")
+    return b + b"\0" * (n - len(b))
+
+
+def encode_config(config: Mapping[str, object]) -> bytes:
+    out = bytearray()
+    for key in L.CONFIG_KEYS:
+        value = config[key.name]
+        entry = _pad_str(key.name, L.CONFIG_KEY_CAPACITY) + struct.pack("<II", key.type, 0)
+        if key.type == L.TYPE_INT:
+            entry += struct.pack("<q", int(value)) + b"\0" * 16
+        elif key.type == L.TYPE_FLOAT:
+            entry += struct.pack("<d", float(value)) + b"\0" * 16
+        else:
+            entry += _pad_str(str(value), L.CONFIG_VALUE_CAPACITY)
+        assert len(entry) == L.CONFIG_ENTRY_SIZE
+        out += entry
+    return bytes(out)
+
+
+def write_blob(tensors: Mapping[str, np.ndarray], config: Mapping[str, object],
+               producer: str = "sharp-convert 1") -> bytes:
+    """Serialise `tensors` (exactly the layout's tensors for `config`)."""
+    table = L.resolved_table(config)
+    expected = [n for n, _ in table]
+    if set(tensors) != set(expected):
+        missing = sorted(set(expected) - set(tensors))
+        extra = sorted(set(tensors) - set(expected))
+        raise BlobError(f"tensor set differs from layout: missing {missing[:5]}, extra {extra[:5]}")
+    config_bytes = encode_config(config)
+    table_offset = L.HEADER_SIZE + len(config_bytes)
+    data_offset = _align(table_offset + L.TENSOR_ENTRY_SIZE * len(table))
+
+    entries = bytearray()
+    data = bytearray()
+    for name, shape in table:
+        arr = np.ascontiguousarray(tensors[name], dtype="<f4")
+        if tuple(arr.shape) != tuple(shape):
+            raise BlobError(f"{name}: shape {arr.shape} != layout {shape}")
+        offset = data_offset + len(data)
+        raw = arr.tobytes()
+        dims = list(shape) + [0] * (L.MAX_DIMS - len(shape))
+        entries += _TENSOR.pack(_pad_str(name, L.TENSOR_NAME_CAPACITY), L.DTYPE_F32, len(shape),
+                                *dims, offset, len(raw), 0)
+        data += raw
+        data += b"\0" * (_align(len(data)) - len(data))
+    file_size = data_offset + len(data) + 4
+    header = _HEADER.pack(
+        L.MAGIC, L.FORMAT_VERSION, L.ENDIAN_MARKER, L.HEADER_SIZE, L.ALIGNMENT,
+        len(L.CONFIG_KEYS), len(table), L.HEADER_SIZE, table_offset, data_offset, len(data),
+        file_size, L.fnv1a64(config_bytes), L.fnv1a64(L.layout_signature(config)),
+        _pad_str(producer, 32), b"\0" * 8)
+    body = header + config_bytes + bytes(entries)
+    body += b"\0" * (data_offset - len(body)) + bytes(data)
+    return body + struct.pack("<I", zlib.crc32(body) & 0xFFFFFFFF)
+
+
+def read_blob(blob: bytes) -> Tuple[Dict[str, object], Dict[str, np.ndarray], Dict[str, object]]:
+    """Parse and validate a blob: returns (config, tensors, header fields)."""
+    if len(blob) < L.HEADER_SIZE:
+        raise BlobError("truncated: shorter than the header")
+    (magic, version, marker, header_size, alignment, n_cfg, n_tensors, cfg_off, table_off,
+     data_off, data_size, file_size, cfg_hash, layout_hash, producer, _) = _HEADER.unpack_from(blob, 0)
+    if magic != L.MAGIC:
+        raise BlobError("bad magic")
+    if marker != L.ENDIAN_MARKER:
+        raise BlobError("wrong endianness" if marker == 0x0D0C0B0A else "bad endian marker")
+    if header_size != L.HEADER_SIZE or alignment != L.ALIGNMENT:
+        raise BlobError("bad header")
+    if version != L.FORMAT_VERSION:
+        raise BlobError(f"unsupported version {version}")
+    if len(blob) < file_size:
+        raise BlobError("truncated")
+    crc = struct.unpack_from("<I", blob, file_size - 4)[0]
+    if zlib.crc32(blob[:file_size - 4]) & 0xFFFFFFFF != crc:
+        raise BlobError("CRC mismatch")
+    cfg_bytes = blob[cfg_off:cfg_off + n_cfg * L.CONFIG_ENTRY_SIZE]
+    if L.fnv1a64(cfg_bytes) != cfg_hash:
+        raise BlobError("config hash mismatch")
+    config: Dict[str, object] = {}
+    for i in range(n_cfg):
+        e = cfg_bytes[i * L.CONFIG_ENTRY_SIZE:(i + 1) * L.CONFIG_ENTRY_SIZE]
+        key = e[:L.CONFIG_KEY_CAPACITY].split(b"\0", 1)[0].decode()
+        typ = struct.unpack_from("<I", e, 32)[0]
+        if typ == L.TYPE_INT:
+            config[key] = struct.unpack_from("<q", e, 40)[0]
+        elif typ == L.TYPE_FLOAT:
+            config[key] = struct.unpack_from("<d", e, 40)[0]
+        elif typ == L.TYPE_STRING:
+            config[key] = e[40:].split(b"\0", 1)[0].decode()
+        else:
+            raise BlobError(f"config key {key}: bad type {typ}")
+    tensors: Dict[str, np.ndarray] = {}
+    prev_end = data_off
+    for i in range(n_tensors):
+        (name, dtype, ndim, d0, d1, d2, d3, off, nbytes, _) = _TENSOR.unpack_from(
+            blob, table_off + i * L.TENSOR_ENTRY_SIZE)
+        name = name.split(b"\0", 1)[0].decode()
+        shape = (d0, d1, d2, d3)[:ndim]
+        if dtype != L.DTYPE_F32 or nbytes != 4 * int(np.prod(shape, dtype=np.int64)):
+            raise BlobError(f"{name}: bad entry")
+        if off % L.ALIGNMENT or off < prev_end or off + nbytes > file_size - 4:
+            raise BlobError(f"{name}: bad offset")
+        prev_end = off + nbytes
+        if name in tensors:
+            raise BlobError(f"duplicate tensor {name}")
+        tensors[name] = np.frombuffer(blob, dtype="<f4", count=nbytes // 4, offset=off).reshape(shape)
+    if layout_hash != L.fnv1a64(L.layout_signature(config)):
+        raise BlobError("layout hash does not match the config's layout")
+    header = {"version": version, "file_size": file_size, "data_offset": data_off,
+              "producer": producer.split(b"\0", 1)[0].decode(), "crc32": crc,
+              "config_hash": cfg_hash, "layout_hash": layout_hash}
+    return config, tensors, header
+
+
+def emit_cpp_array(blob: bytes, symbol: str, source_name: str) -> str:
+    """The blob as a C++ source: an `alignas(64) const` array for flash."""
+    lines = [
+        f"// Weight blob {source_name}, generated by codegen/sharp-convert --emit-cpp.",
+        "// Flash-resident: load it with sharp::LoadWeightBlob(" + symbol + ", " + symbol + "_size, ...).",
+        "#include <cstddef>",
+        "#include <cstdint>",
+        "",
+        f"alignas(64) extern const uint8_t {symbol}[] = {{",
+    ]
+    for i in range(0, len(blob), 16):
+        lines.append("  " + ", ".join(f"0x{b:02x}" for b in blob[i:i + 16]) + ",")
+    lines += ["};", f"extern const size_t {symbol}_size = {len(blob)};", ""]
+    return "\n".join(lines)

@@ -1,0 +1,124 @@
+"""Official SHARP checkpoint -> weight blob.
+
+Reads a PyTorch Lightning checkpoint (`{'state_dict': {'model.' + key: ...}}`),
+checks its keys strictly against the layout, infers the configuration from
+the tensor shapes, folds the lane encoder's BatchNorms into their
+convolutions and writes the blob.
+"""
+from __future__ import annotations
+
+import pickle
+import types
+from typing import Dict, Tuple
+
+import numpy as np
+
+from . import blob as B
+from . import layout as L
+
+
+class ConvertError(ValueError):
+    pass
+
+
+class _Placeholder:
+    """Stands in for classes a checkpoint pickles that are not installed here
+    (Lightning callbacks, omegaconf configs...): only `state_dict` is used."""
+
+    def __init__(self, *args, **kwargs):
+        pass
+
+    def __setstate__(self, state):
+        self.state = state
+
+
+class _TolerantUnpickler(pickle.Unpickler):
+    def find_class(self, module, name):
+        try:
+            return super().find_class(module, name)
+        except (ImportError, AttributeError):
+            return _Placeholder
+
+
+_tolerant_pickle = types.SimpleNamespace(Unpickler=_TolerantUnpickler, load=pickle.load)
+
+
+def load_checkpoint_state(path: str) -> Dict[str, np.ndarray]:
+    """`model.*` tensors of a checkpoint, as numpy, prefix removed."""
+    import torch
+    ckpt = torch.load(path, map_location="cpu", pickle_module=_tolerant_pickle)
+    if not isinstance(ckpt, dict) or "state_dict" not in ckpt:
+        raise ConvertError(f"{path}: not a Lightning checkpoint (no 'state_dict')")
+    sd = ckpt["state_dict"]
+    if any(k.startswith("consitency_module.") for k in sd) or "model.decoder.new_mode_embed.weight" in sd:
+        raise ConvertError(f"{path}: multi-agent checkpoint; blob format v1 covers the single-agent model only")
+    return {k[len("model."):]: v.detach().cpu().numpy() for k, v in sd.items() if k.startswith("model.")}
+
+
+def infer_config(state: Dict[str, np.ndarray]) -> Dict[str, object]:
+    """Configuration implied by the tensor shapes (preset from h_proj/actor types)."""
+    try:
+        d = state["h_proj.weight"].shape[0]
+        hin = state["h_proj.weight"].shape[1]
+        actors = state["actor_type_embed"].shape[0]
+        k = state["decoder.mode_embed.weight"].shape[0]
+        tf = state["decoder.loc.2.weight"].shape[0] // 2
+        hid = state["blocks.0.mlp.fc1.weight"].shape[0]
+        pose = state["scene_interact.mln.reduce.0.weight"].shape[1]
+    except KeyError as e:
+        raise ConvertError(f"checkpoint lacks {e}") from None
+    if hin == 5 and actors == 4:
+        preset = dict(L.AV2)
+    else:
+        raise ConvertError(f"no preset for h_proj input {hin} / {actors} actor types (only av2 is supported)")
+    preset.update(embed_dim=d, hist_features=hin, actor_types=actors, num_modes=k, future_steps=tf,
+                  mlp_hidden=hid, pose_features=pose,
+                  biased_interaction=int("scene_interact.inter_blocks.0.id_bias_logit" in state))
+    return preset
+
+
+def expected_state_keys(config: Dict[str, object]) -> Dict[str, Tuple[int, ...]]:
+    """The checkpoint keys and shapes the layout implies (BatchNorms included)."""
+    keys = dict(L.resolved_table(config))
+    for bn, conv in L.FOLDED_BATCHNORMS.items():
+        c = keys[conv + ".bias"][0]
+        for p in ("weight", "bias", "running_mean", "running_var"):
+            keys[f"{bn}.{p}"] = (c,)
+        keys[f"{bn}.num_batches_tracked"] = ()
+    return keys
+
+
+def fold_batchnorm(w, b, gamma, beta, mean, var, eps=L.BATCHNORM_EPS):
+    """Conv1d(k=1) followed by eval-mode BatchNorm1d -> one Conv1d. In float64, rounded once."""
+    scale = gamma.astype(np.float64) / np.sqrt(var.astype(np.float64) + eps)
+    w2 = w.astype(np.float64) * scale.reshape((-1,) + (1,) * (w.ndim - 1))
+    b2 = (b.astype(np.float64) - mean.astype(np.float64)) * scale + beta.astype(np.float64)
+    return w2.astype(np.float32), b2.astype(np.float32)
+
+
+def convert_state(state: Dict[str, np.ndarray]):
+    """(config, tensors) for the blob, after strict key and shape checks."""
+    config = infer_config(state)
+    expected = expected_state_keys(config)
+    missing = sorted(set(expected) - set(state))
+    unexpected = sorted(set(state) - set(expected))
+    if missing or unexpected:
+        raise ConvertError(f"checkpoint keys differ from the model: missing {missing[:8]}, unexpected {unexpected[:8]}")
+    for k, shape in expected.items():
+        if tuple(state[k].shape) != tuple(shape):
+            raise ConvertError(f"{k}: shape {tuple(state[k].shape)} != expected {shape}")
+        if k.endswith("num_batches_tracked"):
+            continue
+        if state[k].dtype != np.float32:
+            raise ConvertError(f"{k}: dtype {state[k].dtype}, expected float32")
+    tensors = {n: state[n] for n, _ in L.resolved_table(config)}
+    for bn, conv in L.FOLDED_BATCHNORMS.items():
+        tensors[conv + ".weight"], tensors[conv + ".bias"] = fold_batchnorm(
+            state[conv + ".weight"], state[conv + ".bias"], state[bn + ".weight"], state[bn + ".bias"],
+            state[bn + ".running_mean"], state[bn + ".running_var"])
+    return config, tensors
+
+
+def convert_file(ckpt_path: str) -> Tuple[bytes, Dict[str, object]]:
+    config, tensors = convert_state(load_checkpoint_state(ckpt_path))
+    return B.write_blob(tensors, config), config

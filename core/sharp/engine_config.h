@@ -1,0 +1,68 @@
+// Compile-time engine configurations: model sizes and capacities.
+//
+// Every buffer of the engine is sized from one of these, so the engine is one
+// object of fixed size that the integrator places in static storage. A
+// configuration that cannot work does not compile.
+#pragma once
+
+#include "sharp/blob/layout.generated.h"
+#include "sharp/model_config.h"
+
+namespace sharp {
+
+// AV2 model (conf/model/Sharp_av2.yaml) with the given capacities.
+//   MaxAgents: agent tokens per focal agent, the focal agent included.
+//   MaxLanes:  lane-segment tokens per focal agent.
+//   Biased:    checkpoint has the learned same-instance bias (id_bias_logit).
+//   MaxStreams: streams (focal agents) whose state the engine keeps.
+template <int MaxAgents, int MaxLanes, bool Biased = true, int MaxStreams = 1>
+struct Av2EngineConfig {
+  static constexpr ModelConfig kModel = Biased ? kAv2ModelConfig : kAv2UnbiasedModelConfig;
+
+  static constexpr int kEmbedDim = 128;
+  static constexpr int kNumHeads = 8;
+  static constexpr int kHeadDim = kEmbedDim / kNumHeads;
+  static constexpr int kMlpHidden = 512;
+  static constexpr int kNumModes = 6;
+  static constexpr int kFutureSteps = 100;
+  static constexpr int kHistorySteps = 10;
+  static constexpr int kLanePoints = 20;
+  static constexpr int kActorTypes = 4;
+  static constexpr int kHistFeatures = 5;  // dx, dy, dspeed, valid, t
+  static constexpr int kPoseFeatures = 48;  // NeRF(4 values, 6 frequencies, sin+cos)
+  static constexpr int kEncoderDepth = 4;
+  static constexpr int kDecoderDepth = 3;
+  static constexpr int kTargetDepth = 2;
+  static constexpr int kInteractionDepth = 2;
+  static constexpr int kTargetOffset = 59;    // endpoint index of the previous prediction
+  static constexpr float kFrameRate = 0.1f;   // seconds per observation frame
+  static constexpr float kTargetRadius = 30.0f;
+  static constexpr float kMaxIdBias = 5.0f;
+  static constexpr bool kBiasedInteraction = Biased;
+
+  static constexpr int kMaxAgents = MaxAgents;
+  static constexpr int kMaxLanes = MaxLanes;
+  static constexpr int kMaxTokens = MaxAgents + MaxLanes;
+  static constexpr int kMaxStreams = MaxStreams;
+
+  static_assert(MaxAgents >= 1, "the focal agent is always a token");
+  static_assert(MaxLanes >= 1, "a scene without lanes makes the model produce NaN");
+  static_assert(MaxStreams >= 1, "at least one stream");
+  static_assert(kEmbedDim % kNumHeads == 0, "heads must divide the embedding");
+  static_assert(kTargetOffset >= 4 && kTargetOffset < kFutureSteps, "endpoint angle uses points offset-4 and offset");
+  static_assert(kEncoderDepth == blob::kArchEncoderDepth && kDecoderDepth == blob::kArchDecoderDepth &&
+                    kTargetDepth == blob::kArchTargetDepth && kInteractionDepth == blob::kArchInteractionDepth,
+                "depths must match the generated weight layout");
+  static_assert(kModel.embed_dim == kEmbedDim && kModel.num_modes == kNumModes &&
+                    kModel.future_steps == kFutureSteps && kModel.history_steps == kHistorySteps,
+                "model config and engine sizes disagree");
+};
+
+// The AV2 default: 64 agents (focal included) and 256 lanes per focal agent.
+// Why: a typical AV2 scene inside the official 150 m radius is about 40 agents
+// and 180 lane segments (the sizing the customer gave); 64/256 leaves headroom
+// above it, with powers of two for the buffers. Larger scenes are truncated to
+// the tokens nearest the target (see docs/). The sizing is argued in docs/.
+using Av2Default = Av2EngineConfig<64, 256>;
+
+}  // namespace sharp

@@ -1,0 +1,44 @@
+// The model configuration a weight blob must match.
+//
+// A plain value type so that the same check serves compile-time engine
+// configurations (which expose theirs as a constexpr ModelConfig) and tools
+// that learn the configuration at run time. Field names equal the blob's
+// config keys (codegen/sharp_codegen/layout.py, CONFIG_KEYS).
+#pragma once
+
+#include <cstdint>
+
+namespace sharp {
+
+struct ModelConfig {
+  const char* preset;
+  int64_t embed_dim;
+  int64_t num_heads;
+  int64_t mlp_hidden;
+  int64_t num_modes;
+  int64_t future_steps;
+  int64_t history_steps;
+  int64_t actor_types;
+  int64_t hist_features;
+  int64_t pose_features;
+  int64_t lane_points;
+  int64_t encoder_depth;
+  int64_t decoder_depth;
+  int64_t target_depth;
+  int64_t interaction_depth;
+  int64_t target_offset;
+  int64_t biased_interaction;
+  int64_t multi_agent;
+  double frame_rate;
+  double radius;
+};
+
+// The official AV2 single-agent model (conf/model/Sharp_av2.yaml).
+inline constexpr ModelConfig kAv2ModelConfig = {
+    "av2", 128, 8, 512, 6, 100, 10, 4, 5, 48, 20, 4, 3, 2, 2, 59, 1, 0, 0.1, 150.0};
+
+// The same network without the learned same-instance bias.
+inline constexpr ModelConfig kAv2UnbiasedModelConfig = {
+    "av2", 128, 8, 512, 6, 100, 10, 4, 5, 48, 20, 4, 3, 2, 2, 59, 0, 0, 0.1, 150.0};
+
+}  // namespace sharp

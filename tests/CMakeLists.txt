@@ -1,0 +1,40 @@
+# Test suite: C++ (GoogleTest) and Python (unittest) tests, all run by ctest.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(SHARP_TESTDATA_DIR ${CMAKE_BINARY_DIR}/testdata)
+
+# Fixture: random official-format checkpoints and their blobs, made once per
+# build tree by our own tools (tests/make_test_blobs.sh), used by C++ tests.
+add_test(NAME make_test_blobs
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/make_test_blobs.sh ${SHARP_TESTDATA_DIR}
+         WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+set_tests_properties(make_test_blobs PROPERTIES FIXTURES_SETUP test_blobs
+                     ENVIRONMENT "SHARP_PYTHON=${SHARP_PYTHON}")
+
+# Shared test support (allocation counter, file helpers).
+file(GLOB SHARP_TEST_SUPPORT CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/support/*.cpp)
+add_library(sharp_test_support STATIC ${SHARP_TEST_SUPPORT})
+target_include_directories(sharp_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp)
+target_link_libraries(sharp_test_support PUBLIC sharp::sharp sharp::platform GTest::gtest)
+
+file(GLOB SHARP_CPP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/test_*.cpp)
+add_executable(sharp_tests ${SHARP_CPP_TESTS})
+target_link_libraries(sharp_tests PRIVATE sharp_test_support GTest::gtest_main)
+target_compile_definitions(sharp_tests PRIVATE SHARP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+gtest_discover_tests(sharp_tests
+  DISCOVERY_TIMEOUT 60
+  PROPERTIES FIXTURES_REQUIRED test_blobs
+             ENVIRONMENT "SHARP_TESTDATA=${SHARP_TESTDATA_DIR}")
+
+# Python tests: one ctest entry per file.
+file(GLOB SHARP_PY_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
+foreach(py ${SHARP_PY_TESTS})
+  get_filename_component(name ${py} NAME_WE)
+  add_test(NAME py_${name}
+           COMMAND ${SHARP_PYTHON} -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/python -p ${name}.py -v
+           WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+  set_tests_properties(py_${name} PROPERTIES
+    ENVIRONMENT "PYTHONPATH=${CMAKE_SOURCE_DIR}/codegen;SHARP_TESTDATA=${SHARP_TESTDATA_DIR};SHARP_BUILD_DIR=${CMAKE_BINARY_DIR}"
+    FIXTURES_REQUIRED test_blobs)
+endforeach()

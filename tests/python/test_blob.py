@@ -1,0 +1,179 @@
+"""Blob writer/reader, converter and generated C++ layout (foundation issue).
+
+Run: PYTHONPATH=codegen /usr/bin/python3 -m unittest discover -s tests/python -p test_blob.py
+Uses the fixture checkpoints in $SHARP_TESTDATA when present, otherwise makes
+its own with codegen/sharp-random-checkpoint.
+"""
+import os
+import re
+import struct
+import subprocess
+import sys
+import tempfile
+import unittest
+import zlib
+
+import numpy as np
+import torch
+
+from sharp_codegen import blob as B
+from sharp_codegen import convert as C
+from sharp_codegen import emit_cpp_layout
+from sharp_codegen import layout as L
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+sys.path.insert(0, os.path.dirname(__file__))
+import expected_tensors  # noqa: E402
+
+
+def fixture_checkpoint(name, seed, *flags):
+    d = os.environ.get("SHARP_TESTDATA")
+    if d and os.path.exists(os.path.join(d, name + ".ckpt")):
+        return os.path.join(d, name + ".ckpt")
+    d = tempfile.mkdtemp(prefix="sharp_blob_test_")
+    path = os.path.join(d, name + ".ckpt")
+    subprocess.run([sys.executable, os.path.join(ROOT, "codegen", "sharp-random-checkpoint"),
+                    "--seed", str(seed), *flags, path], check=True)
+    return path
+
+
+class RoundTrip(unittest.TestCase):
+    def check(self, ckpt, biased):
+        data, config = C.convert_file(ckpt)
+        self.assertEqual(config["biased_interaction"], int(biased))
+        cfg, tensors, header = B.read_blob(data)
+        self.assertEqual(cfg, {k: v for k, v in config.items()})
+        self.assertEqual(header["file_size"], len(data))
+        self.assertEqual(struct.unpack_from("<I", data, len(data) - 4)[0], zlib.crc32(data[:-4]) & 0xFFFFFFFF)
+        _, expected = expected_tensors.expected_tensors(ckpt)
+        self.assertEqual(list(tensors), [n for n, _ in L.resolved_table(config)])
+        for name, value in expected.items():
+            self.assertEqual(tensors[name].shape, value.shape, name)
+            self.assertTrue(np.array_equal(tensors[name], value), name)
+        # Unfolded tensors are the checkpoint's bit for bit.
+        sd = torch.load(ckpt, map_location="cpu")["state_dict"]
+        folded = {conv + s for conv in L.FOLDED_BATCHNORMS.values() for s in (".weight", ".bias")}
+        for name in tensors:
+            if name not in folded:
+                self.assertTrue(np.array_equal(tensors[name], sd["model." + name].numpy()), name)
+        return data
+
+    def test_biased(self):
+        data = self.check(fixture_checkpoint("rt_seed1", 1), True)
+        print(f"AV2 blob size: {len(data)} bytes")
+
+    def test_unbiased(self):
+        self.check(fixture_checkpoint("rt_seed2_unbiased", 2, "--no-biased-interaction"), False)
+
+    def test_every_byte_flip_in_header_detected(self):
+        data, _ = C.convert_file(fixture_checkpoint("rt_seed1", 1))
+        for i in list(range(0, 4096)) + list(range(len(data) - 4096, len(data))):
+            bad = bytearray(data)
+            bad[i] ^= 0x01
+            with self.assertRaises(B.BlobError, msg=f"byte {i}"):
+                B.read_blob(bytes(bad))
+
+    def test_emit_cpp_array_holds_the_blob(self):
+        data, _ = C.convert_file(fixture_checkpoint("rt_seed1", 1))
+        src = B.emit_cpp_array(data, "w", "x.bin")
+        self.assertIn("alignas(64) extern const uint8_t w[]", src)
+        body = src[src.index("{") + 1:src.index("};")]
+        parsed = bytes(int(h, 16) for h in re.findall(r"0x([0-9a-f]{2})", body))
+        self.assertEqual(parsed, data)
+        self.assertIn(f"w_size = {len(data)};", src)
+
+
+class StrictConversion(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.state = C.load_checkpoint_state(fixture_checkpoint("rt_seed1", 1))
+
+    def test_missing_key_rejected(self):
+        s = dict(self.state)
+        del s["blocks.2.mlp.fc1.bias"]
+        with self.assertRaisesRegex(C.ConvertError, "missing.*blocks.2.mlp.fc1.bias"):
+            C.convert_state(s)
+
+    def test_unexpected_key_rejected(self):
+        s = dict(self.state)
+        s["blocks.9.norm1.weight"] = np.ones(128, np.float32)
+        with self.assertRaisesRegex(C.ConvertError, "unexpected.*blocks.9"):
+            C.convert_state(s)
+
+    def test_wrong_shape_rejected(self):
+        s = dict(self.state)
+        s["norm.weight"] = np.ones(127, np.float32)
+        with self.assertRaisesRegex(C.ConvertError, "norm.weight"):
+            C.convert_state(s)
+
+    def test_wrong_dtype_rejected(self):
+        s = dict(self.state)
+        s["norm.weight"] = s["norm.weight"].astype(np.float64)
+        with self.assertRaisesRegex(C.ConvertError, "dtype"):
+            C.convert_state(s)
+
+    def test_multi_agent_checkpoint_refused(self):
+        d = tempfile.mkdtemp()
+        p = os.path.join(d, "ma.ckpt")
+        torch.save({"state_dict": {"model.h_proj.weight": torch.zeros(128, 5),
+                                   "consitency_module.x": torch.zeros(1)}}, p)
+        with self.assertRaisesRegex(C.ConvertError, "multi-agent"):
+            C.load_checkpoint_state(p)
+
+    def test_unknown_pickled_classes_are_tolerated(self):
+        # Official Lightning checkpoints pickle callback/config objects whose
+        # classes are not installed here; only state_dict matters.
+        d = tempfile.mkdtemp()
+        mod = os.path.join(d, "lightning_stub_mod.py")
+        with open(mod, "w") as f:
+            f.write("class Thing:\n    def __init__(self):\n        self.x = 1\n")
+        sys.path.insert(0, d)
+        import lightning_stub_mod
+        p = os.path.join(d, "c.ckpt")
+        torch.save({"state_dict": {"model.a": torch.ones(2)}, "callbacks": {"cb": lightning_stub_mod.Thing()}}, p)
+        sys.path.remove(d)
+        del sys.modules["lightning_stub_mod"]
+        os.remove(mod)
+        self.assertEqual(list(C.load_checkpoint_state(p)), ["a"])
+
+
+class BatchNormFolding(unittest.TestCase):
+    def test_folded_conv_equals_conv_then_batchnorm(self):
+        torch.manual_seed(0)
+        conv = torch.nn.Conv1d(3, 16, 1)
+        bn = torch.nn.BatchNorm1d(16)
+        bn.running_mean.normal_()
+        bn.running_var.uniform_(0.5, 2.0)
+        bn.weight.data.normal_()
+        bn.bias.data.normal_()
+        bn.eval()
+        x = torch.randn(7, 3, 20)
+        ref = bn(conv(x)).detach().numpy()
+        w, b = C.fold_batchnorm(conv.weight.detach().numpy(), conv.bias.detach().numpy(),
+                                bn.weight.detach().numpy(), bn.bias.detach().numpy(),
+                                bn.running_mean.numpy(), bn.running_var.numpy())
+        got = torch.nn.functional.conv1d(x, torch.from_numpy(w), torch.from_numpy(b)).numpy()
+        self.assertLess(np.abs(got - ref).max(), 1e-5)
+
+
+class Layout(unittest.TestCase):
+    def test_generated_cpp_header_is_up_to_date(self):
+        with open(os.path.join(ROOT, "core", "sharp", "blob", "layout.generated.h")) as f:
+            self.assertEqual(f.read(), emit_cpp_layout.render(),
+                             "regenerate: PYTHONPATH=codegen python3 -m sharp_codegen.emit_cpp_layout "
+                             "core/sharp/blob/layout.generated.h")
+
+    def test_layout_covers_the_official_state_dict(self):
+        keys = {}
+        with open(os.path.join(ROOT, "tests", "data", "STATE_DICT_AV2.txt")) as f:
+            for line in f:
+                if line.startswith("#") or not line.strip():
+                    continue
+                k, shape, _dtype, _kind = line.rstrip("\n").split("\t")
+                keys[k] = tuple(int(x) for x in re.findall(r"\d+", shape))
+        self.assertEqual(len(keys), 339)
+        self.assertEqual(C.expected_state_keys(L.AV2), keys)
+
+
+if __name__ == "__main__":
+    unittest.main()
