@@ -35,6 +35,9 @@ foreach(py ${SHARP_PY_TESTS})
            COMMAND ${SHARP_PYTHON} -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/python -p ${name}.py -v
            WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
   set_tests_properties(py_${name} PROPERTIES
-    ENVIRONMENT "PYTHONPATH=${CMAKE_SOURCE_DIR}/codegen;SHARP_TESTDATA=${SHARP_TESTDATA_DIR};SHARP_BUILD_DIR=${CMAKE_BINARY_DIR}"
-    FIXTURES_REQUIRED test_blobs)
+    ENVIRONMENT "PYTHONPATH=${CMAKE_SOURCE_DIR}/codegen;SHARP_TESTDATA=${SHARP_TESTDATA_DIR};SHARP_BUILD_DIR=${CMAKE_BINARY_DIR}")
+  # Tests of blobs and of the C++ executables need the fixture blobs and a build.
+  if(name MATCHES "^test_(blob|engine|tensor_replay|replay)")
+    set_tests_properties(py_${name} PROPERTIES FIXTURES_REQUIRED test_blobs)
+  endif()
 endforeach()
