@@ -68,7 +68,8 @@ def write_blob(tensors: Mapping[str, np.ndarray], config: Mapping[str, object],
     entries = bytearray()
     data = bytearray()
     for name, shape in table:
-        arr = np.ascontiguousarray(tensors[name], dtype="<f4")
+        arr = np.asarray(tensors[name], dtype="<f4")
+        arr = arr.copy(order="C") if not arr.flags.c_contiguous else arr
         if tuple(arr.shape) != tuple(shape):
             raise BlobError(f"{name}: shape {arr.shape} != layout {shape}")
         offset = data_offset + len(data)
@@ -157,7 +158,13 @@ def emit_cpp_array(blob: bytes, symbol: str, source_name: str) -> str:
         "",
         f"alignas(64) extern const uint8_t {symbol}[] = {{",
     ]
-    for i in range(0, len(blob), 16):
-        lines.append("  " + ", ".join(f"0x{b:02x}" for b in blob[i:i + 16]) + ",")
-    lines += ["};", f"extern const size_t {symbol}_size = {len(blob)};", ""]
+    # 16 bytes a line, "0xhh," each; vectorised: the blob is tens of MB.
+    table = np.array([f"0x{b:02x},".encode() for b in range(256)], dtype="S5")
+    data = np.frombuffer(blob, dtype=np.uint8)
+    full = len(data) // 16 * 16
+    rows = table[data[:full]].reshape(-1, 16).copy().view("S80").ravel().tolist()
+    if full < len(data):
+        rows.append(table[data[full:]].tobytes())
+    body = "  " + b"\n  ".join(rows).decode()
+    lines += [body, "};", f"extern const size_t {symbol}_size = {len(blob)};", ""]
     return "\n".join(lines)

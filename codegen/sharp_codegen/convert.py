@@ -40,13 +40,28 @@ class _TolerantUnpickler(pickle.Unpickler):
             return _Placeholder
 
 
-_tolerant_pickle = types.SimpleNamespace(Unpickler=_TolerantUnpickler, load=pickle.load)
+# A copy of the pickle module whose Unpickler is the tolerant one.
+_tolerant_pickle = types.ModuleType("sharp_tolerant_pickle")
+_tolerant_pickle.__dict__.update({k: v for k, v in pickle.__dict__.items() if not k.startswith("__")})
+_tolerant_pickle.Unpickler = _TolerantUnpickler
+
+
+def _torch_load_tolerant(path: str):
+    import torch
+    import torch.serialization as ts
+    # torch 1.13 ignores `pickle_module` unless weights_only is set (it
+    # reassigns it to its global `pickle`), so swap that global for the call.
+    saved = ts.pickle
+    ts.pickle = _tolerant_pickle
+    try:
+        return torch.load(path, map_location="cpu", pickle_module=_tolerant_pickle)
+    finally:
+        ts.pickle = saved
 
 
 def load_checkpoint_state(path: str) -> Dict[str, np.ndarray]:
     """`model.*` tensors of a checkpoint, as numpy, prefix removed."""
-    import torch
-    ckpt = torch.load(path, map_location="cpu", pickle_module=_tolerant_pickle)
+    ckpt = _torch_load_tolerant(path)
     if not isinstance(ckpt, dict) or "state_dict" not in ckpt:
         raise ConvertError(f"{path}: not a Lightning checkpoint (no 'state_dict')")
     sd = ckpt["state_dict"]

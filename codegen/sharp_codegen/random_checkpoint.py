@@ -5,19 +5,22 @@ biases 0, MLN gamma/beta weights 0 which switches pose conditioning off,
 BatchNorm statistics 0/1, id_bias_logit 0). A checkpoint with those values would
 let an implementation that ignores them pass, so every tensor is drawn here,
 scaled so that activations stay O(1..10), trajectories are metres and the mode
-probabilities are not saturated:
+probabilities are not saturated (z = unit-variance noise, see below):
 
-  Linear/Conv weight   N(0, 1) * gain / sqrt(fan_in)    (gain < 1 on layers fed with metres)
-  any bias             0.1 N(0, 1)                      (MLN gamma bias 1 + 0.1 N: near identity)
-  LayerNorm / BN weight 1 + 0.1 N(0, 1), bias 0.1 N(0, 1)
-  BN running_mean      0.1 N(0, 1), running_var U(0.5, 2), num_batches_tracked integer
-  embeddings           N(0, 1) * 0.5; id_bias_logit N(0, 1)
+  Linear/Conv weight    z * gain / sqrt(fan_in)    (gain < 1 on layers fed with metres, > 1 on the heads)
+  any bias              0.1 z                      (MLN gamma bias 1 + 0.1 z: near identity;
+                                                    decoder.loc.2.bias adds a 5.5 m/s drive along +x)
+  LayerNorm / BN weight 1 + 0.1 z, bias 0.1 z
+  BN running_mean       0.1 z, running_var uniform in [0.5, 2), num_batches_tracked an integer
+  embeddings            0.5 z; id_bias_logit z
 
-Values come from one `np.random.default_rng(seed)` (PCG64, stable across numpy
-versions and machines) drawn in the official state-dict order of the *biased*
-model, in float64 and rounded to float32: the same seed gives bit-identical
-weights everywhere, and the unbiased variant is the biased one minus the two
-`id_bias_logit` keys.
+Bit-identical everywhere: the values come from the raw 64-bit stream of
+`np.random.default_rng(seed)`'s PCG64 bit generator (stable across numpy
+versions and machines, unlike the Generator's distribution algorithms), turned
+into uniforms exactly and into z = (u1 + u2 + u3 + u4 - 2) * sqrt(3)
+(Irwin-Hall, mean 0, variance 1) with plain IEEE float64 arithmetic, drawn in the
+official state-dict order of the *biased* model and rounded to float32 once. The
+unbiased variant is the biased one minus the two `id_bias_logit` keys.
 """
 import hashlib
 from collections import OrderedDict
@@ -30,10 +33,10 @@ import torch.nn as nn
 from .reference.config import AV2, SharpConfig
 from .reference.model import SharpReference
 
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2
 
-# Weight gains for layers whose inputs are metres (or many of them), so that
-# pre-activations are O(1..10) rather than O(50).
+# Weight gains: below 1 for layers whose inputs are metres (or many of them), so
+# that pre-activations are O(1..10) rather than O(50); above 1 for the heads.
 _GAINS = {
     "pos_embed.0.weight": 0.1,
     "target_pos_embed.0.weight": 0.1,
@@ -41,7 +44,24 @@ _GAINS = {
     "traj_embed.0.weight": 0.2,
     "lane_embed.first_conv.0.weight": 0.2,
     "h_proj.weight": 0.5,
+    # output heads: modes spread by several metres, so that their target-centric sets differ
+    "decoder.loc.2.weight": 4.0,
+    "stream_loc.4.weight": 2.0,
+    "dense_predictor.2.weight": 4.0,
 }
+
+
+def _forward_motion(steps: int, metres_per_step: float = 0.55) -> np.ndarray:
+    """Flattened [x0, y0, x1, y1, ...] of a drive along +x: the decoder's mean trajectory.
+
+    Makes the endpoint (index 59) of every mode lie ~25-35 m ahead, so that the
+    target-centric sets differ per mode and the focal agent itself is sometimes
+    farther than 30 m from it (the "token 0 is always in the set" rule matters).
+    A bias does not amplify rounding, so the comparison tolerances are not eaten.
+    """
+    out = np.zeros((steps, 2))
+    out[:, 0] = metres_per_step * np.arange(1, steps + 1)
+    return out.reshape(-1)
 
 
 def _kinds(model: nn.Module) -> Dict[str, str]:
@@ -64,12 +84,24 @@ def _kinds(model: nn.Module) -> Dict[str, str]:
     return kinds
 
 
+def _uniform(rng: np.random.Generator, shape) -> np.ndarray:
+    """Uniform in [0, 1) with 53 random bits, exactly, from the raw PCG64 stream."""
+    raw = rng.bit_generator.random_raw(int(np.prod(shape, dtype=np.int64)))
+    return ((raw >> np.uint64(11)).astype(np.float64) * 2.0 ** -53).reshape(shape)
+
+
+def _noise(rng: np.random.Generator, shape) -> np.ndarray:
+    """Unit-variance noise z = (u1 + u2 + u3 + u4 - 2) * sqrt(3), summed left to right."""
+    u = _uniform(rng, (4,) + tuple(shape))
+    return (((u[0] + u[1]) + u[2]) + u[3] - 2.0) * np.sqrt(3.0)
+
+
 def _draw(rng: np.random.Generator, key: str, kind: str, shape) -> np.ndarray:
     if kind == "num_batches_tracked":
-        return np.array(rng.integers(1000, 200000), dtype=np.int64)
+        return np.array(1000 + int(rng.bit_generator.random_raw() % np.uint64(199000)), dtype=np.int64)
     if kind == "running_var":
-        return rng.uniform(0.5, 2.0, size=shape).astype(np.float32)
-    n = rng.standard_normal(size=shape)
+        return (0.5 + 1.5 * _uniform(rng, shape)).astype(np.float32)
+    n = _noise(rng, shape)
     if kind == "weight":
         fan_in = int(np.prod(shape[1:]))
         v = n * (_GAINS.get(key, 1.0) / np.sqrt(fan_in))
@@ -77,6 +109,8 @@ def _draw(rng: np.random.Generator, key: str, kind: str, shape) -> np.ndarray:
         v = 1.0 + 0.1 * n
     elif kind == "bias":
         v = (1.0 if key.endswith("mln.gamma.bias") else 0.0) + 0.1 * n
+        if key == "decoder.loc.2.bias":
+            v = v + _forward_motion(shape[0] // 2)
     elif kind == "running_mean":
         v = 0.1 * n
     elif kind == "embedding":
@@ -88,7 +122,8 @@ def _draw(rng: np.random.Generator, key: str, kind: str, shape) -> np.ndarray:
     return np.asarray(v).astype(np.float32)
 
 
-def random_state_dict(seed: int, biased_interaction: bool = True, config: SharpConfig = AV2) -> "OrderedDict[str, torch.Tensor]":
+def random_state_dict(seed: int, biased_interaction: bool = True,
+                      config: SharpConfig = AV2) -> "OrderedDict[str, torch.Tensor]":
     """Model state dict (keys without 'model.') in official order."""
     model = SharpReference(config.with_(biased_interaction=True))
     template = model.state_dict()

@@ -39,7 +39,8 @@ COMBINED_TYPE = {0: 0, 1: 1, 2: 2, 3: 2, 4: 0, 5: 3, 6: 3, 7: 3, 8: 3, 9: 3}
 @dataclass
 class Track:
     track_id: int
-    object_type: int               # AV2 ObjectType index (0 vehicle, 1 pedestrian, 2 motorcyclist, 3 cyclist, 4 bus, 5 static, 8 riderless bicycle ...)
+    object_type: int               # AV2 ObjectType index: 0 vehicle, 1 pedestrian, 2 motorcyclist,
+                                   # 3 cyclist, 4 bus, 5 static, 8 riderless bicycle, ...
     category: int                  # 3 focal, 2 scored, 1 unscored, 0 fragment
     positions: np.ndarray          # [T, 2] world
     headings: np.ndarray           # [T]
@@ -100,7 +101,7 @@ def _arc_track(tid, otype, cat, center, radius, phi0, omega, valid, rng, noise=0
 def straight_road_world(rng: np.random.Generator) -> World:
     """Two-lane road (heading 0.35 rad) cut in 25 m segments, a side street; 9 tracks."""
     o, a = np.array([1843.7, -612.2]), 0.35
-    lanes = [_line_lane(o, a, -60.0 + 25.0 * k, 25.0, lat) for k in range(7) for lat in (-1.8, 1.8)]
+    lanes = [_line_lane(o, a, -85.0 + 25.0 * k, 25.0, lat) for k in range(7) for lat in (-1.8, 1.8)]
     side_o = o + 30.0 * _unit(a)
     lanes += [_line_lane(side_o, a + math.pi / 2, 3.0 + 20.0 * k, 20.0, 0.0) for k in range(2)]
     tr = [
@@ -124,7 +125,7 @@ def turn_world(rng: np.random.Generator) -> World:
     c, r_in, r_out = np.array([-3271.4, 905.6]), 20.0, 23.6
     lanes = [_arc_lane(c, r, 0.2 + 0.8 * k, 1.0 + 0.8 * k) for k in range(5) for r in (r_in, r_out)]
     exit_o = c + r_out * _unit(4.2)
-    lanes += [_line_lane(exit_o, 4.2 - math.pi / 2, 20.0 * k, 20.0, 0.0) for k in range(2)]
+    lanes += [_line_lane(exit_o, 4.2 - math.pi / 2, 20.0 * k, 20.0, 0.0) for k in range(4)]
     omega = 0.4
     tr = [
         _arc_track(2001, 0, 3, c, r_in, 0.57, omega, _valid(), rng),                          # focal

@@ -77,8 +77,25 @@ class SharpReference(nn.Module):
         """One streaming step.
 
         Returns y_hat [B,K,T_f,4] (x, y, 0, 0), pi [B,K] logits, y_hat_others
-        [B,N-1,T_f,2], memory (official memory_dict keys) and, with
-        `intermediates=True`, `inter`: per-stage tensors for block-by-block checks.
+        [B,N-1,T_f,2] and memory (the official memory_dict keys, MEMORY_KEYS).
+        With `intermediates=True` also `inter`, per-stage tensors for
+        block-by-block checks (S = N + M tokens, agents first):
+
+          agent_encoder [B,N,D]       lane_encoder [B,M,D]      tokens [B,S,D] (+ type embedding)
+          pos_embed [B,S,D]           memory_pose [B,4]         tokens_streamed [B,S,D]
+          scene_encoder_blocks: list of [B,S,D] per block       scene_encoded [B,S,D] (after norm)
+          decoder_rounds: list of [B,K,D] per round             mode_features [B,K,D]
+          y_hat_decoder [B,K,T_f,4], pi_decoder [B,K] (before the relay)
+          mode_features_relayed [B,K,D] (= mode_features at the first step)
+        and, only when memory is given:
+          relay_index [B] int64       previous_y_hat [B,K,T_f,2] (previous predictions, current frame)
+          target_features [B,K,S,D] (0 outside the set)         target_mask [B,K,S] (True = outside)
+          target_compressed [B*K,L,D], target_compressed_mask [B*K,L] (official compressed layout)
+
+        Padding tokens are computed like the official code does (they are queries
+        everywhere, keys nowhere), so padded rows of memory x_encoder and of
+        y_hat_others hold deterministic but meaningless values.
+        A row without any valid lane yields NaN, as in the official code.
         """
         c = self.config
         inter: Dict[str, object] = {}
@@ -93,7 +110,9 @@ class SharpReference(nn.Module):
         lanes = lanes + self.lane_type_embed
         tokens = torch.cat([agents, lanes], dim=1)                                          # [B, S, D]
         valid = torch.cat([batch["x_key_valid_mask"], batch["lane_key_valid_mask"]], dim=1)  # [B, S]
-        is_agent = torch.cat([torch.ones(B, N, dtype=torch.bool), torch.zeros(B, M, dtype=torch.bool)], dim=1)
+        dev = tokens.device
+        is_agent = torch.cat([torch.ones(B, N, dtype=torch.bool, device=dev),
+                              torch.zeros(B, M, dtype=torch.bool, device=dev)], dim=1)
         inter["tokens"] = tokens
 
         centers = torch.cat([batch["x_centers"], batch["lane_centers"]], dim=1)             # [B, S, 2]
@@ -169,7 +188,7 @@ class SharpReference(nn.Module):
             "theta": batch["theta"],
             "timestamp": batch["timestamp"],
             "rot_mat": rot,
-            "ids_query": torch.zeros(B, N + M, dtype=torch.long),
+            "ids_query": torch.zeros(B, N + M, dtype=torch.long, device=dev),   # unused by the model
             "cache_ids": ids,
         }
         out = {"y_hat": y_hat, "pi": pi, "y_hat_others": y_hat_others, "memory": new_memory}

@@ -74,6 +74,6 @@ def compress_target_sets(ctx: TargetContext):
     feats = ctx.features.reshape(B * K, S, D)
     inside = ~ctx.outside.reshape(B * K, S)
     seqs = [feats[i][inside[i]] for i in range(B * K)]
-    masks = [torch.zeros(len(s), dtype=torch.bool) for s in seqs]
+    masks = [torch.zeros(len(s), dtype=torch.bool, device=feats.device) for s in seqs]
     return (pad_sequence(seqs, batch_first=True),
             pad_sequence(masks, batch_first=True, padding_value=True))
