@@ -32,6 +32,35 @@ enum class Status : int32_t {
   kBlobTensorShapeMismatch = 115,
   kBlobTensorMissing = 116,
   kBlobLayoutMismatch = 117,    // layout hash differs although every entry matched
+
+  // Model step (SharpModel::Step, sharp/model/sharp_model.h). A step that
+  // returns any of these changed nothing: outputs and stream state untouched.
+  kStepNotInitialized = 200,          // Step before a successful Init
+  kStepBadStream = 201,               // stream index outside [0, kMaxStreams)
+  kStepBadAgentCount = 202,           // num_agents outside [1, kMaxAgents]
+  kStepBadLaneCount = 203,            // num_lanes outside [1, kMaxLanes]
+  kStepFocalAgentInvalid = 204,       // agent row 0 is not key-valid
+  kStepNoValidLane = 205,             // no key-valid lane (the official model yields NaN)
+  kStepAgentWithoutValidStep = 206,   // a key-valid agent has no valid history step
+  kStepBadAgentType = 207,            // a key-valid agent's type outside [0, actor_types)
+  kStepNonFiniteInput = 208,          // NaN or infinity in a value the model reads
+  kStepTimestampNotIncreasing = 209,  // timestamp not after the stream's previous step
+  kStepTimestampGapTooLarge = 210,    // previous step too old: relay index past the horizon
+                                      // (ResetStream, then step again)
+
+  // Scene input and preprocessing (sharp/scene/preprocess.h).
+  kSceneTooManyTracks = 300,      // num_tracks outside 0..kMaxTracks
+  kSceneTooManyLanes = 301,       // num_lanes outside 0..kMaxLanes
+  kSceneTooManyTargets = 302,     // num_targets outside 0..kMaxTargets
+  kSceneNonFinite = 303,          // NaN/Inf (or beyond float32 range) in a value that is read
+  kSceneBadObjectType = 304,      // object type outside the AV2 enum
+  kSceneDuplicateTrackId = 305,
+  kSceneDegenerateLane = 306,     // centerline points 9 and 10 coincide: lane direction undefined
+  kSceneNoLanes = 307,            // no lane segment at all, or none inside the target's box
+  kSceneTargetNotFound = 308,     // target id is not among the tracks
+  kSceneTargetNotObserved = 309,  // target not valid in the window's last frame
+  kSceneHeadingOutOfRange = 310,  // target heading |theta| >= 125 rad
+  kSceneNotPrepared = 311,        // PreprocessTarget on a PreparedScene that PrepareScene did not fill
 };
 
 // Stable, human-readable name ("kBlobCrcMismatch"); never null.
