@@ -30,3 +30,7 @@ if(SHARP_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+if(SHARP_BUILD_BENCHMARKS)
+  add_subdirectory(tests/bench)
+endif()

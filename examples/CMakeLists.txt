@@ -5,3 +5,21 @@
 add_executable(sharp_blob_info sharp_blob_info.cpp)
 target_link_libraries(sharp_blob_info PRIVATE sharp::sharp sharp::platform)
 target_compile_options(sharp_blob_info PRIVATE -Wall -Wextra)
+
+# Shared tool code: .npy reader/writer, batch-directory reader.
+add_library(sharp_tools_common STATIC
+  common/npy.cpp
+  common/batch_io.cpp)
+target_include_directories(sharp_tools_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(sharp_tools_common PUBLIC sharp::sharp sharp::platform)
+target_compile_options(sharp_tools_common PRIVATE -Wall -Wextra)
+
+# sharp_npy_tool: prints / rewrites .npy files (round-trip tests of the reader and writer).
+add_executable(sharp_npy_tool common/npy_tool.cpp)
+target_link_libraries(sharp_npy_tool PRIVATE sharp_tools_common)
+target_compile_options(sharp_npy_tool PRIVATE -Wall -Wextra)
+
+# sharp_tensor_replay: runs the engine over recorded batch tensors (.npy per key).
+add_executable(sharp_tensor_replay sharp_tensor_replay.cpp)
+target_link_libraries(sharp_tensor_replay PRIVATE sharp_tools_common)
+target_compile_options(sharp_tensor_replay PRIVATE -Wall -Wextra)

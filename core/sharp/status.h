@@ -61,6 +61,15 @@ enum class Status : int32_t {
   kSceneTargetNotObserved = 309,  // target not valid in the window's last frame
   kSceneHeadingOutOfRange = 310,  // target heading |theta| >= 125 rad
   kSceneNotPrepared = 311,        // PreprocessTarget on a PreparedScene that PrepareScene did not fill
+
+  // World-frame engine (sharp/engine/world_engine.h). Step-level codes reject
+  // the whole step and change nothing; target-level codes (in a target's row of
+  // the result) leave that target's stream and slot untouched.
+  kEngineDuplicateTargetId = 400,  // step-level: a track id twice in SceneInput::target_ids
+  kEngineSlotsFull = 401,          // target-level: new track id, no free slot, and every slot
+                                   // holds a track that is a target of this step (none evicted)
+  kEngineBadOptions = 402,         // Init: WorldEngineOptions out of range (retention not in [0, T_f * 0.1 s])
+  kEngineResultTooSmall = 403,     // step-level: more targets than the WorldStepResult has rows
 };
 
 // Stable, human-readable name ("kBlobCrcMismatch"); never null.

@@ -50,6 +50,10 @@ const char* StatusName(Status status) {
     SHARP_STATUS_CASE(kSceneTargetNotObserved)
     SHARP_STATUS_CASE(kSceneHeadingOutOfRange)
     SHARP_STATUS_CASE(kSceneNotPrepared)
+    SHARP_STATUS_CASE(kEngineDuplicateTargetId)
+    SHARP_STATUS_CASE(kEngineSlotsFull)
+    SHARP_STATUS_CASE(kEngineBadOptions)
+    SHARP_STATUS_CASE(kEngineResultTooSmall)
 #undef SHARP_STATUS_CASE
   }
   return "kUnknownStatus";

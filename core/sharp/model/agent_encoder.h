@@ -1,0 +1,77 @@
+// Agent encoder: per-agent temporal self-attention over the T_h history
+// steps, then a max over time.
+//
+// Input per step (AV2): [dx, dy, dspeed, valid, t] with t = 0..T_h-1 appended
+// as the model does; h_proj; 4 pre-norm blocks (`h_embed`) with invalid steps
+// masked as keys; max over ALL steps (outputs at invalid steps included, as
+// the official torch.max); no LayerNorm afterwards. Only agents that are
+// key-valid are encoded (the caller passes their rows); the official model
+// leaves the others zero.
+//
+// Agents are processed kChunk at a time (kChunk * T_h token rows per GEMM),
+// which bounds the scratch and keeps the working set in cache.
+#pragma once
+
+#include <cstdint>
+
+#include "sharp/model/model_io.h"
+#include "sharp/model/scratch.h"
+#include "sharp/model/transformer_blocks.h"
+#include "sharp/model/weights.h"
+
+namespace sharp::model {
+
+template <class Cfg>
+class AgentEncoder {
+ public:
+  static constexpr int kD = Cfg::kEmbedDim;
+  static constexpr int kT = Cfg::kHistorySteps;
+  static constexpr int kF = Cfg::kHistFeatures;
+  static constexpr int kChunk = Cfg::kMaxAgents < 16 ? Cfg::kMaxAgents : 16;
+  static constexpr int kRows = kChunk * kT;
+  static constexpr BlockDims kDims{Cfg::kEmbedDim, Cfg::kNumHeads, Cfg::kMlpHidden};
+  static constexpr size_t kScratchFloats = Pad16(static_cast<size_t>(kRows) * kF) +
+                                           Pad16(static_cast<size_t>(kRows) * kD) +
+                                           SelfAttentionBlockScratchFloats(kRows, kT, kDims);
+  static_assert(kF == 5, "AV2 history features: dx, dy, dspeed, valid, t");
+
+  // out[i * kD ..] = encoding of agent row rows[i], for i < n.
+  static void Forward(const SharpWeights& w, const ModelInput<Cfg>& in, const int16_t* rows, int n, float* out,
+                      Scratch scratch, ops::GemmScratch* gs) {
+    for (int a0 = 0; a0 < n; a0 += kChunk) {
+      const int na = n - a0 < kChunk ? n - a0 : kChunk;
+      Scratch s = scratch;
+      float* feat = s.Take(static_cast<size_t>(kRows) * kF);
+      float* x = s.Take(static_cast<size_t>(kRows) * kD);
+      uint8_t padding[kRows];
+      for (int a = 0; a < na; ++a) {
+        const int r = rows[a0 + a];
+        for (int t = 0; t < kT; ++t) {
+          float* f = feat + (a * kT + t) * kF;
+          const bool valid = in.x_valid_mask[r][t];
+          f[0] = in.x_positions_diff[r][t][0];
+          f[1] = in.x_positions_diff[r][t][1];
+          f[2] = in.x_velocity_diff[r][t];
+          f[3] = valid ? 1.0f : 0.0f;
+          f[4] = static_cast<float>(t);
+          padding[a * kT + t] = valid ? 0 : 1;
+        }
+      }
+      ops::Linear(w.h_proj, feat, kF, na * kT, x, kD, gs);
+      for (const TransformerBlockWeights& blk : w.h_embed) {
+        SelfAttentionBlock(blk, kDims, x, na, kT, padding, s.Rest(), gs);
+      }
+      for (int a = 0; a < na; ++a) {
+        float* o = out + static_cast<size_t>(a0 + a) * kD;
+        const float* xa = x + static_cast<size_t>(a) * kT * kD;
+        for (int i = 0; i < kD; ++i) o[i] = xa[i];
+        for (int t = 1; t < kT; ++t) {
+          const float* xt = xa + static_cast<size_t>(t) * kD;
+          for (int i = 0; i < kD; ++i) o[i] = xt[i] > o[i] ? xt[i] : o[i];
+        }
+      }
+    }
+  }
+};
+
+}  // namespace sharp::model

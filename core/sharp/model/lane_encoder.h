@@ -1,0 +1,102 @@
+// Lane encoder: the mini-PointNet (lane_embedding.py) over the P = 20 points
+// of each lane segment.
+//
+// Point input [x - cx, y - cy, valid]: an invalid point (zeroed by the
+// preprocessing) becomes -center, and it is NOT masked out of either max.
+//   f1 = conv3(ReLU(BN(conv0(p))))         per point, 256 channels
+//   g  = max over points of f1
+//   h  = ReLU(BN(conv0'([g, f1])))          second conv sees [global, per point]
+//   out = max over points of conv3'(h)
+// BatchNorms are folded into conv0/conv0' by the converter. Exact rewrite: the
+// global half of conv0' is the same for all points of a lane, so it is
+// computed once per lane (W[:, :256] g + b) and the per-point half
+// (W[:, 256:] f1) is accumulated onto it.
+#pragma once
+
+#include <cstdint>
+
+#include "sharp/model/model_io.h"
+#include "sharp/model/scratch.h"
+#include "sharp/model/weights.h"
+#include "sharp/ops/linear.h"
+
+namespace sharp::model {
+
+template <class Cfg>
+class LaneEncoder {
+ public:
+  static constexpr int kD = Cfg::kEmbedDim;
+  static constexpr int kP = Cfg::kLanePoints;
+  static constexpr int kC1 = 128;  // first_conv hidden
+  static constexpr int kC2 = 256;  // first_conv output = half of second_conv input
+  static constexpr int kC3 = 256;  // second_conv hidden
+  static constexpr int kChunk = Cfg::kMaxLanes < 16 ? Cfg::kMaxLanes : 16;
+  static constexpr int kRows = kChunk * kP;
+  static constexpr size_t kScratchFloats =
+      Pad16(static_cast<size_t>(kRows) * 3) + Pad16(static_cast<size_t>(kRows) * kC1) +
+      Pad16(static_cast<size_t>(kRows) * kC2) + Pad16(static_cast<size_t>(kRows) * kC3) +
+      Pad16(static_cast<size_t>(kRows) * kD) + 2 * Pad16(static_cast<size_t>(kChunk) * kC2);
+
+  // out[i * kD ..] = encoding of lane row rows[i], for i < n.
+  static void Forward(const SharpWeights& w, const ModelInput<Cfg>& in, const int16_t* rows, int n, float* out,
+                      Scratch scratch, ops::GemmScratch* gs) {
+    const LaneEncoderWeights& lw = w.lane_embed;
+    for (int l0 = 0; l0 < n; l0 += kChunk) {
+      const int nl = n - l0 < kChunk ? n - l0 : kChunk;
+      const int np = nl * kP;
+      Scratch s = scratch;
+      float* feat = s.Take(static_cast<size_t>(kRows) * 3);
+      float* h1 = s.Take(static_cast<size_t>(kRows) * kC1);
+      float* f1 = s.Take(static_cast<size_t>(kRows) * kC2);
+      float* h2 = s.Take(static_cast<size_t>(kRows) * kC3);
+      float* f2 = s.Take(static_cast<size_t>(kRows) * kD);
+      float* g = s.Take(static_cast<size_t>(kChunk) * kC2);
+      float* gp = s.Take(static_cast<size_t>(kChunk) * kC2);
+      for (int l = 0; l < nl; ++l) {
+        const int r = rows[l0 + l];
+        const float cx = in.lane_centers[r][0], cy = in.lane_centers[r][1];
+        for (int p = 0; p < kP; ++p) {
+          float* f = feat + (l * kP + p) * 3;
+          f[0] = in.lane_positions[r][p][0] - cx;
+          f[1] = in.lane_positions[r][p][1] - cy;
+          f[2] = in.lane_valid_mask[r][p] ? 1.0f : 0.0f;
+        }
+      }
+      ops::Linear(lw.first0, feat, 3, np, h1, kC1, gs, ops::Activation::kRelu);
+      ops::Linear(lw.first3, h1, kC1, np, f1, kC2, gs);
+      MaxOverPoints(f1, nl, kC2, g);
+      // Global half of second_conv.0, once per lane (with the bias).
+      ops::Epilogue ep;
+      ep.bias = lw.second0.bias;
+      ops::GemmNT(nl, kC3, kC2, g, kC2, lw.second0.weight, 2 * kC2, gp, kC3, ep, gs);
+      for (int l = 0; l < nl; ++l) {
+        for (int p = 0; p < kP; ++p) {
+          float* hr = h2 + static_cast<size_t>(l * kP + p) * kC3;
+          for (int i = 0; i < kC3; ++i) hr[i] = gp[l * kC3 + i];
+        }
+      }
+      // Per-point half, accumulated, then ReLU.
+      ops::Epilogue acc;
+      acc.accumulate = true;
+      acc.act = ops::Activation::kRelu;
+      ops::GemmNT(np, kC3, kC2, f1, kC2, lw.second0.weight + kC2, 2 * kC2, h2, kC3, acc, gs);
+      ops::Linear(lw.second3, h2, kC3, np, f2, kD, gs);
+      MaxOverPoints(f2, nl, kD, out + static_cast<size_t>(l0) * kD);
+    }
+  }
+
+ private:
+  static void MaxOverPoints(const float* x, int lanes, int width, float* out) {
+    for (int l = 0; l < lanes; ++l) {
+      float* o = out + static_cast<size_t>(l) * width;
+      const float* xl = x + static_cast<size_t>(l) * kP * width;
+      for (int i = 0; i < width; ++i) o[i] = xl[i];
+      for (int p = 1; p < kP; ++p) {
+        const float* xp = xl + static_cast<size_t>(p) * width;
+        for (int i = 0; i < width; ++i) o[i] = xp[i] > o[i] ? xp[i] : o[i];
+      }
+    }
+  }
+};
+
+}  // namespace sharp::model

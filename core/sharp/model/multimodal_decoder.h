@@ -1,0 +1,55 @@
+// Multimodal decoder: K learned mode queries (mode_embed) read the encoded
+// scene. Each of the 3 rounds: cross-attention of the queries to all scene
+// tokens (lane_blks[r]); then, when target-centric sets exist, each mode's
+// query attends to its own set (target_blks[r]). Both use the decoder's custom
+// block (residual from the normalized query, separate normk / normkv). Heads:
+// loc (D -> 2D -> ReLU -> 2 T_f) gives y_hat, pi (D -> 2D -> ReLU -> 1) the
+// logits.
+#pragma once
+
+#include <cstring>
+
+#include "sharp/model/scratch.h"
+#include "sharp/model/target_centric_encoder.h"
+#include "sharp/model/transformer_blocks.h"
+#include "sharp/model/weights.h"
+#include "sharp/ops/linear.h"
+
+namespace sharp::model {
+
+template <class Cfg>
+class MultimodalDecoder {
+ public:
+  static constexpr int kD = Cfg::kEmbedDim;
+  static constexpr int kS = Cfg::kMaxTokens;
+  static constexpr int kK = Cfg::kNumModes;
+  static constexpr int kTf = Cfg::kFutureSteps;
+  static constexpr BlockDims kDims{Cfg::kEmbedDim, Cfg::kNumHeads, Cfg::kMlpHidden};
+  static constexpr size_t kScratchFloats = MaxOf(MaxOf(CrossAttentionBlockScratchFloats(kK, kS, kDims),
+                                                       CrossAttentionBlockScratchFloats(1, kS, kDims)),
+                                                 Pad16(static_cast<size_t>(kK) * 2 * kD));
+
+  // modes [K x D], y_hat [K x 2 T_f] (x0, y0, x1, ...), pi [K]. sets may be null.
+  static void Forward(const SharpWeights& w, const float* scene, int n, const TargetSets<Cfg>* sets, float* modes,
+                      float* y_hat, float* pi, Scratch scratch, ops::GemmScratch* gs) {
+    const DecoderWeights& dw = w.decoder;
+    std::memcpy(modes, dw.mode_embed, sizeof(float) * kK * kD);
+    for (int r = 0; r < blob::kArchDecoderDepth; ++r) {
+      CrossAttentionBlock(dw.lane_blks[r], kDims, modes, kK, scene, n, scratch, gs);
+      if (sets != nullptr) {
+        for (int k = 0; k < kK; ++k) {
+          CrossAttentionBlock(dw.target_blks[r], kDims, modes + static_cast<size_t>(k) * kD, 1, &sets->feat[k][0][0],
+                              sets->count[k], scratch, gs);
+        }
+      }
+    }
+    Scratch s = scratch;
+    float* hidden = s.Take(static_cast<size_t>(kK) * 2 * kD);
+    ops::Linear(dw.loc.l0, modes, kD, kK, hidden, 2 * kD, gs, ops::Activation::kRelu);
+    ops::Linear(dw.loc.l2, hidden, 2 * kD, kK, y_hat, 2 * kTf, gs);
+    ops::Linear(dw.pi.l0, modes, kD, kK, hidden, 2 * kD, gs, ops::Activation::kRelu);
+    ops::Linear(dw.pi.l2, hidden, 2 * kD, kK, pi, 1, gs);
+  }
+};
+
+}  // namespace sharp::model

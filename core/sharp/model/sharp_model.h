@@ -1,0 +1,390 @@
+// SharpModel: the SHARP network (Prutsch et al., CVPR 2026) as a streaming
+// step function over the official model tensors of one focal agent.
+//
+//   SharpModel<Cfg> model;                 // one object of compile-time size: all scratch
+//                                          // and Cfg::kMaxStreams stream states; place it in
+//                                          // static storage (it is megabytes)
+//   Status s = model.Init(blob);           // resolves tensor pointers; the only call that
+//                                          // can fail for weight reasons
+//   s = model.Step(stream, input, &out);   // one step of one stream
+//   model.ResetStream(stream);             // forget the stream's memory
+//
+// Step order (paper terms): agent encoder, lane encoder, type embeddings,
+// [target-centric encoder], + positional embedding, instance-aware context
+// streamer, scene encoder, multimodal decoder, auxiliary predictor,
+// [trajectory relay], memory write. Bracketed stages run when the stream has
+// a previous step (StreamState::has_previous); a stream's first step uses the
+// current scene as memory, as the official model does without memory_dict.
+//
+// Contract of Step:
+//   * validates first (statuses kStep*, kInvalidArgument); on ANY error the
+//     output and the stream state are left untouched (byte for byte);
+//   * computes only over key-valid agents and lanes (capacity-bounded work);
+//   * no heap, no exceptions, no locks; deterministic: the same inputs and
+//     state give bit-identical outputs and state on every run;
+//   * `trace` (optional) receives per-block outputs (sharp/model/step_trace.h);
+//     null costs nothing.
+// Outputs are in the focal frame of the input (official y_hat, pi,
+// y_hat_others); ModelOutput rows of padding agents are zero.
+//
+// What Step refuses (in this order; see sharp/status.h):
+//   kStepNotInitialized, kStepBadStream, kInvalidArgument (null output),
+//   kStepBadAgentCount / kStepBadLaneCount (num_agents in [1, kMaxAgents],
+//   num_lanes in [1, kMaxLanes]), kStepFocalAgentInvalid (row 0 not key-valid),
+//   per key-valid agent: kStepAgentWithoutValidStep, kStepBadAgentType,
+//   kStepNonFiniteInput (position/speed diffs at all steps, center, last
+//   heading); per key-valid lane: kStepNonFiniteInput (all 20 points, valid
+//   or not, center, angle, id); kStepNoValidLane; non-finite origin, theta or
+//   timestamp; with a previous step: kStepTimestampNotIncreasing and
+//   kStepTimestampGapTooLarge (relay index int(dt / 0.1) - 1 beyond the last
+//   predicted step, i.e. dt >= 10.1 s at AV2: the official model would index
+//   out of range; ResetStream and step again). Padding rows are never read.
+//
+// Numerics: every float operation is a fixed IEEE-754 sequence (own
+// exp/erf/sin/cos/atan2 in sharp/ops/float_math.h, fixed-order GEMMs and sums,
+// no FMA), so outputs are bit-identical across builds for SSE2, AVX2 or
+// AVX-512 and across optimization levels. They match the official PyTorch
+// model to float rounding (about 1e-5 m on y_hat; tests/python parity).
+//
+// Not thread-safe per object: Step on one SharpModel must not run
+// concurrently with itself (streams share the scratch).
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+
+#include "sharp/blob/blob_loader.h"
+#include "sharp/blob/layout.generated.h"
+#include "sharp/model/agent_encoder.h"
+#include "sharp/model/auxiliary_predictor.h"
+#include "sharp/model/context_streamer.h"
+#include "sharp/model/frame_geometry.h"
+#include "sharp/model/lane_encoder.h"
+#include "sharp/model/model_io.h"
+#include "sharp/model/multimodal_decoder.h"
+#include "sharp/model/positional_embedding.h"
+#include "sharp/model/scene_encoder.h"
+#include "sharp/model/scene_tokens.h"
+#include "sharp/model/scratch.h"
+#include "sharp/model/step_trace.h"
+#include "sharp/model/stream_state.h"
+#include "sharp/model/target_centric_encoder.h"
+#include "sharp/model/trajectory_relay.h"
+#include "sharp/model/type_embedding.h"
+#include "sharp/model/weights.h"
+#include "sharp/ops/float_math.h"
+#include "sharp/ops/gemm.h"
+#include "sharp/status.h"
+
+namespace sharp {
+
+template <class Cfg>
+class SharpModel {
+ public:
+  using Input = ModelInput<Cfg>;
+  using Output = ModelOutput<Cfg>;
+  using State = StreamState<Cfg>;
+  using Trace = StepTrace<Cfg>;
+
+  static constexpr int kD = Cfg::kEmbedDim;
+  static constexpr int kA = Cfg::kMaxAgents;
+  static constexpr int kL = Cfg::kMaxLanes;
+  static constexpr int kS = Cfg::kMaxTokens;
+  static constexpr int kK = Cfg::kNumModes;
+  static constexpr int kT = Cfg::kHistorySteps;
+  static constexpr int kP = Cfg::kLanePoints;
+  static constexpr int kTf = Cfg::kFutureSteps;
+  static constexpr int kStreams = Cfg::kMaxStreams;
+
+  // Floats of the shared block scratch: the largest need of any block.
+  static constexpr size_t kArenaFloats = model::MaxOf(
+      model::MaxOf(model::MaxOf(model::AgentEncoder<Cfg>::kScratchFloats, model::LaneEncoder<Cfg>::kScratchFloats),
+                   model::MaxOf(model::PositionalEmbedding<Cfg>::kScratchFloats,
+                                model::TargetCentricEncoder<Cfg>::kScratchFloats)),
+      model::MaxOf(model::MaxOf(model::ContextStreamer<Cfg>::kScratchFloats, model::SceneEncoder<Cfg>::kScratchFloats),
+                   model::MaxOf(model::MaxOf(model::MultimodalDecoder<Cfg>::kScratchFloats,
+                                             model::AuxiliaryPredictor<Cfg>::kScratchFloats),
+                                model::TrajectoryRelay<Cfg>::kScratchFloats)));
+
+  static_assert(kS < 32768 && kA < 32768, "token indices are int16");
+  static_assert(Cfg::kHeadDim % 16 == 0 || kS <= ops::kGemmMaxK, "attention P*V packing limit");
+  static_assert(Cfg::kPoseFeatures == 48, "NeRF of 4 pose values with 6 frequencies");
+
+  SharpModel() {
+    for (int i = 0; i < kStreams; ++i) ResetStream(i);
+  }
+  SharpModel(const SharpModel&) = delete;
+  SharpModel& operator=(const SharpModel&) = delete;
+
+  // Resolves every tensor of the network in `blob` (which must outlive the
+  // model). kInvalidArgument: blob not loaded; kBlobTensorMissing /
+  // kBlobTensorShapeMismatch: a tensor absent or of another size;
+  // kBlobConfigMismatch: the blob's biased_interaction differs from Cfg's.
+  // On failure the model is not initialized (Step refuses). Stream states are
+  // not touched.
+  Status Init(const WeightBlob& blob) {
+    initialized_ = false;
+    if (!blob.loaded()) return Status::kInvalidArgument;
+    const bool blob_biased =
+        blob.tensor(blob::TensorId::scene_interact_inter_blocks_0_id_bias_logit) != nullptr;
+    if (blob_biased != Cfg::kBiasedInteraction) {
+      return Cfg::kBiasedInteraction ? Status::kBlobTensorMissing : Status::kBlobConfigMismatch;
+    }
+    model::WeightDims dims{kD, Cfg::kMlpHidden, kK, kTf, Cfg::kActorTypes, Cfg::kHistFeatures,
+                           Cfg::kPoseFeatures, Cfg::kBiasedInteraction};
+    model::SharpWeights w;
+    const Status s = model::ResolveSharpWeights(blob, dims, &w);
+    if (s != Status::kOk) return s;
+    w_ = w;
+    initialized_ = true;
+    return Status::kOk;
+  }
+
+  bool initialized() const { return initialized_; }
+
+  // Forgets the stream's memory: the next Step is that stream's first. Out of
+  // range streams are ignored.
+  void ResetStream(int stream) {
+    if (stream < 0 || stream >= kStreams) return;
+    std::memset(static_cast<void*>(&streams_[stream]), 0, sizeof(State));
+  }
+
+  // Read access to a stream's memory (null when out of range).
+  const State* stream_state(int stream) const {
+    return stream >= 0 && stream < kStreams ? &streams_[stream] : nullptr;
+  }
+
+  // One step of `stream` (see the contract above).
+  Status Step(int stream, const Input& in, Output* out, Trace* trace = nullptr) {
+    if (!initialized_) return Status::kStepNotInitialized;
+    if (stream < 0 || stream >= kStreams) return Status::kStepBadStream;
+    if (out == nullptr) return Status::kInvalidArgument;
+    State& state = streams_[stream];
+    const Status valid = Validate(in, state);
+    if (valid != Status::kOk) return valid;
+    Run(in, state, out, trace);
+    return Status::kOk;
+  }
+
+ private:
+  static bool Finite(float v) { return std::isfinite(v); }
+
+  static bool AllFinite(const float* p, int n) {
+    for (int i = 0; i < n; ++i) {
+      if (!Finite(p[i])) return false;
+    }
+    return true;
+  }
+
+  static Status Validate(const Input& in, const State& state) {
+    if (in.num_agents < 1 || in.num_agents > kA) return Status::kStepBadAgentCount;
+    if (in.num_lanes < 1 || in.num_lanes > kL) return Status::kStepBadLaneCount;
+    if (!in.x_key_valid_mask[0]) return Status::kStepFocalAgentInvalid;
+    for (int r = 0; r < in.num_agents; ++r) {
+      if (!in.x_key_valid_mask[r]) continue;
+      bool any = false;
+      for (int t = 0; t < kT; ++t) any = any || in.x_valid_mask[r][t];
+      if (!any) return Status::kStepAgentWithoutValidStep;
+      if (in.x_type[r] < 0 || in.x_type[r] >= Cfg::kActorTypes) return Status::kStepBadAgentType;
+      if (!AllFinite(&in.x_positions_diff[r][0][0], kT * 2) || !AllFinite(in.x_velocity_diff[r], kT) ||
+          !AllFinite(in.x_centers[r], 2) || !Finite(in.x_angles[r][kT - 1])) {
+        return Status::kStepNonFiniteInput;
+      }
+    }
+    bool any_lane = false;
+    for (int r = 0; r < in.num_lanes; ++r) {
+      if (!in.lane_key_valid_mask[r]) continue;
+      any_lane = true;
+      if (!AllFinite(&in.lane_positions[r][0][0], kP * 2) || !AllFinite(in.lane_centers[r], 2) ||
+          !Finite(in.lane_angles[r]) || !Finite(in.lane_ids[r])) {
+        return Status::kStepNonFiniteInput;
+      }
+    }
+    if (!any_lane) return Status::kStepNoValidLane;
+    if (!AllFinite(in.origin, 2) || !Finite(in.theta) || !Finite(in.timestamp)) return Status::kStepNonFiniteInput;
+    if (state.has_previous) {
+      const float dt = in.timestamp - state.timestamp;
+      if (!(dt > 0.0f)) return Status::kStepTimestampNotIncreasing;
+      // relay index int(dt / frame_rate) - 1 must be a step of the previous prediction.
+      if (!(dt / Cfg::kFrameRate < static_cast<float>(kTf + 1))) return Status::kStepTimestampGapTooLarge;
+    }
+    return Status::kOk;
+  }
+
+  void Run(const Input& in, State& state, Output* out, Trace* trace) {
+    model::Scratch arena(arena_, kArenaFloats);
+    ops::GemmScratch* gs = &gemm_;
+    model::SceneTokens<Cfg>& tok = tokens_;
+
+    // Compact token axis: valid agents (focal first), then valid lanes.
+    int na = 0, nl = 0;
+    for (int r = 0; r < in.num_agents; ++r) {
+      if (!in.x_key_valid_mask[r]) continue;
+      tok.row[na] = static_cast<int16_t>(r);
+      tok.source[na] = static_cast<int16_t>(r);
+      tok.center[na][0] = in.x_centers[r][0];
+      tok.center[na][1] = in.x_centers[r][1];
+      tok.angle[na] = in.x_angles[r][kT - 1];
+      tok.id[na] = static_cast<float>(in.agent_ids[r]);
+      ++na;
+    }
+    for (int r = 0; r < in.num_lanes; ++r) {
+      if (!in.lane_key_valid_mask[r]) continue;
+      const int i = na + nl;
+      tok.row[i] = static_cast<int16_t>(r);
+      tok.source[i] = static_cast<int16_t>(in.num_agents + r);
+      tok.center[i][0] = in.lane_centers[r][0];
+      tok.center[i][1] = in.lane_centers[r][1];
+      tok.angle[i] = in.lane_angles[r];
+      tok.id[i] = in.lane_ids[r];
+      ++nl;
+    }
+    tok.num_agents = na;
+    tok.num_lanes = nl;
+    const int n = na + nl;
+    if (trace != nullptr) BeginTrace(in, trace);
+
+    // Encoders and type embeddings.
+    model::AgentEncoder<Cfg>::Forward(w_, in, tok.row, na, &tok.embed[0][0], arena, gs);
+    model::LaneEncoder<Cfg>::Forward(w_, in, tok.row + na, nl, &tok.embed[na][0], arena, gs);
+    if (trace != nullptr) {
+      for (int i = 0; i < na; ++i) std::memcpy(trace->agent_encoder[tok.row[i]], tok.embed[i], sizeof(float) * kD);
+      for (int i = na; i < n; ++i) std::memcpy(trace->lane_encoder[tok.row[i]], tok.embed[i], sizeof(float) * kD);
+    }
+    for (int i = 0; i < na; ++i) model::AddActorTypeEmbedding(w_, kD, in.x_type[tok.row[i]], tok.embed[i]);
+    for (int i = na; i < n; ++i) model::AddLaneTypeEmbedding(w_, kD, tok.embed[i]);
+    model::PositionalEmbedding<Cfg>::Forward(w_.pos_embed, tok.center, tok.angle, n, &pos_[0][0], arena, gs);
+    if (trace != nullptr) {
+      ScatterTokens(tok, &tok.embed[0][0], &trace->tokens[0][0]);
+      ScatterTokens(tok, &pos_[0][0], &trace->pos_embed[0][0]);
+    }
+
+    // Memory read: previous predictions in this frame, memory pose, target-centric sets.
+    const bool has_prev = state.has_previous;
+    float pose[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+    if (has_prev) {
+      const int idx = model::RelayIndex(in.timestamp, state.timestamp, Cfg::kFrameRate);
+      model::ReprojectPrevious(&state.glo_y_hat[0][0][0], kK, kTf, idx, in.theta, &previous_[0][0]);
+      model::MemoryPose(in.timestamp, in.theta, in.origin, state.timestamp, state.theta, state.origin, pose);
+      model::TargetCentricEncoder<Cfg>::Forward(w_, tok, &previous_[0][0], &sets_, arena, gs);
+      if (trace != nullptr) {
+        trace->has_previous = true;
+        trace->relay_index = idx;
+        std::memcpy(trace->memory_pose, pose, sizeof pose);
+        std::memcpy(trace->previous_y_hat, previous_, sizeof previous_);
+        for (int k = 0; k < kK; ++k) {
+          trace->target_count[k] = sets_.count[k];
+          for (int j = 0; j < sets_.count[k]; ++j) trace->target_members[k][j] = tok.source[sets_.member[k][j]];
+          std::memcpy(trace->target_sets[k], sets_.feat[k], sizeof(float) * static_cast<size_t>(sets_.count[k]) * kD);
+        }
+      }
+    }
+
+    // x = tokens + pos_embed, then the context streamer.
+    for (int i = 0; i < n; ++i) {
+      for (int c = 0; c < kD; ++c) x_[i][c] = tok.embed[i][c] + pos_[i][c];
+    }
+    model::StreamerMemory memory;
+    if (has_prev) {
+      memory.tokens = &state.x_encoder[0][0];
+      memory.ids = state.ids;
+      memory.count = state.num_tokens;
+      memory.num_agents = state.num_agents;
+    }
+    model::ContextStreamer<Cfg>::Forward(w_, &x_[0][0], tok.id, na, nl, memory, pose, arena, gs);
+    if (trace != nullptr) ScatterTokens(tok, &x_[0][0], &trace->streamed[0][0]);
+
+    // Scene encoder.
+    model::SceneEncoder<Cfg>::Forward(w_, &x_[0][0], n, arena, gs);
+    if (trace != nullptr) ScatterTokens(tok, &x_[0][0], &trace->scene_encoded[0][0]);
+
+    // Decoder and auxiliary predictor.
+    model::MultimodalDecoder<Cfg>::Forward(w_, &x_[0][0], n, has_prev ? &sets_ : nullptr, &modes_[0][0],
+                                           &y_hat_[0][0], pi_, arena, gs);
+    if (trace != nullptr) {
+      std::memcpy(trace->decoder_modes, modes_, sizeof modes_);
+      std::memcpy(trace->y_hat_decoder, y_hat_, sizeof y_hat_);
+      std::memcpy(trace->pi_decoder, pi_, sizeof pi_);
+    }
+    if (na > 1) model::AuxiliaryPredictor<Cfg>::Forward(w_, &x_[1][0], na - 1, &others_[0][0], arena, gs);
+
+    // Trajectory relay.
+    if (has_prev) {
+      model::TrajectoryRelay<Cfg>::Forward(w_, &modes_[0][0], &y_hat_[0][0], &state.x_mode[0][0], &previous_[0][0],
+                                           pose, arena, gs);
+    }
+    if (trace != nullptr) std::memcpy(trace->modes_relayed, modes_, sizeof modes_);
+
+    // Outputs.
+    std::memcpy(out->y_hat, y_hat_, sizeof out->y_hat);
+    std::memcpy(out->pi, pi_, sizeof out->pi);
+    float m = pi_[0];
+    for (int k = 1; k < kK; ++k) m = pi_[k] > m ? pi_[k] : m;
+    float sum = 0.0f;
+    for (int k = 0; k < kK; ++k) {
+      out->probability[k] = ops::ExpF(pi_[k] - m);
+      sum = sum + out->probability[k];
+    }
+    for (int k = 0; k < kK; ++k) out->probability[k] = out->probability[k] / sum;
+    std::memset(out->y_hat_others, 0, sizeof out->y_hat_others);
+    for (int i = 1; i < na; ++i) {
+      std::memcpy(out->y_hat_others[tok.row[i] - 1], others_[i - 1], sizeof(float) * 2 * kTf);
+    }
+    out->num_others = in.num_agents - 1;
+
+    // Memory write.
+    state.has_previous = true;
+    state.num_tokens = n;
+    state.num_agents = na;
+    state.origin[0] = in.origin[0];
+    state.origin[1] = in.origin[1];
+    state.theta = in.theta;
+    state.timestamp = in.timestamp;
+    std::memcpy(state.ids, tok.id, sizeof(float) * n);
+    std::memcpy(state.source_index, tok.source, sizeof(int16_t) * n);
+    std::memcpy(state.x_mode, modes_, sizeof state.x_mode);
+    model::WorldOriented(&y_hat_[0][0], kK * kTf, in.theta, &state.glo_y_hat[0][0][0]);
+    std::memcpy(state.x_encoder, x_, sizeof(float) * static_cast<size_t>(n) * kD);
+    // Bytes past the stored tokens are zero, so equal memories compare equal.
+    if (n < kS) {
+      std::memset(state.ids + n, 0, sizeof(float) * (kS - n));
+      std::memset(state.source_index + n, 0, sizeof(int16_t) * (kS - n));
+      std::memset(&state.x_encoder[n][0], 0, sizeof(float) * static_cast<size_t>(kS - n) * kD);
+    }
+  }
+
+  static void BeginTrace(const Input& in, Trace* trace) {
+    std::memset(static_cast<void*>(trace), 0, sizeof(Trace));
+    trace->num_agents = in.num_agents;
+    trace->num_lanes = in.num_lanes;
+    for (int r = 0; r < in.num_agents; ++r) trace->token_valid[r] = in.x_key_valid_mask[r];
+    for (int r = 0; r < in.num_lanes; ++r) trace->token_valid[in.num_agents + r] = in.lane_key_valid_mask[r];
+  }
+
+  // Compact rows -> official token rows.
+  static void ScatterTokens(const model::SceneTokens<Cfg>& tok, const float* compact, float* official) {
+    for (int i = 0; i < tok.count(); ++i) {
+      std::memcpy(official + static_cast<size_t>(tok.source[i]) * kD, compact + static_cast<size_t>(i) * kD,
+                  sizeof(float) * kD);
+    }
+  }
+
+  model::SharpWeights w_{};
+  bool initialized_ = false;
+  State streams_[kStreams];
+  model::SceneTokens<Cfg> tokens_;
+  alignas(64) float x_[kS][kD];
+  alignas(64) float pos_[kS][kD];
+  model::TargetSets<Cfg> sets_;
+  float previous_[kK][2 * kTf];
+  float modes_[kK][kD];
+  float y_hat_[kK][2 * kTf];
+  float pi_[kK];
+  float others_[kA][2 * kTf];
+  ops::GemmScratch gemm_;
+  alignas(64) float arena_[kArenaFloats];
+};
+
+}  // namespace sharp

@@ -1,0 +1,81 @@
+// The three transformer block variants of SHARP, over row-major token
+// matrices (eval mode: dropout and DropPath are identities).
+//
+//   SelfAttentionBlock  transformer_blocks.Block / custom Block without
+//                       cross-attention (agent encoder, scene encoder,
+//                       target-centric encoder): x += attn(n1(x)); x += mlp(n2(x)).
+//   CrossAttentionBlock custom Block.forward_custom (decoder): q = n1(query),
+//                       keys normk(ctx), values normkv(ctx), and the residual
+//                       starts from the NORMALIZED query: x = q + attn; x += mlp(n2(x)).
+//   InterBlock          context streamer / trajectory relay: queries and memory
+//                       share norm1; several query segments may attend to
+//                       different key ranges of the same memory, each with an
+//                       optional additive bias.
+//
+// Sizes are run-time here (these are the shared kernels of the templated
+// blocks); every buffer comes from the caller's Scratch, sized by the
+// *ScratchFloats functions.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "sharp/model/scratch.h"
+#include "sharp/model/weights.h"
+#include "sharp/ops/attention.h"
+
+namespace sharp::model {
+
+struct BlockDims {
+  int dim;
+  int heads;
+  int hidden;
+};
+
+// x[rows x D] += fc2(GELU(fc1(LN2(x)))). Scratch: rows * (D + hidden).
+constexpr size_t FeedForwardScratchFloats(int rows, const BlockDims& d) {
+  return Pad16(static_cast<size_t>(rows) * d.dim) + Pad16(static_cast<size_t>(rows) * d.hidden);
+}
+void FeedForwardResidual(const LayerNormWeights& norm2, const FeedForwardWeights& mlp, const BlockDims& d, float* x,
+                         int rows, Scratch scratch, ops::GemmScratch* gs);
+
+// Self-attention block over `batch` sequences of `seq_len` tokens each
+// (x is [batch*seq_len x D]); key_padding_mask [batch*seq_len] or null.
+constexpr size_t SelfAttentionBlockScratchFloats(int rows, int seq_len, const BlockDims& d) {
+  return MaxOf(Pad16(static_cast<size_t>(rows) * d.dim) + Pad16(static_cast<size_t>(rows) * 3 * d.dim) +
+                   Pad16(static_cast<size_t>(rows) * d.dim) + Pad16(ops::AttendScratchFloats(seq_len)),
+               FeedForwardScratchFloats(rows, d));
+}
+void SelfAttentionBlock(const TransformerBlockWeights& w, const BlockDims& d, float* x, int batch, int seq_len,
+                        const uint8_t* key_padding_mask, Scratch scratch, ops::GemmScratch* gs);
+
+// Decoder cross-attention block: query [nq x D] in/out, context [nk x D].
+constexpr size_t CrossAttentionBlockScratchFloats(int nq, int nk, const BlockDims& d) {
+  return MaxOf(3 * Pad16(static_cast<size_t>(nq) * d.dim) + 2 * Pad16(static_cast<size_t>(nk) * d.dim) +
+                   Pad16(static_cast<size_t>(nk) * 2 * d.dim) + Pad16(ops::AttendScratchFloats(nk)),
+               FeedForwardScratchFloats(nq, d));
+}
+void CrossAttentionBlock(const CrossBlockWeights& w, const BlockDims& d, float* query, int nq, const float* context,
+                         int nk, Scratch scratch, ops::GemmScratch* gs);
+
+// One query range of an InterBlock: queries [q_begin, q_begin+q_count) attend
+// memory rows [k_begin, k_begin+k_count); bias (optional) is
+// [q_count x ld_bias], column 0 = memory row k_begin.
+struct AttentionSegment {
+  int q_begin = 0;
+  int q_count = 0;
+  int k_begin = 0;
+  int k_count = 0;
+  const float* bias = nullptr;
+  int ld_bias = 0;
+};
+
+constexpr size_t InterBlockScratchFloats(int nq, int nk, const BlockDims& d) {
+  return MaxOf(3 * Pad16(static_cast<size_t>(nq) * d.dim) + Pad16(static_cast<size_t>(nk) * d.dim) +
+                   Pad16(static_cast<size_t>(nk) * 2 * d.dim) + Pad16(ops::AttendScratchFloats(nk)),
+               FeedForwardScratchFloats(nq, d));
+}
+void InterBlock(const TransformerBlockWeights& w, const BlockDims& d, float* x, int nq, const float* memory, int nk,
+                const AttentionSegment* segments, int num_segments, Scratch scratch, ops::GemmScratch* gs);
+
+}  // namespace sharp::model

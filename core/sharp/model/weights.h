@@ -1,0 +1,126 @@
+// Pointers to every tensor the network uses, resolved once from a WeightBlob.
+//
+// Names follow the official state dict (see /work/shared/STATE_DICT_AV2.txt
+// and docs/blob_format.md): `h_embed.{i}` agent encoder blocks, `blocks.{i}`
+// scene encoder, `scene_interact` context streamer, `traj_interact` trajectory
+// relay, `decoder.*` multimodal decoder, ... Tensors stay in the blob (no
+// copy); ResolveSharpWeights checks that each exists with the element count
+// this code reads, so the run path never meets a missing or short tensor.
+#pragma once
+
+#include "sharp/blob/blob_loader.h"
+#include "sharp/blob/layout.generated.h"
+#include "sharp/ops/attention.h"
+#include "sharp/ops/linear.h"
+#include "sharp/status.h"
+
+namespace sharp::model {
+
+struct LayerNormWeights {
+  const float* weight = nullptr;
+  const float* bias = nullptr;
+};
+
+// Mlp of the transformer blocks: fc1 -> GELU -> fc2.
+struct FeedForwardWeights {
+  ops::LinearWeights fc1;
+  ops::LinearWeights fc2;
+};
+
+// transformer_blocks.Block (pre-norm self-attention block); also the
+// InterBlock's parameters (norm1 shared by queries and memory).
+struct TransformerBlockWeights {
+  LayerNormWeights norm1;
+  ops::MhaWeights attn;
+  LayerNormWeights norm2;
+  FeedForwardWeights mlp;
+};
+
+// custom_transformer_blocks.Block with cross_attn=True (decoder).
+struct CrossBlockWeights {
+  LayerNormWeights normkv;
+  LayerNormWeights normk;
+  LayerNormWeights norm1;
+  ops::MhaWeights attn;
+  LayerNormWeights norm2;
+  FeedForwardWeights mlp;
+};
+
+struct InterBlockWeights {
+  TransformerBlockWeights block;
+  const float* id_bias_logit = nullptr;  // scalar; null without biased interaction
+};
+
+// Motion-aware LayerNorm: c = ReLU(reduce(nerf(pose))), gamma(c) * LN(x) + beta(c).
+struct MlnWeights {
+  ops::LinearWeights reduce;
+  ops::LinearWeights gamma;
+  ops::LinearWeights beta;
+};
+
+struct InteractionWeights {
+  MlnWeights mln;
+  InterBlockWeights blocks[blob::kArchInteractionDepth];
+};
+
+// nn.Sequential(Linear, act, Linear): keys `.0` and `.2`.
+struct TwoLayerWeights {
+  ops::LinearWeights l0;
+  ops::LinearWeights l2;
+};
+
+struct LaneEncoderWeights {
+  ops::LinearWeights first0;   // BatchNorm folded in; [128 x 3]
+  ops::LinearWeights first3;   // [256 x 128]
+  ops::LinearWeights second0;  // BatchNorm folded in; [256 x 512]: columns [0,256) global, [256,512) per point
+  ops::LinearWeights second3;  // [D x 256]
+};
+
+struct DecoderWeights {
+  CrossBlockWeights lane_blks[blob::kArchDecoderDepth];
+  CrossBlockWeights target_blks[blob::kArchDecoderDepth];
+  TwoLayerWeights pi;
+  TwoLayerWeights loc;
+  const float* mode_embed = nullptr;  // [K x D]
+};
+
+struct SharpWeights {
+  const float* actor_type_embed = nullptr;  // [actor_types x D]
+  const float* lane_type_embed = nullptr;   // [D]
+  ops::LinearWeights h_proj;
+  TransformerBlockWeights h_embed[blob::kArchEncoderDepth];
+  LaneEncoderWeights lane_embed;
+  TwoLayerWeights pos_embed;
+  TransformerBlockWeights blocks[blob::kArchEncoderDepth];
+  LayerNormWeights norm;
+  DecoderWeights decoder;
+  TwoLayerWeights dense_predictor;
+  InteractionWeights scene_interact;
+  InteractionWeights traj_interact;
+  ops::LinearWeights stream_loc[3];  // .0, .2, .4
+  TwoLayerWeights traj_embed;
+  TwoLayerWeights target_pos_embed;
+  TwoLayerWeights target_center_embed;
+  TransformerBlockWeights target_blocks[blob::kArchTargetDepth];
+  LayerNormWeights target_norm;
+};
+
+// Sizes the resolver checks tensors against.
+struct WeightDims {
+  int embed_dim;
+  int mlp_hidden;
+  int num_modes;
+  int future_steps;
+  int actor_types;
+  int hist_features;
+  int pose_features;
+  bool biased_interaction;
+};
+
+// kInvalidArgument: `out` null or the blob not loaded; kBlobTensorMissing: a
+// tensor this configuration needs is absent; kBlobTensorShapeMismatch: a
+// tensor has another element count than `dims` implies. On failure *out is
+// left value-initialized.
+Status ResolveSharpWeights(const WeightBlob& blob, const WeightDims& dims, SharpWeights* out);
+
+}  // namespace sharp::model

@@ -1,0 +1,26 @@
+// Linear layers over row-major token matrices: y = x W^T + b, with W in
+// torch's [out x in] layout read in place from the weight blob.
+#pragma once
+
+#include "sharp/ops/gemm.h"
+
+namespace sharp::ops {
+
+struct LinearWeights {
+  const float* weight = nullptr;  // [out x in]
+  const float* bias = nullptr;    // [out] or null
+  int out = 0;
+  int in = 0;
+};
+
+// y[rows x out] (+)= act(x[rows x in] W^T + b).
+inline void Linear(const LinearWeights& l, const float* x, int ldx, int rows, float* y, int ldy,
+                   GemmScratch* gs, Activation act = Activation::kNone, bool accumulate = false) {
+  Epilogue ep;
+  ep.bias = l.bias;
+  ep.act = act;
+  ep.accumulate = accumulate;
+  GemmNT(rows, l.out, l.in, x, ldx, l.weight, l.in, y, ldy, ep, gs);
+}
+
+}  // namespace sharp::ops

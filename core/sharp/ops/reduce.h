@@ -1,0 +1,43 @@
+// Fixed-order float reductions.
+//
+// Sums use 8 interleaved partial sums (element i goes to lane i % 8), combined
+// as ((l0+l4)+(l2+l6)) + ((l1+l5)+(l3+l7)): a fixed order that compilers can
+// vectorize without reassociating, so the result is the same on every target.
+#pragma once
+
+namespace sharp::ops {
+
+inline float SumFixed(const float* x, int n) {
+  float l[8] = {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    for (int j = 0; j < 8; ++j) l[j] += x[i + j];
+  }
+  for (int j = 0; i < n; ++i, ++j) l[j] += x[i];
+  return ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]));
+}
+
+// sum (x[i] - c)^2 in the same order.
+inline float SumSquaredDeviation(const float* x, int n, float c) {
+  float l[8] = {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    for (int j = 0; j < 8; ++j) {
+      const float d = x[i + j] - c;
+      l[j] += d * d;
+    }
+  }
+  for (int j = 0; i < n; ++i, ++j) {
+    const float d = x[i] - c;
+    l[j] += d * d;
+  }
+  return ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]));
+}
+
+inline float MaxOf(const float* x, int n) {
+  float m = x[0];
+  for (int i = 1; i < n; ++i) m = x[i] > m ? x[i] : m;
+  return m;
+}
+
+}  // namespace sharp::ops

@@ -1,0 +1,211 @@
+#include "sharp/model/weights.h"
+
+#include <cstdio>
+#include <cstring>
+
+namespace sharp::model {
+namespace {
+
+class Resolver {
+ public:
+  // snprintf that records a too-long name as a missing tensor.
+  template <class... Args>
+  void Name(char (&buf)[blob::kTensorNameCapacity + 1], const char* fmt, Args... args) {
+    const int n = std::snprintf(buf, sizeof buf, fmt, args...);
+    if (n < 0 || n >= static_cast<int>(sizeof buf)) {
+      buf[0] = '\0';
+      status_ = Status::kBlobTensorMissing;
+    }
+  }
+
+  explicit Resolver(const WeightBlob& blob) : blob_(blob) {}
+  Status status() const { return status_; }
+
+  // The tensor called `name` with exactly `numel` elements, or null (and a status).
+  const float* Get(const char* name, uint64_t numel) {
+    if (status_ != Status::kOk) return nullptr;
+    for (size_t i = 0; i < blob::kTensorCount; ++i) {
+      if (std::strcmp(blob::kTensorTable[i].name, name) != 0) continue;
+      const auto id = static_cast<blob::TensorId>(i);
+      const float* p = blob_.tensor(id);
+      if (p == nullptr) {
+        status_ = Status::kBlobTensorMissing;
+        return nullptr;
+      }
+      if (blob_.numel(id) != numel) {
+        status_ = Status::kBlobTensorShapeMismatch;
+        return nullptr;
+      }
+      return p;
+    }
+    status_ = Status::kBlobTensorMissing;
+    return nullptr;
+  }
+
+  ops::LinearWeights Linear(const char* name, int out, int in, bool bias = true) {
+    char w[blob::kTensorNameCapacity + 1], b[blob::kTensorNameCapacity + 1];
+    Name(w, "%s.weight", name);
+    Name(b, "%s.bias", name);
+    ops::LinearWeights l;
+    l.weight = Get(w, static_cast<uint64_t>(out) * in);
+    l.bias = bias ? Get(b, static_cast<uint64_t>(out)) : nullptr;
+    l.out = out;
+    l.in = in;
+    return l;
+  }
+
+  LayerNormWeights Norm(const char* name, int dim) {
+    char w[blob::kTensorNameCapacity + 1], b[blob::kTensorNameCapacity + 1];
+    Name(w, "%s.weight", name);
+    Name(b, "%s.bias", name);
+    LayerNormWeights n;
+    n.weight = Get(w, static_cast<uint64_t>(dim));
+    n.bias = Get(b, static_cast<uint64_t>(dim));
+    return n;
+  }
+
+  ops::MhaWeights Attention(const char* prefix, int d) {
+    char n[blob::kTensorNameCapacity + 1];
+    ops::MhaWeights a;
+    Name(n, "%s.in_proj_weight", prefix);
+    a.in_proj_weight = Get(n, 3ull * d * d);
+    Name(n, "%s.in_proj_bias", prefix);
+    a.in_proj_bias = Get(n, 3ull * d);
+    Name(n, "%s.out_proj.weight", prefix);
+    a.out_proj_weight = Get(n, 1ull * d * d);
+    Name(n, "%s.out_proj.bias", prefix);
+    a.out_proj_bias = Get(n, 1ull * d);
+    return a;
+  }
+
+  FeedForwardWeights FeedForward(const char* prefix, int d, int hidden) {
+    char n[blob::kTensorNameCapacity + 1];
+    FeedForwardWeights f;
+    Name(n, "%s.fc1", prefix);
+    f.fc1 = Linear(n, hidden, d);
+    Name(n, "%s.fc2", prefix);
+    f.fc2 = Linear(n, d, hidden);
+    return f;
+  }
+
+  TransformerBlockWeights Block(const char* prefix, int d, int hidden) {
+    char n[blob::kTensorNameCapacity + 1];
+    TransformerBlockWeights b;
+    Name(n, "%s.norm1", prefix);
+    b.norm1 = Norm(n, d);
+    Name(n, "%s.attn", prefix);
+    b.attn = Attention(n, d);
+    Name(n, "%s.norm2", prefix);
+    b.norm2 = Norm(n, d);
+    Name(n, "%s.mlp", prefix);
+    b.mlp = FeedForward(n, d, hidden);
+    return b;
+  }
+
+  CrossBlockWeights CrossBlock(const char* prefix, int d, int hidden) {
+    char n[blob::kTensorNameCapacity + 1];
+    CrossBlockWeights b;
+    Name(n, "%s.normkv", prefix);
+    b.normkv = Norm(n, d);
+    Name(n, "%s.normk", prefix);
+    b.normk = Norm(n, d);
+    Name(n, "%s.norm1", prefix);
+    b.norm1 = Norm(n, d);
+    Name(n, "%s.attn", prefix);
+    b.attn = Attention(n, d);
+    Name(n, "%s.norm2", prefix);
+    b.norm2 = Norm(n, d);
+    Name(n, "%s.mlp", prefix);
+    b.mlp = FeedForward(n, d, hidden);
+    return b;
+  }
+
+  TwoLayerWeights TwoLayer(const char* prefix, int in, int hidden, int out) {
+    char n[blob::kTensorNameCapacity + 1];
+    TwoLayerWeights t;
+    Name(n, "%s.0", prefix);
+    t.l0 = Linear(n, hidden, in);
+    Name(n, "%s.2", prefix);
+    t.l2 = Linear(n, out, hidden);
+    return t;
+  }
+
+  InteractionWeights Interaction(const char* prefix, int d, int hidden, int pose, bool biased) {
+    char n[blob::kTensorNameCapacity + 1];
+    InteractionWeights w;
+    Name(n, "%s.mln.reduce.0", prefix);
+    w.mln.reduce = Linear(n, d, pose);
+    Name(n, "%s.mln.gamma", prefix);
+    w.mln.gamma = Linear(n, d, d);
+    Name(n, "%s.mln.beta", prefix);
+    w.mln.beta = Linear(n, d, d);
+    for (int i = 0; i < blob::kArchInteractionDepth; ++i) {
+      Name(n, "%s.inter_blocks.%d", prefix, i);
+      w.blocks[i].block = Block(n, d, hidden);
+      if (biased) {
+        Name(n, "%s.inter_blocks.%d.id_bias_logit", prefix, i);
+        w.blocks[i].id_bias_logit = Get(n, 1);
+      }
+    }
+    return w;
+  }
+
+ private:
+  const WeightBlob& blob_;
+  Status status_ = Status::kOk;
+};
+
+}  // namespace
+
+Status ResolveSharpWeights(const WeightBlob& blob, const WeightDims& dims, SharpWeights* out) {
+  if (out == nullptr || !blob.loaded()) return Status::kInvalidArgument;
+  const int d = dims.embed_dim, f = dims.mlp_hidden, k = dims.num_modes, tf = dims.future_steps;
+  Resolver r(blob);
+  SharpWeights w;
+  char n[blob::kTensorNameCapacity + 1];
+  w.actor_type_embed = r.Get("actor_type_embed", static_cast<uint64_t>(dims.actor_types) * d);
+  w.lane_type_embed = r.Get("lane_type_embed", static_cast<uint64_t>(d));
+  w.h_proj = r.Linear("h_proj", d, dims.hist_features);
+  for (int i = 0; i < blob::kArchEncoderDepth; ++i) {
+    r.Name(n, "h_embed.%d", i);
+    w.h_embed[i] = r.Block(n, d, f);
+  }
+  w.lane_embed.first0 = r.Linear("lane_embed.first_conv.0", 128, 3);
+  w.lane_embed.first3 = r.Linear("lane_embed.first_conv.3", 256, 128);
+  w.lane_embed.second0 = r.Linear("lane_embed.second_conv.0", 256, 512);
+  w.lane_embed.second3 = r.Linear("lane_embed.second_conv.3", d, 256);
+  w.pos_embed = r.TwoLayer("pos_embed", 4, d, d);
+  for (int i = 0; i < blob::kArchEncoderDepth; ++i) {
+    r.Name(n, "blocks.%d", i);
+    w.blocks[i] = r.Block(n, d, f);
+  }
+  w.norm = r.Norm("norm", d);
+  for (int i = 0; i < blob::kArchDecoderDepth; ++i) {
+    r.Name(n, "decoder.lane_blks.%d", i);
+    w.decoder.lane_blks[i] = r.CrossBlock(n, d, f);
+    r.Name(n, "decoder.target_blks.%d", i);
+    w.decoder.target_blks[i] = r.CrossBlock(n, d, f);
+  }
+  w.decoder.pi = r.TwoLayer("decoder.pi", d, 2 * d, 1);
+  w.decoder.loc = r.TwoLayer("decoder.loc", d, 2 * d, 2 * tf);
+  w.decoder.mode_embed = r.Get("decoder.mode_embed.weight", static_cast<uint64_t>(k) * d);
+  w.dense_predictor = r.TwoLayer("dense_predictor", d, 256, 2 * tf);
+  w.scene_interact = r.Interaction("scene_interact", d, f, dims.pose_features, dims.biased_interaction);
+  w.traj_interact = r.Interaction("traj_interact", d, f, dims.pose_features, false);
+  w.stream_loc[0] = r.Linear("stream_loc.0", 256, d);
+  w.stream_loc[1] = r.Linear("stream_loc.2", d, 256);
+  w.stream_loc[2] = r.Linear("stream_loc.4", 2 * tf, d);
+  w.traj_embed = r.TwoLayer("traj_embed", 2 * tf, d, d);
+  w.target_pos_embed = r.TwoLayer("target_pos_embed", 4, d, d);
+  w.target_center_embed = r.TwoLayer("target_center_embed", 2, d, d);
+  for (int i = 0; i < blob::kArchTargetDepth; ++i) {
+    r.Name(n, "target_blocks.%d", i);
+    w.target_blocks[i] = r.Block(n, d, f);
+  }
+  w.target_norm = r.Norm("target_norm", d);
+  if (r.status() != Status::kOk) return r.status();
+  *out = w;
+  return Status::kOk;
+}
+
+}  // namespace sharp::model

@@ -1,0 +1,251 @@
+// sharp_tensor_replay: runs the C++ engine over recorded batch tensors.
+//
+//   sharp_tensor_replay --weights BLOB --out DIR [--dump-blocks] STEP_DIR...
+//
+// Each STEP_DIR holds one streaming step's batch as .npy files named by the
+// official batch keys (x_positions_diff.npy, ..., timestamp.npy), with a leading
+// batch dimension B >= 1 padded like the official collate_fn. Batch row b is
+// stream b of the engine; the steps run in the order given. For step i the tool
+// writes DIR/step_<i>/y_hat.npy [B,K,T_f,2], pi.npy [B,K] (logits) and
+// y_hat_others.npy [B,N-1,T_f,2] (float32; padding agents are zero), and prints
+// one line per step with the statuses and the FNV-1a 64 hash of those three
+// arrays' bytes (in that order). --dump-blocks also writes the engine's
+// per-block trace of every row to DIR/step_<i>/blocks/row_<b>/<name>.npy.
+//
+// The engine configuration (biased or unbiased interaction) is read from the
+// blob. Exit status: 0 success, 1 bad input or engine failure (with a
+// message), 2 bad usage.
+#include <cinttypes>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include "common/batch_io.h"
+#include "common/npy.h"
+#include "common/trace_dump.h"
+#include "sharp/blob/blob_loader.h"
+#include "sharp/engine_config.h"
+#include "sharp/model/model_io.h"
+#include "sharp/model/sharp_model.h"
+#include "sharp/model/step_trace.h"
+#include "sharp/status.h"
+#include "sharp_platform/clock.h"
+#include "sharp_platform/file.h"
+
+
+namespace {
+
+using sharp::Status;
+using sharp::StatusName;
+using namespace sharp::tools;
+
+// Streams the tool's engine keeps: the largest batch it replays.
+constexpr int kReplayStreams = 8;
+template <bool Biased>
+using ReplayConfig = sharp::Av2EngineConfig<64, 256, Biased, kReplayStreams>;
+
+struct Options {
+  std::string weights;
+  std::string out;
+  bool dump_blocks = false;
+  bool help = false;
+  std::vector<std::string> steps;
+};
+
+int Usage(const char* why) {
+  if (why) std::fprintf(stderr, "sharp_tensor_replay: %s\n", why);
+  std::fprintf(stderr,
+               "usage: sharp_tensor_replay --weights BLOB --out DIR [--dump-blocks] STEP_DIR...\n"
+               "  Runs each batch row as its own stream over the step directories (official batch\n"
+               "  tensors as .npy files) and writes DIR/step_<i>/{y_hat,pi,y_hat_others}.npy.\n");
+  return 2;
+}
+
+int Fail(const std::string& what) {
+  std::fprintf(stderr, "sharp_tensor_replay: error: %s\n", what.c_str());
+  return 1;
+}
+
+bool ParseArgs(int argc, char** argv, Options* o, const char** why) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--weights" || a == "--out") {
+      if (i + 1 >= argc) {
+        *why = a == "--weights" ? "--weights needs a file" : "--out needs a directory";
+        return false;
+      }
+      (a == "--weights" ? o->weights : o->out) = argv[++i];
+    } else if (a == "--dump-blocks") {
+      o->dump_blocks = true;
+    } else if (a == "-h" || a == "--help") {
+      o->help = true;
+      return true;
+    } else if (a.size() > 1 && a[0] == '-' && a != "--") {
+      static std::string msg;
+      msg = "unknown option " + a;
+      *why = msg.c_str();
+      return false;
+    } else if (a == "--") {
+      for (++i; i < argc; ++i) o->steps.push_back(argv[i]);
+    } else {
+      o->steps.push_back(a);
+    }
+  }
+  if (o->weights.empty()) {
+    *why = "missing --weights BLOB";
+    return false;
+  }
+  if (o->out.empty()) {
+    *why = "missing --out DIR";
+    return false;
+  }
+  if (o->steps.empty()) {
+    *why = "no STEP_DIR given";
+    return false;
+  }
+  return true;
+}
+
+// The blob's biased_interaction flag (config entry), after the container checks.
+bool ReadBiasedFlag(const sharp::platform::AlignedFile& file, bool* biased, std::string* error) {
+  sharp::BlobView view;
+  const Status st = sharp::InspectWeightBlob(file.data(), file.size(), &view);
+  if (!sharp::Ok(st)) {
+    *error = std::string("weight blob rejected: ") + StatusName(st);
+    return false;
+  }
+  for (uint32_t i = 0; i < view.header().config_count; ++i) {
+    sharp::BlobConfigEntryInfo e;
+    if (!sharp::Ok(view.config_entry(i, &e))) continue;
+    if (std::strcmp(e.key, "biased_interaction") == 0) {
+      *biased = e.int_value != 0;
+      return true;
+    }
+  }
+  *error = "weight blob has no biased_interaction config entry";
+  return false;
+}
+
+bool MakeDir(const std::string& path, std::string* error) {
+  std::error_code ec;
+  std::filesystem::create_directories(path, ec);
+  if (ec || !std::filesystem::is_directory(path, ec)) {
+    *error = path + ": cannot create directory";
+    return false;
+  }
+  return true;
+}
+
+template <class Cfg>
+int Replay(const Options& opt, const sharp::platform::AlignedFile& blob_file) {
+  using Engine = sharp::SharpModel<Cfg>;
+  constexpr int K = Cfg::kNumModes;
+  constexpr int Tf = Cfg::kFutureSteps;
+  // The engine, its input and output are large: static storage, one set per configuration.
+  static Engine engine;
+  static sharp::ModelInput<Cfg> input;
+  static sharp::ModelOutput<Cfg> output;
+  static sharp::WeightBlob blob;
+  static sharp::StepTrace<Cfg> trace;
+
+  Status st = sharp::LoadWeightBlob(blob_file.data(), blob_file.size(), Cfg::kModel, &blob);
+  if (!sharp::Ok(st)) return Fail(opt.weights + ": weight blob rejected: " + StatusName(st));
+  st = engine.Init(blob);
+  if (!sharp::Ok(st)) return Fail(std::string("engine Init failed: ") + StatusName(st));
+
+  // Read and validate every step before running any.
+  std::vector<StepBatch> steps(opt.steps.size());
+  for (size_t i = 0; i < opt.steps.size(); ++i) {
+    std::string error;
+    if (!ReadStepBatch(opt.steps[i], LimitsOf<Cfg>(), &steps[i], &error)) return Fail(error);
+    if (steps[i].B > Cfg::kMaxStreams) {
+      return Fail(opt.steps[i] + ": batch of " + std::to_string(steps[i].B) + " rows exceeds the engine's " +
+                  std::to_string(Cfg::kMaxStreams) + " streams");
+    }
+    if (steps[i].B != steps[0].B) {
+      return Fail(opt.steps[i] + ": batch of " + std::to_string(steps[i].B) + " rows, but " + opt.steps[0] +
+                  " has " + std::to_string(steps[0].B) + " (each row is one stream)");
+    }
+  }
+  std::string error;
+  if (!MakeDir(opt.out, &error)) return Fail(error);
+  for (int b = 0; b < steps[0].B; ++b) engine.ResetStream(b);
+  int failures = 0;
+  for (size_t i = 0; i < steps.size(); ++i) {
+    const StepBatch& s = steps[i];
+    const int B = s.B, N = s.N;
+    std::vector<float> y_hat(static_cast<size_t>(B) * K * Tf * 2, 0.0f);
+    std::vector<float> pi(static_cast<size_t>(B) * K, 0.0f);
+    std::vector<float> others(static_cast<size_t>(B) * (N - 1) * Tf * 2, 0.0f);
+    std::string statuses;
+    const std::string step_dir = opt.out + "/step_" + std::to_string(i);
+    if (!MakeDir(step_dir, &error)) return Fail(error);
+    uint64_t nanos = 0;
+    for (int b = 0; b < B; ++b) {
+      FillModelInput<Cfg>(s, b, &input);
+      const uint64_t t0 = sharp::platform::MonotonicNanos();
+      st = engine.Step(b, input, &output, opt.dump_blocks ? &trace : nullptr);
+      nanos += sharp::platform::MonotonicNanos() - t0;
+      statuses += std::string(b ? "," : "") + StatusName(st);
+      if (!sharp::Ok(st)) {
+        ++failures;
+        continue;
+      }
+      std::memcpy(&y_hat[static_cast<size_t>(b) * K * Tf * 2], output.y_hat, sizeof(float) * K * Tf * 2);
+      std::memcpy(&pi[static_cast<size_t>(b) * K], output.pi, sizeof(float) * K);
+      if (N > 1) {
+        std::memcpy(&others[static_cast<size_t>(b) * (N - 1) * Tf * 2], output.y_hat_others,
+                    sizeof(float) * (N - 1) * Tf * 2);
+      }
+      if (opt.dump_blocks) {
+        const std::string row_dir = step_dir + "/blocks/row_" + std::to_string(b);
+        if (!MakeDir(row_dir, &error)) return Fail(error);
+        if (!DumpStepTrace<Cfg>(trace, row_dir, &error)) return Fail(error);
+      }
+    }
+    const NpyArray a_y = MakeFloat32Array({B, K, Tf, 2}, y_hat.data());
+    const NpyArray a_pi = MakeFloat32Array({B, K}, pi.data());
+    const NpyArray a_o = MakeFloat32Array({B, N - 1, Tf, 2}, others.data());
+    if (!WriteNpy(step_dir + "/y_hat.npy", a_y, &error) || !WriteNpy(step_dir + "/pi.npy", a_pi, &error) ||
+        !WriteNpy(step_dir + "/y_hat_others.npy", a_o, &error)) {
+      return Fail(error);
+    }
+    uint64_t h = Fnv1a64(a_y.data.data(), a_y.data.size());
+    h = Fnv1a64(a_pi.data.data(), a_pi.data.size(), h);
+    h = Fnv1a64(a_o.data.data(), a_o.data.size(), h);
+    std::printf("step %zu: %s B=%d N=%d M=%d status %s fnv1a64 %016" PRIx64 " time %.3f ms\n", i,
+                opt.steps[i].c_str(), B, N, s.M, statuses.c_str(), h, static_cast<double>(nanos) * 1e-6);
+    std::fflush(stdout);
+  }
+  if (failures) return Fail(std::to_string(failures) + " row-step(s) failed (see the statuses above)");
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options opt;
+  const char* why = nullptr;
+  if (!ParseArgs(argc, argv, &opt, &why)) return Usage(why);
+  if (opt.help) {
+    Usage(nullptr);
+    return 0;
+  }
+
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(opt.weights, ec)) return Fail(opt.weights + ": no such file");
+  sharp::platform::AlignedFile blob_file;
+  if (!sharp::platform::ReadFileAligned(opt.weights.c_str(), &blob_file)) {
+    return Fail(opt.weights + ": cannot read");
+  }
+  bool biased = true;
+  std::string error;
+  if (!ReadBiasedFlag(blob_file, &biased, &error)) return Fail(opt.weights + ": " + error);
+  for (const std::string& d : opt.steps) {
+    if (!std::filesystem::is_directory(d, ec)) return Fail(d + ": not a directory");
+  }
+  return biased ? Replay<ReplayConfig<true>>(opt, blob_file) : Replay<ReplayConfig<false>>(opt, blob_file);
+}

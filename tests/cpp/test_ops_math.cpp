@@ -1,0 +1,127 @@
+// Float32 elementary functions (sharp/ops/float_math.h) against double
+// precision references. Tolerances are stated per function, in units in the
+// last place of the float result (ulp) or absolute where the result is near 0.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <random>
+
+#include "sharp/ops/float_math.h"
+
+namespace sharp::ops {
+namespace {
+
+// Distance in ulps of float `got` from the exact value `ref`.
+double UlpError(float got, double ref) {
+  const float r = static_cast<float>(ref);
+  double ulp = std::nextafter(std::fabs(r), std::numeric_limits<float>::infinity()) - std::fabs(r);
+  if (ulp == 0.0 || !std::isfinite(ulp)) ulp = std::numeric_limits<float>::denorm_min();
+  return std::fabs(static_cast<double>(got) - ref) / ulp;
+}
+
+std::vector<float> Samples(float lo, float hi, int n, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(lo, hi);
+  std::vector<float> v(n);
+  for (int i = 0; i < n; ++i) v[i] = u(rng);
+  // plus an even grid, and the ends
+  for (int i = 0; i <= 1000; ++i) v.push_back(lo + (hi - lo) * static_cast<float>(i) / 1000.0f);
+  return v;
+}
+
+TEST(OpsMathTest, ExpWithinTwoUlp) {
+  double worst = 0.0;
+  for (float x : Samples(-87.3f, 88.7f, 200000, 1)) worst = std::max(worst, UlpError(ExpF(x), std::exp(double{x})));
+  EXPECT_LE(worst, 2.0);
+}
+
+TEST(OpsMathTest, ExpSpecialValues) {
+  EXPECT_EQ(ExpF(0.0f), 1.0f);
+  EXPECT_EQ(ExpF(-std::numeric_limits<float>::infinity()), 0.0f);
+  EXPECT_EQ(ExpF(-200.0f), 0.0f);
+  EXPECT_EQ(ExpF(89.0f), std::numeric_limits<float>::infinity());
+  EXPECT_TRUE(std::isnan(ExpF(std::numeric_limits<float>::quiet_NaN())));
+  // Subnormal results: absolute error within one subnormal step.
+  for (float x = -103.9f; x < -87.4f; x += 0.37f) {
+    EXPECT_LE(std::fabs(double{ExpF(x)} - std::exp(double{x})), 2.0 * std::numeric_limits<float>::denorm_min()) << x;
+  }
+}
+
+TEST(OpsMathTest, ErfWithinTwoUlp) {
+  double worst = 0.0, worst_abs = 0.0;
+  for (float x : Samples(-5.0f, 5.0f, 400000, 2)) {
+    const double ref = std::erf(double{x});
+    const float got = ErfF(x);
+    worst_abs = std::max(worst_abs, std::fabs(double{got} - ref));
+    if (std::fabs(x) > 1e-30f) worst = std::max(worst, UlpError(got, ref));
+  }
+  EXPECT_LE(worst, 2.0);
+  EXPECT_LE(worst_abs, 1.2e-7);
+  EXPECT_EQ(ErfF(0.0f), 0.0f);
+  EXPECT_EQ(ErfF(10.0f), 1.0f);
+  EXPECT_EQ(ErfF(-10.0f), -1.0f);
+  EXPECT_LE(UlpError(ErfF(1e-20f), std::erf(1e-20)), 1.0);
+}
+
+TEST(OpsMathTest, GeluMatchesExactErfForm) {
+  double worst = 0.0;
+  for (float x : Samples(-12.0f, 12.0f, 400000, 3)) {
+    const double xd = x;
+    const double ref = 0.5 * xd * (1.0 + std::erf(xd / std::sqrt(2.0)));
+    worst = std::max(worst, std::fabs(double{GeluF(x)} - ref) / std::max(1.0, std::fabs(xd)));
+  }
+  EXPECT_LE(worst, 2e-7);
+  EXPECT_EQ(GeluF(0.0f), 0.0f);
+  EXPECT_EQ(GeluF(20.0f), 20.0f);
+  EXPECT_EQ(GeluF(-20.0f), -0.0f);
+}
+
+TEST(OpsMathTest, SinCosWithinOneUlp) {
+  double worst = 0.0;
+  for (float x : Samples(-2000.0f, 2000.0f, 200000, 4)) {
+    float s, c;
+    SinCosF(x, &s, &c);
+    worst = std::max(worst, UlpError(s, std::sin(double{x})));
+    worst = std::max(worst, UlpError(c, std::cos(double{x})));
+    EXPECT_EQ(s, SinF(x));
+    EXPECT_EQ(c, CosF(x));
+  }
+  EXPECT_LE(worst, 1.0);
+  // Large arguments still reduce accurately.
+  for (float x : {1e5f, -3.3e5f, 1e6f}) {
+    EXPECT_LE(UlpError(SinF(x), std::sin(double{x})), 1.0) << x;
+    EXPECT_LE(UlpError(CosF(x), std::cos(double{x})), 1.0) << x;
+  }
+  EXPECT_EQ(SinF(0.0f), 0.0f);
+  EXPECT_EQ(CosF(0.0f), 1.0f);
+}
+
+TEST(OpsMathTest, Atan2WithinOneUlp) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-100.0f, 100.0f);
+  double worst = 0.0;
+  for (int i = 0; i < 200000; ++i) {
+    const float y = u(rng), x = u(rng);
+    worst = std::max(worst, UlpError(Atan2F(y, x), std::atan2(double{y}, double{x})));
+  }
+  EXPECT_LE(worst, 1.0);
+  EXPECT_EQ(Atan2F(0.0f, 0.0f), 0.0f);
+  EXPECT_EQ(Atan2F(0.0f, -1.0f), static_cast<float>(M_PI));
+  EXPECT_EQ(Atan2F(-0.0f, -1.0f), -static_cast<float>(M_PI));
+  EXPECT_EQ(Atan2F(1.0f, 0.0f), static_cast<float>(M_PI / 2));
+  EXPECT_EQ(Atan2F(-1.0f, 0.0f), -static_cast<float>(M_PI / 2));
+  EXPECT_EQ(Atan2F(1.0f, 1.0f), static_cast<float>(M_PI / 4));
+}
+
+TEST(OpsMathTest, Sigmoid) {
+  for (float x : Samples(-30.0f, 30.0f, 10000, 6)) {
+    const double ref = 1.0 / (1.0 + std::exp(-double{x}));
+    EXPECT_LE(std::fabs(double{SigmoidF(x)} - ref), 3e-7 * ref + 1e-30) << x;
+  }
+}
+
+}  // namespace
+}  // namespace sharp::ops
