@@ -23,3 +23,11 @@ target_compile_options(sharp_npy_tool PRIVATE -Wall -Wextra)
 add_executable(sharp_tensor_replay sharp_tensor_replay.cpp)
 target_link_libraries(sharp_tensor_replay PRIVATE sharp_tools_common)
 target_compile_options(sharp_tensor_replay PRIVATE -Wall -Wextra)
+
+# ---- world-frame replay (examples/sharp_replay.cpp, examples/common/scenario_file.*) ----
+# sharp_replay: replays a sharp-scenario file through the world-frame step API
+# (sharp/engine/world_engine.h): metrics, SVGs, raw dumps, output hash.
+add_executable(sharp_replay sharp_replay.cpp common/scenario_file.cpp)
+target_link_libraries(sharp_replay PRIVATE sharp_tools_common)
+target_compile_options(sharp_replay PRIVATE -Wall -Wextra)
+# ---- end world-frame replay ----

@@ -40,4 +40,8 @@ foreach(py ${SHARP_PY_TESTS})
   if(name MATCHES "^test_(blob|engine|tensor_replay|replay)")
     set_tests_properties(py_${name} PROPERTIES FIXTURES_REQUIRED test_blobs)
   endif()
+  # These run the AV2 importer, whose first run installs its npm packages.
+  if(name MATCHES "^test_(av2_import|replay)")
+    set_tests_properties(py_${name} PROPERTIES RESOURCE_LOCK av2_importer_npm)
+  endif()
 endforeach()

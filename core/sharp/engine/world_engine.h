@@ -1,0 +1,396 @@
+// WorldEngine: the deterministic world-frame step API of sharp-embedded.
+//
+//   static WorldEngine<Cfg> engine;           // one object of compile-time size (megabytes):
+//                                             // the model, Cfg::kMaxStreams stream slots (+1
+//                                             // spare stream), all scratch; static storage
+//   static scene::SceneInput scene;           // filled by the integrator every step
+//   static WorldStepResult<Cfg, 16> result;   // written by Step: 16 target rows here (default
+//                                             // scene::kMaxTargets = 64); 108 KiB per row with
+//                                             // 64 agents, mostly the others' trajectories
+//   Status s = engine.Init(blob);             // once; options: WorldEngineOptions
+//   s = engine.Step(scene, &result);          // every observation window (e.g. 1 s)
+//
+// One Step prepares the scene once (scene/preprocess.h: PrepareScene), then for
+// every requested target in SceneInput::target_ids order: preprocesses it
+// (PreprocessTarget), runs its stream through the model (SharpModel::Step) and
+// converts the outputs to the world frame (world_frame.h: double precision
+// from the float32 model outputs). Per target the result holds the status, the
+// K = 6 trajectories of T_f = 100 points and their probabilities, the truncated
+// flag, and the other agents' single-trajectory predictions (y_hat_others) with
+// their track ids, all in the world frame. Trajectory point i is the position
+// (i + 1) frames (0.1 s each) after the window's last (current) frame; with the
+// AV2 clock (time_s = step * 0.1 for the window ending at frame step - 1) that
+// is time time_s + 0.1 * i.
+//
+// Streams, one per target, in slots keyed by track id:
+//   * a track id without a slot gets a fresh stream (the model's "no previous
+//     step" state: its first prediction uses the current scene as memory);
+//   * a slot's memory is used while it is at most `slot_retention_s` old
+//     (default 3 s): age = time_s - time of the slot's last SUCCESSFUL step. At
+//     the start of every accepted step each slot older than that is freed (its
+//     stream reset), whether or not its track is a target of this step; a
+//     target absent for up to 3 s therefore continues its stream, one absent
+//     for longer starts afresh. A target-level error does not refresh the age.
+//   * slots full (a new track id, no free slot): the new target takes the slot
+//     of the least recently stepped track that is NOT a target of this step
+//     (ties: the lowest slot index), which is then forgotten
+//     (WorldTargetResult::evicted). Slots of this step's targets are never
+//     taken, even when that target fails this step; if every slot belongs to a
+//     target of this step, the new target is not predicted and gets
+//     kEngineSlotsFull. Why: every target that is present now should get a
+//     prediction (a track with no prediction at all is the worst output for a
+//     planner), while a present target must never lose its history to a
+//     newcomer, and an absent track's memory is the least valuable one (if it
+//     returns it restarts cleanly, as the model does at a first step). The
+//     policy is deterministic: it depends only on the sequence of inputs.
+//   * the eviction is atomic: a new target is first run on the spare stream
+//     and only on success does it take the slot (the spare and the slot swap
+//     streams), so a failing new target evicts nothing.
+//
+// Errors (sharp/status.h). Step-level: the step is rejected, result->status
+// says why, result->num_targets is 0, and the engine (streams, slots, clock)
+// is left bit for bit as it was. Checked in this order:
+//   kInvalidArgument (result null), kStepNotInitialized (no successful Init),
+//   PrepareScene's: kSceneTooManyTracks / kSceneTooManyLanes /
+//   kSceneTooManyTargets (a count outside 0..capacity), kSceneNonFinite (NaN,
+//   Inf or beyond float32 in time_s, a lane point or any value of a frame
+//   marked valid; values of invalid frames are never read), kSceneBadObjectType,
+//   kSceneDuplicateTrackId, kSceneDegenerateLane (centerline points 9 and 10
+//   coincide in float32), kSceneNoLanes (num_lanes == 0); then
+//   kEngineResultTooSmall (more targets than the result has rows);
+//   kEngineDuplicateTargetId; then kStepTimestampNotIncreasing (time_s not
+//   strictly after the previous accepted step's, in double or in the float32
+//   timestamp the model sees).
+// Target-level (in that target's row; the other targets run; the target's
+// stream and slot are untouched, a new target takes no slot):
+//   kSceneTargetNotFound (no track with that id), kSceneTargetNotObserved (not
+//   valid in the window's last frame), kSceneHeadingOutOfRange, kSceneNoLanes
+//   (no lane point inside the target's 150 m box), kEngineSlotsFull, and any
+//   kStep* code of SharpModel::Step (e.g. kStepNonFiniteInput when values
+//   overflow in the focal frame, kStepTimestampGapTooLarge).
+// A row with an error holds NaN trajectories and probabilities and no others.
+//
+// Timestamps: the model sees float32(time_s) (scene_input.h) and the official
+// model derives the relay index from float32 differences, so keep the stream
+// clock small (seconds since the engine started, or since an epoch the
+// integrator resets): at 36,000 s float32 resolves 4 ms.
+//
+// No heap, no exceptions, no locks, bounded work (the capacities); not
+// thread-safe per object. Deterministic: the same sequence of inputs gives
+// bit-identical results and state, on every run and in every engine object.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+
+#include "sharp/blob/blob_loader.h"
+#include "sharp/engine/world_frame.h"
+#include "sharp/model/model_io.h"
+#include "sharp/model/sharp_model.h"
+#include "sharp/model/stream_state.h"
+#include "sharp/scene/preprocess.h"
+#include "sharp/scene/scene_input.h"
+#include "sharp/status.h"
+
+namespace sharp::engine {
+
+struct WorldEngineOptions {
+  // Largest age (seconds) of a slot's memory that is still used; older slots
+  // are freed. Range [0, T_f * 0.1 s = 10 s]: the model cannot relay a
+  // prediction older than its horizon (kStepTimestampGapTooLarge).
+  double slot_retention_s = 3.0;
+};
+
+// One stream slot (plain data without padding bytes, so tests can memcmp it).
+struct WorldSlot {
+  int64_t track_id;    // the target it belongs to (0 when free)
+  double last_step_s;  // time_s of its last successful step (0 when free)
+  int32_t stream;      // the model stream holding its memory
+  int32_t used;        // 1 = held by track_id, 0 = free
+};
+
+// The result of one target.
+template <class Cfg>
+struct WorldTargetResult {
+  static constexpr int kK = Cfg::kNumModes;
+  static constexpr int kTf = Cfg::kFutureSteps;
+  static constexpr int kOthers = Cfg::kMaxAgents - 1;
+
+  int64_t track_id;  // SceneInput::target_ids[i]
+  Status status;     // kOk: the fields below are valid
+  int32_t slot;      // its slot after the step; -1 if it has none
+  bool new_stream;   // this prediction was its stream's first (no memory used)
+  bool evicted;      // it took the slot of evicted_track_id (see the policy above)
+  int64_t evicted_track_id;
+  bool truncated;    // more agents or lanes passed the official rules than the model holds
+                     // (the nearest were kept; preprocess.h)
+  // The focal frame the model used (float32 values widened).
+  double origin[2];
+  double theta;
+  // World frame, metres: trajectories[k][i] is mode k's position (i + 1) frames
+  // after the current frame.
+  double trajectories[kK][kTf][2];
+  float probabilities[kK];  // softmax of the model's logits (float32)
+  // The other agents the model saw, in token order (SceneInput track order),
+  // one trajectory each (the auxiliary predictor's y_hat_others, which the
+  // official model outputs relative to each agent's own current position;
+  // here absolute), world frame.
+  int32_t num_others;
+  int64_t other_track_ids[kOthers];
+  double others[kOthers][kTf][2];
+};
+
+// MaxRows: targets per step the result holds (a step with more targets is
+// rejected with kEngineResultTooSmall); size it to the integrator's target list.
+template <class Cfg, int MaxRows = scene::kMaxTargets>
+struct WorldStepResult {
+  static constexpr int kMaxRows = MaxRows;
+  static_assert(MaxRows >= 1 && MaxRows <= scene::kMaxTargets, "1 .. scene::kMaxTargets rows");
+
+  Status status;        // step-level status (kOk: the rows below are filled)
+  double time_s;        // SceneInput::time_s of the step
+  int32_t num_targets;  // rows in use (= SceneInput::num_targets when accepted, else 0)
+  WorldTargetResult<Cfg> targets[MaxRows];  // row i: target_ids[i]
+};
+
+namespace detail {
+// The model configuration of a WorldEngine<Cfg>: Cfg with one spare stream.
+template <class Cfg>
+struct WithSpareStream : Cfg {
+  static constexpr int kMaxStreams = Cfg::kMaxStreams + 1;
+};
+}  // namespace detail
+
+template <class Cfg>
+class WorldEngine {
+ public:
+  using ModelCfg = detail::WithSpareStream<Cfg>;
+  using Model = SharpModel<ModelCfg>;
+  using State = StreamState<ModelCfg>;
+  using Result = WorldStepResult<Cfg>;  // the default (64 rows); Step takes any row count
+  using TargetResult = WorldTargetResult<Cfg>;
+
+  static constexpr int kSlots = Cfg::kMaxStreams;
+  static constexpr int kModelStreams = kSlots + 1;  // the slots' streams and one spare
+  static constexpr int kK = Cfg::kNumModes;
+  static constexpr int kTf = Cfg::kFutureSteps;
+  static constexpr double kMaxRetentionS = Cfg::kFutureSteps * 0.1;
+
+  static_assert(Cfg::kHistorySteps == scene::kHistoryFrames, "the scene input holds T_h = 10 frames");
+  static_assert(Cfg::kFrameRate == 0.1f, "AV2 timing: 10 Hz frames");
+
+  WorldEngine() { Reset(); }
+  WorldEngine(const WorldEngine&) = delete;
+  WorldEngine& operator=(const WorldEngine&) = delete;
+
+  // Resolves the weights (SharpModel::Init statuses) and validates the options
+  // (kEngineBadOptions). Forgets every stream, slot and the clock, also on
+  // failure (memory computed with other weights is meaningless).
+  Status Init(const WeightBlob& blob, const WorldEngineOptions& options = WorldEngineOptions()) {
+    Reset();
+    initialized_ = false;
+    if (!(options.slot_retention_s >= 0.0 && options.slot_retention_s <= kMaxRetentionS)) {
+      return Status::kEngineBadOptions;
+    }
+    const Status s = model_.Init(blob);
+    if (s != Status::kOk) return s;
+    options_ = options;
+    initialized_ = true;
+    return Status::kOk;
+  }
+
+  bool initialized() const { return initialized_; }
+  const WorldEngineOptions& options() const { return options_; }
+
+  // Forgets every stream, every slot and the previous step's time.
+  void Reset() {
+    for (int i = 0; i < kModelStreams; ++i) model_.ResetStream(i);
+    for (int i = 0; i < kSlots; ++i) slots_[i] = WorldSlot{0, 0.0, i, 0};
+    spare_ = kSlots;
+    has_time_ = 0;
+    last_time_s_ = 0.0;
+    last_time_f_ = 0.0f;
+  }
+
+  // One step (see the top of this file).
+  template <int MaxRows>
+  Status Step(const scene::SceneInput& scene, WorldStepResult<Cfg, MaxRows>* result) {
+    if (result == nullptr) return Status::kInvalidArgument;
+    const Status accepted = Accept(scene, MaxRows);
+    result->time_s = scene.time_s;
+    if (accepted != Status::kOk) {
+      result->status = accepted;
+      result->num_targets = 0;
+      return accepted;
+    }
+    result->status = Status::kOk;
+    result->num_targets = scene.num_targets;
+
+    // The step is accepted: advance the clock, free stale slots, protect the
+    // slots of this step's targets.
+    has_time_ = 1;
+    last_time_s_ = scene.time_s;
+    last_time_f_ = prepared_.timestamp;
+    for (int i = 0; i < kSlots; ++i) {
+      protected_[i] = false;
+      if (slots_[i].used && scene.time_s - slots_[i].last_step_s > options_.slot_retention_s) FreeSlot(i);
+    }
+    for (int t = 0; t < scene.num_targets; ++t) {
+      const int slot = FindSlot(scene.target_ids[t]);
+      if (slot >= 0) protected_[slot] = true;
+    }
+    for (int t = 0; t < scene.num_targets; ++t) RunTarget(scene.target_ids[t], scene.time_s, &result->targets[t]);
+    return Status::kOk;
+  }
+
+  // Introspection (tests, tools).
+  const WorldSlot& slot(int i) const { return slots_[i]; }
+  int FindSlot(int64_t track_id) const {
+    for (int i = 0; i < kSlots; ++i) {
+      if (slots_[i].used && slots_[i].track_id == track_id) return i;
+    }
+    return -1;
+  }
+  const State* slot_state(int i) const {
+    return i >= 0 && i < kSlots ? model_.stream_state(slots_[i].stream) : nullptr;
+  }
+  int spare_stream() const { return spare_; }
+  const Model& model() const { return model_; }
+  bool has_previous_step() const { return has_time_ != 0; }
+  double previous_time_s() const { return last_time_s_; }
+
+ private:
+  // Step-level validation; on kOk prepared_ holds the scene.
+  Status Accept(const scene::SceneInput& scene, int max_rows) {
+    if (!initialized_) return Status::kStepNotInitialized;
+    const Status s = scene::PrepareScene(scene, prepared_);
+    if (s != Status::kOk) return s;
+    if (scene.num_targets > max_rows) return Status::kEngineResultTooSmall;
+    for (int i = 0; i < scene.num_targets; ++i) {
+      for (int j = i + 1; j < scene.num_targets; ++j) {
+        if (scene.target_ids[i] == scene.target_ids[j]) return Status::kEngineDuplicateTargetId;
+      }
+    }
+    if (has_time_ && !(scene.time_s > last_time_s_ && prepared_.timestamp > last_time_f_)) {
+      return Status::kStepTimestampNotIncreasing;
+    }
+    return Status::kOk;
+  }
+
+  void FreeSlot(int i) {
+    model_.ResetStream(slots_[i].stream);
+    slots_[i].used = 0;
+    slots_[i].track_id = 0;
+    slots_[i].last_step_s = 0.0;
+  }
+
+  // A slot for a new track: the lowest free one, else the least recently
+  // stepped slot not protected this step; -1 if none.
+  int ChooseSlot() const {
+    for (int i = 0; i < kSlots; ++i) {
+      if (!slots_[i].used) return i;
+    }
+    int best = -1;
+    for (int i = 0; i < kSlots; ++i) {
+      if (protected_[i]) continue;
+      if (best < 0 || slots_[i].last_step_s < slots_[best].last_step_s) best = i;
+    }
+    return best;
+  }
+
+  static void Poison(TargetResult* r) {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    r->origin[0] = r->origin[1] = r->theta = nan;
+    for (int k = 0; k < kK; ++k) {
+      r->probabilities[k] = std::numeric_limits<float>::quiet_NaN();
+      for (int i = 0; i < kTf; ++i) r->trajectories[k][i][0] = r->trajectories[k][i][1] = nan;
+    }
+    r->num_others = 0;
+  }
+
+  void RunTarget(int64_t id, double time_s, TargetResult* r) {
+    r->track_id = id;
+    r->slot = FindSlot(id);
+    r->new_stream = false;
+    r->evicted = false;
+    r->evicted_track_id = 0;
+    r->truncated = false;
+    Poison(r);
+
+    Status s = scene::PreprocessTarget(prepared_, id, scratch_, input_, info_);
+    if (s != Status::kOk) {
+      r->status = s;
+      return;
+    }
+    r->truncated = info_.truncated;
+    int slot = r->slot;
+    if (slot >= 0) {
+      s = model_.Step(slots_[slot].stream, input_, &output_);
+      if (s != Status::kOk) {
+        r->status = s;
+        return;
+      }
+      slots_[slot].last_step_s = time_s;
+    } else {
+      slot = ChooseSlot();
+      if (slot < 0) {
+        r->status = Status::kEngineSlotsFull;
+        return;
+      }
+      // The spare stream is always reset: a fresh stream. Commit only on success.
+      s = model_.Step(spare_, input_, &output_);
+      if (s != Status::kOk) {
+        r->status = s;
+        return;
+      }
+      if (slots_[slot].used) {
+        r->evicted = true;
+        r->evicted_track_id = slots_[slot].track_id;
+      }
+      const int old_stream = slots_[slot].stream;
+      slots_[slot] = WorldSlot{id, time_s, spare_, 1};
+      spare_ = old_stream;
+      model_.ResetStream(spare_);
+      protected_[slot] = true;
+      r->slot = slot;
+      r->new_stream = true;
+    }
+    r->status = Status::kOk;
+    Fill(r);
+  }
+
+  void Fill(TargetResult* r) const {
+    r->origin[0] = static_cast<double>(input_.origin[0]);
+    r->origin[1] = static_cast<double>(input_.origin[1]);
+    r->theta = static_cast<double>(input_.theta);
+    FocalToWorld(&output_.y_hat[0][0][0], kK * kTf, input_.origin, input_.theta, &r->trajectories[0][0][0]);
+    std::memcpy(r->probabilities, output_.probability, sizeof r->probabilities);
+    const int n = input_.num_agents - 1;
+    r->num_others = n;
+    for (int j = 0; j < n; ++j) {
+      r->other_track_ids[j] = input_.agent_ids[1 + j];
+      // Relative to that agent's own current position (world_frame.h).
+      FocalToWorld(&output_.y_hat_others[j][0][0], kTf, input_.origin, input_.theta, &r->others[j][0][0],
+                   input_.x_centers[1 + j]);
+    }
+  }
+
+  Model model_;
+  scene::PreparedScene prepared_;
+  scene::PreprocessScratch scratch_;
+  ModelInput<ModelCfg> input_;
+  scene::PreprocessInfo<ModelCfg> info_;
+  ModelOutput<ModelCfg> output_;
+  WorldSlot slots_[kSlots];
+  bool protected_[kSlots] = {};
+  int32_t spare_ = kSlots;
+  int32_t has_time_ = 0;
+  double last_time_s_ = 0.0;
+  float last_time_f_ = 0.0f;
+  bool initialized_ = false;
+  WorldEngineOptions options_;
+};
+
+}  // namespace sharp::engine

@@ -1,0 +1,761 @@
+// sharp_replay: replays a sharp-scenario file through the world-frame step API.
+//
+//   sharp_replay SCENARIO_FILE --weights BLOB [--svg DIR] [--dump DIR]
+//                [--golden FILE] [--last-time T]
+//
+// Prediction times t = 1, 2, ... s (at most 10, and only while the scenario
+// has a frame after the window): the window for time t covers frames
+// 10t-10 .. 10t-1 (the official split point cur_step = 10t, time_s = 10t * 0.1),
+// and its targets are the focal track and the scored tracks, in that order.
+// One engine (sharp/engine/world_engine.h) runs every step, so each target is
+// one stream over the whole replay. Per step the tool prints the step status,
+// the wall time of WorldEngine::Step for all targets (platform clock, one
+// thread), and per target its status and the metrics against the ground truth:
+//
+//   horizon H: the future frames 10t, 10t+1, ... for which the target has a
+//     state, counted from frame 10t without a gap and capped at T_f = 100. A
+//     scenario of 110 frames gives H = 100 at t = 1 and 110 - 10t after that:
+//     as the official evaluation does (pl_modules.py truncates y_hat to the
+//     ground-truth length), every metric uses the first H points of each
+//     predicted trajectory, and the "final" point is point H-1, not T_f-1.
+//   minADE_k / minFDE_k: over the k most probable modes (k = 1, 6), the
+//     smallest mean / final Euclidean error (metres, world frame).
+//   MR_k: 1 when the final error of all k most probable modes is > 2 m.
+//   brier-minFDE6 (av2-api's definition): FDE of the mode with the smallest
+//     final error + (1 - p)^2 of that mode's probability. (The official SHARP
+//     repository's brier_minFDE instead takes the minimum over modes of
+//     FDE + (1 - p)^2; the two agree when the best-endpoint mode also
+//     minimises the sum.)
+//
+// --svg DIR writes DIR/step_<tt>.svg per step (SVG 1.1, self-contained): lanes,
+// the observed histories of every track in the window, each target's K
+// predictions (opacity and width by probability), its ground truth (dashed),
+// and the focal target's predictions of the other agents (thin).
+// --dump DIR writes the raw world-frame outputs per step and target:
+// DIR/step_<tt>/<track id>_{trajectories [K,T_f,2] f8, probabilities [K] f4,
+// frame [3] f8 (origin x, y, theta), others [n,T_f,2] f8, other_ids [n] i8}.npy
+// and DIR/step_<tt>/status.txt ("<track id> <status>" per target).
+//
+// The last line is `hash: <16 hex digits>`: FNV-1a 64 over, for every step in
+// order: time_s (f8), the step status (i32), num_targets (i32), and for every
+// target row in order: track_id (i8), status (i32), and when the status is
+// kOk: new_stream (u1), truncated (u1), trajectories (K*T_f*2 f8),
+// probabilities (K f4), num_others (i32), other_track_ids (n i8), others
+// (n*T_f*2 f8); native little-endian bytes. --golden FILE compares it with the
+// first line of FILE that is not empty and does not start with '#'.
+//
+// Exit status: 0 success, 1 bad input (scenario, weights) or a rejected step,
+// 2 bad usage, 3 hash differs from the golden.
+#include <algorithm>
+#include <array>
+#include <cinttypes>
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <system_error>
+#include <type_traits>
+#include <vector>
+
+#include "common/npy.h"
+#include "common/scenario_file.h"
+#include "sharp/blob/blob_loader.h"
+#include "sharp/engine/world_engine.h"
+#include "sharp/engine_config.h"
+#include "sharp/scene/scene_input.h"
+#include "sharp/status.h"
+#include "sharp_platform/clock.h"
+#include "sharp_platform/file.h"
+
+namespace {
+
+using sharp::Status;
+using sharp::StatusName;
+using namespace sharp::tools;
+
+// Stream slots of the replay's engine: the focal and scored tracks of an AV2
+// scenario (1 + a few) fit with room to spare.
+constexpr int kReplaySlots = 8;
+template <bool Biased>
+using ReplayConfig = sharp::Av2EngineConfig<64, 256, Biased, kReplaySlots>;
+
+constexpr int kMaxTime = 10;        // prediction times 1 .. 10 s
+constexpr double kMissThreshold = 2.0;
+
+struct Options {
+  std::string scenario;
+  std::string weights;
+  std::string svg_dir;
+  std::string dump_dir;
+  std::string golden;
+  int last_time = kMaxTime;
+  bool help = false;
+};
+
+int Usage(const char* why) {
+  if (why) std::fprintf(stderr, "sharp_replay: %s\n", why);
+  std::fprintf(stderr,
+               "usage: sharp_replay SCENARIO_FILE --weights BLOB [--svg DIR] [--dump DIR] [--golden FILE]\n"
+               "                    [--last-time T]\n");
+  return 2;
+}
+
+bool ParseArgs(int argc, char** argv, Options* o, std::string* why) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&](std::string* out) {
+      if (i + 1 >= argc) {
+        *why = "missing value after " + a;
+        return false;
+      }
+      *out = argv[++i];
+      return true;
+    };
+    if (a == "--help" || a == "-h") {
+      o->help = true;
+    } else if (a == "--weights") {
+      if (!value(&o->weights)) return false;
+    } else if (a == "--svg") {
+      if (!value(&o->svg_dir)) return false;
+    } else if (a == "--dump") {
+      if (!value(&o->dump_dir)) return false;
+    } else if (a == "--golden") {
+      if (!value(&o->golden)) return false;
+    } else if (a == "--last-time") {
+      std::string v;
+      if (!value(&v)) return false;
+      char* end = nullptr;
+      const long t = std::strtol(v.c_str(), &end, 10);
+      if (end == v.c_str() || *end != '\0' || t < 1 || t > kMaxTime) {
+        *why = "--last-time takes an integer 1.." + std::to_string(kMaxTime);
+        return false;
+      }
+      o->last_time = static_cast<int>(t);
+    } else if (!a.empty() && a[0] == '-') {
+      *why = "unknown option " + a;
+      return false;
+    } else if (o->scenario.empty()) {
+      o->scenario = a;
+    } else {
+      *why = "more than one SCENARIO_FILE";
+      return false;
+    }
+  }
+  if (o->help) return true;
+  if (o->scenario.empty()) {
+    *why = "missing SCENARIO_FILE";
+    return false;
+  }
+  if (o->weights.empty()) {
+    *why = "missing --weights BLOB";
+    return false;
+  }
+  return true;
+}
+
+bool MakeDir(const std::string& path, std::string* error) {
+  std::error_code ec;
+  std::filesystem::create_directories(path, ec);
+  if (ec || !std::filesystem::is_directory(path, ec)) {
+    *error = path + ": cannot create directory";
+    return false;
+  }
+  return true;
+}
+
+// The blob's biased_interaction flag and producer, after the container checks.
+bool InspectBlob(const sharp::platform::AlignedFile& file, bool* biased, std::string* producer, std::string* error) {
+  sharp::BlobView view;
+  const Status st = sharp::InspectWeightBlob(file.data(), file.size(), &view);
+  if (!sharp::Ok(st)) {
+    *error = std::string("weight blob rejected: ") + StatusName(st);
+    return false;
+  }
+  *producer = view.header().producer;
+  for (uint32_t i = 0; i < view.header().config_count; ++i) {
+    sharp::BlobConfigEntryInfo e;
+    if (!sharp::Ok(view.config_entry(i, &e))) continue;
+    if (std::strcmp(e.key, "biased_interaction") == 0) {
+      *biased = e.int_value != 0;
+      return true;
+    }
+  }
+  *error = "weight blob has no biased_interaction config entry";
+  return false;
+}
+
+// ------------------------------------------------------------------ metrics
+struct Metrics {
+  int horizon = 0;  // 0: no ground truth, metrics undefined
+  double ade1 = 0, fde1 = 0, ade6 = 0, fde6 = 0, brier6 = 0;
+  int mr1 = 0, mr6 = 0;
+};
+
+struct Sums {
+  int n = 0;
+  double ade1 = 0, fde1 = 0, ade6 = 0, fde6 = 0, brier6 = 0, mr1 = 0, mr6 = 0;
+  void Add(const Metrics& m) {
+    ++n;
+    ade1 += m.ade1;
+    fde1 += m.fde1;
+    ade6 += m.ade6;
+    fde6 += m.fde6;
+    brier6 += m.brier6;
+    mr1 += m.mr1;
+    mr6 += m.mr6;
+  }
+};
+
+// Ground truth of `track` from frame end_step on: consecutive states, at most tf.
+std::vector<std::array<double, 2>> GroundTruth(const ScenarioTrack& track, int end_step, int tf) {
+  std::vector<std::array<double, 2>> gt;
+  for (int i = 0; i < tf; ++i) {
+    const ScenarioState* s = track.At(end_step + i);
+    if (s == nullptr) break;
+    gt.push_back({s->x, s->y});
+  }
+  return gt;
+}
+
+template <class R>
+Metrics ComputeMetrics(const R& r, const std::vector<std::array<double, 2>>& gt) {
+  constexpr int K = R::kK;
+  Metrics m;
+  const int h = static_cast<int>(gt.size());
+  m.horizon = h;
+  if (h == 0) return m;
+  double ade[K], fde[K];
+  for (int k = 0; k < K; ++k) {
+    double sum = 0.0;
+    for (int i = 0; i < h; ++i) {
+      sum += std::hypot(r.trajectories[k][i][0] - gt[static_cast<size_t>(i)][0],
+                        r.trajectories[k][i][1] - gt[static_cast<size_t>(i)][1]);
+    }
+    ade[k] = sum / h;
+    fde[k] = std::hypot(r.trajectories[k][h - 1][0] - gt[static_cast<size_t>(h - 1)][0],
+                        r.trajectories[k][h - 1][1] - gt[static_cast<size_t>(h - 1)][1]);
+  }
+  int order[K];
+  for (int k = 0; k < K; ++k) order[k] = k;
+  std::stable_sort(order, order + K, [&](int a, int b) { return r.probabilities[a] > r.probabilities[b]; });
+  m.ade1 = ade[order[0]];
+  m.fde1 = fde[order[0]];
+  m.mr1 = fde[order[0]] > kMissThreshold;
+  int best = order[0];
+  m.ade6 = ade[order[0]];
+  m.mr6 = 1;
+  for (int j = 0; j < K && j < 6; ++j) {
+    const int k = order[j];
+    m.ade6 = std::min(m.ade6, ade[k]);
+    if (fde[k] < fde[best]) best = k;
+    if (!(fde[k] > kMissThreshold)) m.mr6 = 0;
+  }
+  m.fde6 = fde[best];
+  const double p = static_cast<double>(r.probabilities[best]);
+  m.brier6 = fde[best] + (1.0 - p) * (1.0 - p);
+  return m;
+}
+
+// ------------------------------------------------------------------ hash
+struct Hasher {
+  uint64_t h = kFnvOffset;
+  template <class T>
+  void Add(const T& v) {
+    h = Fnv1a64(&v, sizeof v, h);
+  }
+  void Bytes(const void* p, size_t n) { h = Fnv1a64(p, n, h); }
+};
+
+template <class Result>
+void HashStep(const Result& res, Hasher* hs) {
+  using R = typename std::remove_reference<decltype(res.targets[0])>::type;
+  constexpr int K = R::kK, Tf = R::kTf;
+  hs->Add(res.time_s);
+  hs->Add(static_cast<int32_t>(res.status));
+  hs->Add(static_cast<int32_t>(res.num_targets));
+  for (int t = 0; t < res.num_targets; ++t) {
+    const R& r = res.targets[t];
+    hs->Add(r.track_id);
+    hs->Add(static_cast<int32_t>(r.status));
+    if (r.status != Status::kOk) continue;
+    hs->Add(static_cast<uint8_t>(r.new_stream));
+    hs->Add(static_cast<uint8_t>(r.truncated));
+    hs->Bytes(r.trajectories, sizeof(double) * K * Tf * 2);
+    hs->Bytes(r.probabilities, sizeof(float) * K);
+    hs->Add(static_cast<int32_t>(r.num_others));
+    hs->Bytes(r.other_track_ids, sizeof(int64_t) * static_cast<size_t>(r.num_others));
+    hs->Bytes(r.others, sizeof(double) * Tf * 2 * static_cast<size_t>(r.num_others));
+  }
+}
+
+bool ReadGolden(const std::string& path, std::string* hex, std::string* error) {
+  std::ifstream f(path);
+  if (!f) {
+    *error = path + ": cannot open";
+    return false;
+  }
+  std::string line;
+  while (std::getline(f, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    const size_t end = line.find_first_of(" \t\r");
+    *hex = line.substr(0, end);
+    if (hex->size() != 16 || hex->find_first_not_of("0123456789abcdef") != std::string::npos) {
+      *error = path + ": first data line is not 16 lower-case hex digits";
+      return false;
+    }
+    return true;
+  }
+  *error = path + ": no hash line";
+  return false;
+}
+
+// ------------------------------------------------------------------ dump
+NpyArray MakeArray(NpyDtype dtype, const std::vector<int64_t>& shape, const void* values) {
+  NpyArray a;
+  a.dtype = dtype;
+  a.shape = shape;
+  const size_t bytes = static_cast<size_t>(a.NumElements()) * NpyItemSize(dtype);
+  a.data.resize(bytes);
+  if (bytes) std::memcpy(a.data.data(), values, bytes);
+  return a;
+}
+
+template <class Result>
+bool DumpStep(const std::string& dir, const Result& res, std::string* error) {
+  using R = typename std::remove_reference<decltype(res.targets[0])>::type;
+  constexpr int K = R::kK, Tf = R::kTf;
+  if (!MakeDir(dir, error)) return false;
+  std::ofstream st(dir + "/status.txt");
+  for (int t = 0; t < res.num_targets; ++t) {
+    const R& r = res.targets[t];
+    st << r.track_id << " " << StatusName(r.status) << "\n";
+    if (r.status != Status::kOk) continue;
+    const std::string p = dir + "/" + std::to_string(r.track_id) + "_";
+    const double frame[3] = {r.origin[0], r.origin[1], r.theta};
+    const int64_t n = r.num_others;
+    if (!WriteNpy(p + "trajectories.npy", MakeArray(NpyDtype::kFloat64, {K, Tf, 2}, r.trajectories), error) ||
+        !WriteNpy(p + "probabilities.npy", MakeArray(NpyDtype::kFloat32, {K}, r.probabilities), error) ||
+        !WriteNpy(p + "frame.npy", MakeArray(NpyDtype::kFloat64, {3}, frame), error) ||
+        !WriteNpy(p + "others.npy", MakeArray(NpyDtype::kFloat64, {n, Tf, 2}, r.others), error) ||
+        !WriteNpy(p + "other_ids.npy", MakeArray(NpyDtype::kInt64, {n}, r.other_track_ids), error)) {
+      return false;
+    }
+  }
+  if (!st) {
+    *error = dir + "/status.txt: write error";
+    return false;
+  }
+  return true;
+}
+
+// ------------------------------------------------------------------ SVG
+struct Box {
+  double minx = INFINITY, miny = INFINITY, maxx = -INFINITY, maxy = -INFINITY;
+  void Add(double x, double y) {
+    if (!std::isfinite(x) || !std::isfinite(y)) return;
+    minx = std::min(minx, x);
+    miny = std::min(miny, y);
+    maxx = std::max(maxx, x);
+    maxy = std::max(maxy, y);
+  }
+  bool empty() const { return !(minx <= maxx); }
+};
+
+struct TargetInfo {
+  int64_t id;
+  int track_index;  // into Scenario::tracks
+  const char* role;  // "focal" / "scored"
+};
+
+const char* const kTargetColors[] = {"#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b"};
+
+class SvgCanvas {
+ public:
+  SvgCanvas(const Box& box, double width_px) : box_(box) {
+    scale_ = width_px / (box.maxx - box.minx);
+    width_ = width_px;
+    height_ = (box.maxy - box.miny) * scale_;
+  }
+  double X(double x) const { return (x - box_.minx) * scale_; }
+  double Y(double y) const { return (box_.maxy - y) * scale_; }
+  double width() const { return width_; }
+  double height() const { return height_; }
+  double scale() const { return scale_; }
+  void Point(std::string* s, double x, double y) const {
+    char buf[48];
+    std::snprintf(buf, sizeof buf, "%s%.2f,%.2f", s->empty() ? "" : " ", X(x), Y(y));
+    *s += buf;
+  }
+
+ private:
+  Box box_;
+  double scale_, width_, height_;
+};
+
+std::string Fmt(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
+std::string Fmt(const char* fmt, ...) {
+  va_list ap;
+  va_start(ap, fmt);
+  va_list ap2;
+  va_copy(ap2, ap);
+  const int n = std::vsnprintf(nullptr, 0, fmt, ap);
+  va_end(ap);
+  std::string out(n > 0 ? static_cast<size_t>(n) : 0, '\0');
+  if (n > 0) std::vsnprintf(&out[0], static_cast<size_t>(n) + 1, fmt, ap2);
+  va_end(ap2);
+  return out;
+}
+
+template <class Result>
+bool WriteSvg(const std::string& path, const Scenario& sc, const sharp::scene::SceneInput& scene, int end_step,
+              const std::vector<TargetInfo>& targets, const Result& res, std::string* error) {
+  using R = typename std::remove_reference<decltype(res.targets[0])>::type;
+  constexpr int K = R::kK, Tf = R::kTf, T = sharp::scene::kHistoryFrames;
+  // View: the targets' histories, ground truth and predictions (within 150 m of
+  // the target), plus a margin, squared; at least 80 m across.
+  Box box;
+  for (size_t t = 0; t < targets.size(); ++t) {
+    const ScenarioTrack& tr = sc.tracks[static_cast<size_t>(targets[t].track_index)];
+    for (int f = end_step - T; f < end_step + Tf; ++f) {
+      const ScenarioState* s = tr.At(f);
+      if (s) box.Add(s->x, s->y);
+    }
+    const R& r = res.targets[t];
+    if (r.status != Status::kOk) continue;
+    for (int k = 0; k < K; ++k) {
+      for (int i = 0; i < Tf; ++i) {
+        const double dx = r.trajectories[k][i][0] - r.origin[0], dy = r.trajectories[k][i][1] - r.origin[1];
+        if (dx * dx + dy * dy < 150.0 * 150.0) box.Add(r.trajectories[k][i][0], r.trajectories[k][i][1]);
+      }
+    }
+  }
+  if (box.empty()) {
+    for (const auto& lane : sc.lanes) {
+      for (const auto& p : lane.centerline) box.Add(p[0], p[1]);
+    }
+  }
+  if (box.empty()) box.Add(0.0, 0.0);
+  const double margin = 15.0;
+  box.minx -= margin;
+  box.miny -= margin;
+  box.maxx += margin;
+  box.maxy += margin;
+  // Square view (the longer side, at least 80 m), centred on the content.
+  const double side = std::max(80.0, std::max(box.maxx - box.minx, box.maxy - box.miny));
+  for (int axis = 0; axis < 2; ++axis) {
+    double& lo = axis == 0 ? box.minx : box.miny;
+    double& hi = axis == 0 ? box.maxx : box.maxy;
+    const double c = 0.5 * (lo + hi);
+    lo = c - 0.5 * side;
+    hi = c + 0.5 * side;
+  }
+  const SvgCanvas cv(box, 960.0);
+
+  std::string o;
+  o += "<?xml version=\"1.0\" encoding=\"UTF-8\" standalone=\"no\"?>\n";
+  o += "<!DOCTYPE svg PUBLIC \"-//W3C//DTD SVG 1.1//EN\" \"http://www.w3.org/Graphics/SVG/1.1/DTD/svg11.dtd\">\n";
+  o += Fmt("<svg xmlns=\"http://www.w3.org/2000/svg\" version=\"1.1\" width=\"%.0f\" height=\"%.0f\" "
+           "viewBox=\"0 0 %.2f %.2f\">\n",
+           cv.width(), cv.height() + 70.0, cv.width(), cv.height() + 70.0);
+  o += Fmt("<title>SHARP replay: scenario %s, t = %d s (observed frames %d-%d)</title>\n", sc.scenario_id.c_str(),
+           end_step / 10, end_step - T, end_step - 1);
+  o += Fmt("<rect id=\"background\" x=\"0\" y=\"0\" width=\"%.2f\" height=\"%.2f\" fill=\"#fbfbf8\"/>\n", cv.width(),
+           cv.height() + 70.0);
+
+  o += "<g id=\"lanes\" fill=\"none\" stroke=\"#c9c9c9\" stroke-width=\"2\" stroke-linecap=\"round\">\n";
+  for (const auto& lane : sc.lanes) {
+    std::string pts;
+    for (const auto& p : lane.centerline) cv.Point(&pts, p[0], p[1]);
+    o += Fmt("<polyline points=\"%s\"><title>lane %" PRId64 " (%s)</title></polyline>\n", pts.c_str(), lane.lane_id,
+             lane.lane_type.c_str());
+  }
+  o += "</g>\n";
+
+  // The focal target's auxiliary predictions of the other agents.
+  o += "<g id=\"others\" fill=\"none\" stroke=\"#9467bd\" stroke-width=\"1\" stroke-opacity=\"0.45\">\n";
+  if (!targets.empty() && res.num_targets > 0 && res.targets[0].status == Status::kOk) {
+    const R& r = res.targets[0];
+    for (int j = 0; j < r.num_others; ++j) {
+      std::string pts;
+      for (int i = 0; i < Tf; ++i) cv.Point(&pts, r.others[j][i][0], r.others[j][i][1]);
+      o += Fmt("<polyline points=\"%s\"><title>y_hat_others: track %" PRId64 "</title></polyline>\n", pts.c_str(),
+               r.other_track_ids[j]);
+    }
+  }
+  o += "</g>\n";
+
+  o += "<g id=\"predictions\" fill=\"none\" stroke-linecap=\"round\" stroke-linejoin=\"round\">\n";
+  for (size_t t = 0; t < targets.size() && static_cast<int>(t) < res.num_targets; ++t) {
+    const R& r = res.targets[t];
+    if (r.status != Status::kOk) continue;
+    const char* color = kTargetColors[t % 6];
+    float pmax = 0.0f;
+    for (int k = 0; k < K; ++k) pmax = std::max(pmax, r.probabilities[k]);
+    o += Fmt("<g id=\"prediction-%" PRId64 "\" stroke=\"%s\">\n", r.track_id, color);
+    for (int k = 0; k < K; ++k) {
+      const double p = r.probabilities[k];
+      const double rel = pmax > 0.0f ? p / pmax : 0.0;
+      std::string pts;
+      for (int i = 0; i < Tf; ++i) cv.Point(&pts, r.trajectories[k][i][0], r.trajectories[k][i][1]);
+      o += Fmt("<polyline points=\"%s\" stroke-opacity=\"%.3f\" stroke-width=\"%.2f\"><title>%s track %" PRId64
+               ", mode %d, p = %.3f</title></polyline>\n",
+               pts.c_str(), 0.15 + 0.85 * rel, 1.0 + 4.0 * p, targets[t].role, r.track_id, k, p);
+      o += Fmt("<circle cx=\"%.2f\" cy=\"%.2f\" r=\"%.2f\" fill=\"%s\" fill-opacity=\"%.3f\" stroke=\"none\"/>\n",
+               cv.X(r.trajectories[k][Tf - 1][0]), cv.Y(r.trajectories[k][Tf - 1][1]), 2.0 + 4.0 * p, color,
+               0.15 + 0.85 * rel);
+    }
+    o += "</g>\n";
+  }
+  o += "</g>\n";
+
+  o += "<g id=\"ground-truth\" fill=\"none\" stroke=\"#111111\" stroke-width=\"2.5\" stroke-dasharray=\"7,4\">\n";
+  for (size_t t = 0; t < targets.size(); ++t) {
+    const ScenarioTrack& tr = sc.tracks[static_cast<size_t>(targets[t].track_index)];
+    std::string pts;
+    int n = 0;
+    for (int i = 0; i < Tf; ++i) {
+      const ScenarioState* s = tr.At(end_step + i);
+      if (!s) break;
+      cv.Point(&pts, s->x, s->y);
+      ++n;
+    }
+    if (n >= 2) {
+      o += Fmt("<polyline points=\"%s\"><title>ground truth of %s track %" PRId64 " (%d frames)</title></polyline>\n",
+               pts.c_str(), targets[t].role, targets[t].id, n);
+    }
+  }
+  o += "</g>\n";
+
+  o += "<g id=\"histories\" fill=\"none\" stroke-linecap=\"round\">\n";
+  for (int i = 0; i < scene.num_tracks; ++i) {
+    const auto& tr = scene.tracks[i];
+    const char* color = "#8a8a8a";
+    for (size_t t = 0; t < targets.size(); ++t) {
+      if (targets[t].id == tr.id) color = kTargetColors[t % 6];
+    }
+    std::string pts;
+    int n = 0;
+    for (int f = 0; f < T; ++f) {
+      if (!tr.frames[f].valid) continue;
+      cv.Point(&pts, tr.frames[f].x, tr.frames[f].y);
+      ++n;
+    }
+    if (n >= 2) o += Fmt("<polyline points=\"%s\" stroke=\"%s\" stroke-width=\"2.5\"/>\n", pts.c_str(), color);
+    const auto& last = tr.frames[T - 1];
+    if (last.valid) {
+      const bool is_target = std::strcmp(color, "#8a8a8a") != 0;
+      o += Fmt("<circle cx=\"%.2f\" cy=\"%.2f\" r=\"%s\" fill=\"%s\" stroke=\"%s\" stroke-width=\"1.5\">"
+               "<title>track %" PRId64 " (%s)</title></circle>\n",
+               cv.X(last.x), cv.Y(last.y), is_target ? "6" : "3.5", color, is_target ? "#ffffff" : "none", tr.id,
+               ObjectTypeName(static_cast<int>(tr.type)));
+    }
+  }
+  o += "</g>\n";
+
+  // Caption, legend, scale bar.
+  const double y0 = cv.height();
+  o += Fmt("<g id=\"caption\" font-family=\"sans-serif\" font-size=\"13\" fill=\"#222222\">\n"
+           "<rect x=\"0\" y=\"%.2f\" width=\"%.2f\" height=\"70\" fill=\"#ffffff\" stroke=\"#dddddd\"/>\n",
+           y0, cv.width());
+  o += Fmt("<text x=\"10\" y=\"%.2f\">scenario %s (%s), prediction time t = %d s: observed frames %d-%d, "
+           "predicted 0.1-10 s ahead</text>\n",
+           y0 + 18, sc.scenario_id.c_str(), sc.city.c_str(), end_step / 10, end_step - T, end_step - 1);
+  std::string legend;
+  for (size_t t = 0; t < targets.size() && static_cast<int>(t) < res.num_targets; ++t) {
+    legend += Fmt("%s%s %" PRId64 " [%s] ", t ? "; " : "", targets[t].role, targets[t].id,
+                  StatusName(res.targets[t].status));
+  }
+  o += Fmt("<text x=\"10\" y=\"%.2f\">targets: %s- dashed: ground truth, thin purple: focal y_hat_others</text>\n",
+           y0 + 36, legend.c_str());
+  o += Fmt("<text x=\"10\" y=\"%.2f\" fill=\"#b00000\">weights from the blob given (random unless converted from the "
+           "official checkpoint): random weights make the predictions meaningless</text>\n",
+           y0 + 54);
+  const double bar = 20.0 * cv.scale();
+  o += Fmt("<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"#222222\" stroke-width=\"3\"/>\n"
+           "<text x=\"%.2f\" y=\"%.2f\">20 m</text>\n",
+           cv.width() - 20 - bar, y0 - 12, cv.width() - 20, y0 - 12, cv.width() - 20 - bar, y0 - 18);
+  o += "</g>\n</svg>\n";
+
+  std::ofstream f(path, std::ios::binary);
+  f << o;
+  if (!f) {
+    *error = path + ": write error";
+    return false;
+  }
+  return true;
+}
+
+// ------------------------------------------------------------------ replay
+template <class Cfg>
+int Replay(const Options& opt, const Scenario& sc, const sharp::platform::AlignedFile& blob_file) {
+  using Engine = sharp::engine::WorldEngine<Cfg>;
+  using Result = sharp::engine::WorldStepResult<Cfg>;
+  // Large: static storage, one set per configuration.
+  static sharp::WeightBlob blob;
+  static Engine engine;
+  static sharp::scene::SceneInput scene;
+  static Result result;
+
+  Status st = sharp::LoadWeightBlob(blob_file.data(), blob_file.size(), Cfg::kModel, &blob);
+  if (st == Status::kOk) st = engine.Init(blob);
+  if (st != Status::kOk) {
+    std::fprintf(stderr, "sharp_replay: %s: %s\n", opt.weights.c_str(), StatusName(st));
+    return 1;
+  }
+
+  std::vector<TargetInfo> targets;
+  targets.push_back({sc.tracks[static_cast<size_t>(sc.FindTrack(sc.focal_track_id))].int_id,
+                     sc.FindTrack(sc.focal_track_id), "focal"});
+  for (const auto& s : sc.scored_track_ids) {
+    const int i = sc.FindTrack(s);
+    targets.push_back({sc.tracks[static_cast<size_t>(i)].int_id, i, "scored"});
+  }
+  if (targets.size() > static_cast<size_t>(sharp::scene::kMaxTargets)) targets.resize(sharp::scene::kMaxTargets);
+  std::printf("targets:");
+  for (const auto& t : targets) std::printf(" %s %" PRId64, t.role, t.id);
+  std::printf(" (%zu, %d stream slots)\n", targets.size(), Engine::kSlots);
+
+  std::string error;
+  if ((!opt.svg_dir.empty() && !MakeDir(opt.svg_dir, &error)) ||
+      (!opt.dump_dir.empty() && !MakeDir(opt.dump_dir, &error))) {
+    std::fprintf(stderr, "sharp_replay: %s\n", error.c_str());
+    return 1;
+  }
+
+  Hasher hash;
+  Sums sums;
+  std::vector<double> step_ms;
+  bool any_rejected = false;
+  const int tf = Cfg::kFutureSteps;
+  for (int t = 1; t <= opt.last_time; ++t) {
+    const int end_step = 10 * t;
+    if (end_step >= sc.num_timesteps) break;  // no frame left to predict
+    if (!BuildWindow(sc, end_step, &scene, &error)) {
+      std::fprintf(stderr, "sharp_replay: %s\n", error.c_str());
+      return 1;
+    }
+    scene.num_targets = static_cast<int>(targets.size());
+    for (size_t i = 0; i < targets.size(); ++i) scene.target_ids[i] = targets[i].id;
+
+    const uint64_t t0 = sharp::platform::MonotonicNanos();
+    const Status s = engine.Step(scene, &result);
+    const uint64_t t1 = sharp::platform::MonotonicNanos();
+    const double ms = static_cast<double>(t1 - t0) * 1e-6;
+    step_ms.push_back(ms);
+    HashStep(result, &hash);
+    std::printf("step t=%d s (frames %d-%d, %d tracks, %d lanes): %s, %d targets, %.1f ms\n", t, end_step - 10,
+                end_step - 1, scene.num_tracks, scene.num_lanes, StatusName(s), result.num_targets, ms);
+    if (s != Status::kOk) {
+      any_rejected = true;
+      continue;
+    }
+    for (int i = 0; i < result.num_targets; ++i) {
+      const auto& r = result.targets[i];
+      const ScenarioTrack& tr = sc.tracks[static_cast<size_t>(targets[static_cast<size_t>(i)].track_index)];
+      std::printf("  %-6s %-8" PRId64 " %-24s", targets[static_cast<size_t>(i)].role, r.track_id, StatusName(r.status));
+      if (r.status != Status::kOk) {
+        std::printf(" (not predicted)\n");
+        continue;
+      }
+      std::printf(" slot %d %s%s", r.slot, r.new_stream ? "new " : "cont", r.truncated ? " truncated" : "");
+      const Metrics m = ComputeMetrics(r, GroundTruth(tr, end_step, tf));
+      if (m.horizon == 0) {
+        std::printf(" | no ground truth\n");
+        continue;
+      }
+      sums.Add(m);
+      std::printf(" | H %3d | minADE1 %7.3f minFDE1 %7.3f minADE6 %7.3f minFDE6 %7.3f MR1 %d MR6 %d "
+                  "brier-minFDE6 %7.3f\n",
+                  m.horizon, m.ade1, m.fde1, m.ade6, m.fde6, m.mr1, m.mr6, m.brier6);
+    }
+    char name[32];
+    std::snprintf(name, sizeof name, "step_%02d", t);
+    if (!opt.svg_dir.empty() &&
+        !WriteSvg(opt.svg_dir + "/" + name + ".svg", sc, scene, end_step, targets, result, &error)) {
+      std::fprintf(stderr, "sharp_replay: %s\n", error.c_str());
+      return 1;
+    }
+    if (!opt.dump_dir.empty() && !DumpStep(opt.dump_dir + "/" + name, result, &error)) {
+      std::fprintf(stderr, "sharp_replay: %s\n", error.c_str());
+      return 1;
+    }
+  }
+
+  if (!step_ms.empty()) {
+    double sum = 0.0, mn = step_ms[0], mx = step_ms[0];
+    for (double v : step_ms) {
+      sum += v;
+      mn = std::min(mn, v);
+      mx = std::max(mx, v);
+    }
+    std::printf("timing: %zu steps, %zu targets each, WorldEngine::Step mean %.1f ms (min %.1f, max %.1f), 1 thread\n",
+                step_ms.size(), targets.size(), sum / static_cast<double>(step_ms.size()), mn, mx);
+  }
+  if (sums.n > 0) {
+    const double n = sums.n;
+    std::printf("mean over %d predictions: minADE1 %.3f minFDE1 %.3f minADE6 %.3f minFDE6 %.3f MR1 %.3f MR6 %.3f "
+                "brier-minFDE6 %.3f\n",
+                sums.n, sums.ade1 / n, sums.fde1 / n, sums.ade6 / n, sums.fde6 / n, sums.mr1 / n, sums.mr6 / n,
+                sums.brier6 / n);
+  }
+  if (!opt.svg_dir.empty()) std::printf("svg: %zu files in %s\n", step_ms.size(), opt.svg_dir.c_str());
+  int rc = any_rejected ? 1 : 0;
+  if (!opt.golden.empty()) {
+    std::string want;
+    if (!ReadGolden(opt.golden, &want, &error)) {
+      std::fprintf(stderr, "sharp_replay: %s\n", error.c_str());
+      rc = 1;
+    } else {
+      char got[17];
+      std::snprintf(got, sizeof got, "%016" PRIx64, hash.h);
+      if (want == got) {
+        std::printf("golden: hash matches %s\n", opt.golden.c_str());
+      } else {
+        std::printf("golden: MISMATCH: %s holds %s\n", opt.golden.c_str(), want.c_str());
+        rc = 3;
+      }
+    }
+  }
+  std::printf("hash: %016" PRIx64 "\n", hash.h);
+  return rc;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options opt;
+  std::string why;
+  if (!ParseArgs(argc, argv, &opt, &why)) return Usage(why.c_str());
+  if (opt.help) {
+    Usage(nullptr);
+    return 0;
+  }
+  Scenario sc;
+  if (!ReadScenarioFile(opt.scenario, &sc, &why)) {
+    std::fprintf(stderr, "sharp_replay: %s\n", why.c_str());
+    return 1;
+  }
+  sharp::platform::AlignedFile blob_file;
+  if (!sharp::platform::ReadFileAligned(opt.weights.c_str(), &blob_file)) {
+    std::fprintf(stderr, "sharp_replay: %s: cannot read\n", opt.weights.c_str());
+    return 1;
+  }
+  bool biased = true;
+  std::string producer;
+  if (!InspectBlob(blob_file, &biased, &producer, &why)) {
+    std::fprintf(stderr, "sharp_replay: %s: %s\n", opt.weights.c_str(), why.c_str());
+    return 1;
+  }
+  std::printf("scenario %s (%s): %zu tracks, %zu lanes, %d timesteps of %g s\n", sc.scenario_id.c_str(),
+              sc.city.c_str(), sc.tracks.size(), sc.lanes.size(), sc.num_timesteps, sc.timestep_s);
+  std::printf("weights %s (producer \"%s\", biased_interaction %d)\n", opt.weights.c_str(), producer.c_str(),
+              biased ? 1 : 0);
+  std::printf("NOTE: this project ships no trained weights. Unless this blob was converted from the official SHARP "
+              "checkpoint (docs/converting_checkpoints.md), its weights are RANDOM: the predictions and metrics "
+              "below are meaningless; the pipeline (import, preprocessing, model, streams, world frame) is the "
+              "real one.\n");
+  return biased ? Replay<ReplayConfig<true>>(opt, sc, blob_file) : Replay<ReplayConfig<false>>(opt, sc, blob_file);
+}
