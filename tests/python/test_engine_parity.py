@@ -69,7 +69,7 @@ def run_reference(model, batches, inter_steps=()):
     """Reference outputs per step: y_hat [B,K,T,2], pi [B,K], y_hat_others [B,N-1,T,2] (numpy),
     and for steps in inter_steps the per-row intermediates (list over rows)."""
     B = batches[0]["theta"].shape[0]
-    steps = [{"y_hat": [], "pi": [], "y_hat_others": [], "inter": []} for _ in batches]
+    steps = [{"y_hat": [], "pi": [], "y_hat_others": [], "inter": [], "x_encoder": []} for _ in batches]
     with torch.no_grad():
         for b in range(B):
             memory = None
@@ -80,6 +80,8 @@ def run_reference(model, batches, inter_steps=()):
                 steps[i]["pi"].append(out["pi"][0].numpy())
                 steps[i]["y_hat_others"].append(out["y_hat_others"][0].numpy())
                 steps[i]["inter"].append(out.get("inter"))
+                # The stored scene encoding (after `norm`) that the next step streams from.
+                steps[i]["x_encoder"].append(memory["x_encoder"][0].numpy())
     for s in steps:
         for k in ("y_hat", "pi", "y_hat_others"):
             s[k] = np.stack(s[k])
@@ -233,6 +235,31 @@ class EngineParity(unittest.TestCase):
                 with open(os.path.join(a, f"step_{i}", k + ".npy"), "rb") as f1, \
                         open(os.path.join(b, f"step_{i}", k + ".npy"), "rb") as f2:
                     self.assertEqual(f1.read(), f2.read(), f"step {i} {k}")
+
+    def test_stored_scene_encoding_every_step(self):
+        """The scene encoding the engine stores for the next step equals the reference's memory
+        x_encoder (valid tokens), relative 1e-4, at every step of both streams, seeds 1 and 2."""
+        failures, worst = [], 0.0
+        for name in ("rt_seed1", "rt_seed2_unbiased"):
+            for stream in ("full", "small"):
+                ref = self.reference(name, stream)
+                out = os.path.join(self.tmp, f"state_{name}_{stream}")
+                r, _ = replay(self.ckpts[name][1], self.dirs[stream], out, dump_blocks=True)
+                self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+                for i, batch in enumerate(self.streams[stream]):
+                    valid = torch.cat([batch["x_key_valid_mask"], batch["lane_key_valid_mask"]], 1).numpy()
+                    for row in range(valid.shape[0]):
+                        mine = np.load(os.path.join(out, f"step_{i}", "blocks", f"row_{row}", "scene_encoded.npy"))
+                        theirs = ref[i]["x_encoder"][row]
+                        v = valid[row]
+                        a, b = mine[v].astype(np.float64), theirs[v].astype(np.float64)
+                        rel = float(np.abs(a - b).max() / max(1.0, np.abs(b).max()))
+                        worst = max(worst, rel)
+                        if not rel <= TOL_BLOCK:
+                            failures.append(f"{name}/{stream} step {i} row {row}: rel {rel:.2e}")
+                shutil.rmtree(out, ignore_errors=True)
+        print(f"  stored scene encoding, worst relative deviation over all steps: {worst:.2e}")
+        self.assertFalse(failures, "stored scene encoding off by more than 1e-4 relative:\n" + "\n".join(failures))
 
     # ---------------------------------------------------------------- per-block goldens
     def test_per_block_goldens(self):
