@@ -395,6 +395,25 @@ class SvgCanvas {
   double scale_, width_, height_;
 };
 
+// The prediction itself: the most probable mode's world position 1, 3, 6 and
+// 10 s ahead, and all K probabilities (printed after the status line).
+template <class R>
+void PrintPrediction(const R& r) {
+  int best = 0;
+  for (int k = 1; k < R::kK; ++k) {
+    if (r.probabilities[k] > r.probabilities[best]) best = k;
+  }
+  std::printf("\n         mode %d (p %.3f):", best, r.probabilities[best]);
+  for (int step : {9, 29, 59, R::kTf - 1}) {
+    if (step < R::kTf) {
+      std::printf(" +%.0fs (%.2f, %.2f)", (step + 1) * 0.1, r.trajectories[best][step][0], r.trajectories[best][step][1]);
+    }
+  }
+  std::printf(" | p:");
+  for (int k = 0; k < R::kK; ++k) std::printf(" %.3f", r.probabilities[k]);
+  std::printf("\n        ");
+}
+
 std::string Fmt(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
 std::string Fmt(const char* fmt, ...) {
   va_list ap;
@@ -662,6 +681,7 @@ int Replay(const Options& opt, const Scenario& sc, const sharp::platform::Aligne
       }
       std::printf(" slot %d %s%s", r.slot, r.new_stream ? "new " : "cont", r.truncated ? " truncated" : "");
       const Metrics m = ComputeMetrics(r, GroundTruth(tr, end_step, tf));
+      PrintPrediction(r);
       if (m.horizon == 0) {
         std::printf(" | no ground truth\n");
         continue;
