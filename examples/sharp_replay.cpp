@@ -396,14 +396,14 @@ class SvgCanvas {
 };
 
 // The prediction itself: the most probable mode's world position 1, 3, 6 and
-// 10 s ahead, and all K probabilities (printed after the status line).
+// 10 s ahead, and all K probabilities (a line after the target's status line).
 template <class R>
 void PrintPrediction(const R& r) {
   int best = 0;
   for (int k = 1; k < R::kK; ++k) {
     if (r.probabilities[k] > r.probabilities[best]) best = k;
   }
-  std::printf("\n         mode %d (p %.3f):", best, r.probabilities[best]);
+  std::printf("         mode %d (p %.3f):", best, r.probabilities[best]);
   for (int step : {9, 29, 59, R::kTf - 1}) {
     if (step < R::kTf) {
       std::printf(" +%.0fs (%.2f, %.2f)", (step + 1) * 0.1, r.trajectories[best][step][0], r.trajectories[best][step][1]);
@@ -411,7 +411,7 @@ void PrintPrediction(const R& r) {
   }
   std::printf(" | p:");
   for (int k = 0; k < R::kK; ++k) std::printf(" %.3f", r.probabilities[k]);
-  std::printf("\n        ");
+  std::printf("\n");
 }
 
 std::string Fmt(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
@@ -681,15 +681,16 @@ int Replay(const Options& opt, const Scenario& sc, const sharp::platform::Aligne
       }
       std::printf(" slot %d %s%s", r.slot, r.new_stream ? "new " : "cont", r.truncated ? " truncated" : "");
       const Metrics m = ComputeMetrics(r, GroundTruth(tr, end_step, tf));
-      PrintPrediction(r);
       if (m.horizon == 0) {
         std::printf(" | no ground truth\n");
+        PrintPrediction(r);
         continue;
       }
       sums.Add(m);
       std::printf(" | H %3d | minADE1 %7.3f minFDE1 %7.3f minADE6 %7.3f minFDE6 %7.3f MR1 %d MR6 %d "
                   "brier-minFDE6 %7.3f\n",
                   m.horizon, m.ade1, m.fde1, m.ade6, m.fde6, m.mr1, m.mr6, m.brier6);
+      PrintPrediction(r);
     }
     char name[32];
     std::snprintf(name, sizeof name, "step_%02d", t);
