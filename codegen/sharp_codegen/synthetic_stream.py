@@ -184,7 +184,14 @@ def process_row(world: World, step: int, radius: float = DEFAULT_RADIUS,
     near[0] = True
     p, h, v, m, a, agent_ids = p[near], h[near], v[near], m[near], a[near], agent_ids[near]
 
-    centers = p[:, history_steps - 1].clone()
+    return finish_row(p, h, v, m, a, agent_ids, lp, l_ctr, l_ang, lv, lane_ids, origin, theta, step)
+
+
+def finish_row(p, h, v, m, a, agent_ids, lp, l_ctr, l_ang, lv, lane_ids, origin, theta, step):
+    """One row's model inputs from frame-local agents and lanes: position and speed
+    differences (0 at the first step and wherever either step is invalid), centers
+    at the last history step, and the official key names."""
+    centers = p[:, -1].clone()
     both = m[:, :-1] & m[:, 1:]
     p_diff = torch.zeros_like(p)
     p_diff[:, 1:] = torch.where(both[..., None], p[:, 1:] - p[:, :-1], torch.zeros_like(p[:, 1:]))

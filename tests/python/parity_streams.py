@@ -35,7 +35,8 @@ from typing import Dict, List, Sequence
 
 import numpy as np
 import torch
-from torch.nn.utils.rnn import pad_sequence
+
+from sharp_codegen.synthetic_stream import collate, finish_row  # the official collate_fn padding
 
 HISTORY = 10
 POINTS = 20
@@ -247,36 +248,7 @@ def process_row(world: World, step: int, max_agents: int = MAX_AGENTS, max_lanes
     lp, l_ctr, l_ang, lv, lane_ids = lp[lm], l_ctr[lm], l_ang[lm], lv[lm], lane_ids[lm]
     lp = torch.where(lv[..., None], lp, torch.zeros_like(lp))
 
-    centers = p[:, HISTORY - 1].clone()
-    both = m[:, :-1] & m[:, 1:]
-    p_diff = torch.zeros_like(p)
-    p_diff[:, 1:] = torch.where(both[..., None], p[:, 1:] - p[:, :-1], torch.zeros_like(p[:, 1:]))
-    v_diff = torch.zeros_like(v)
-    v_diff[:, 1:] = torch.where(both, v[:, 1:] - v[:, :-1], torch.zeros_like(v[:, 1:]))
-    return {
-        "x_positions_diff": p_diff, "x_velocity_diff": v_diff, "x_valid_mask": m, "x_attr": a,
-        "x_centers": centers, "x_angles": h, "lane_positions": lp, "lane_centers": l_ctr,
-        "lane_angles": l_ang, "lane_valid_mask": lv, "agent_ids": agent_ids, "lane_ids": lane_ids,
-        "origin": origin.view(1, 2), "theta": theta.view(1), "timestamp": torch.Tensor([step * 0.1]),
-    }
-
-
-def collate(rows: Sequence[Dict[str, torch.Tensor]]) -> Dict[str, torch.Tensor]:
-    """Pads rows into one batch like the official collate_fn (only the keys the model reads)."""
-    out = {}
-    for key in ("x_positions_diff", "x_attr", "x_centers", "x_angles", "x_velocity_diff",
-                "lane_positions", "lane_centers", "lane_angles"):
-        out[key] = pad_sequence([r[key] for r in rows], batch_first=True)
-    for key in ("agent_ids", "lane_ids"):
-        out[key] = pad_sequence([r[key] for r in rows], batch_first=True, padding_value=0.2345)
-    for key in ("x_valid_mask", "lane_valid_mask"):
-        out[key] = pad_sequence([r[key] for r in rows], batch_first=True, padding_value=False)
-    out["x_key_valid_mask"] = out["x_valid_mask"].any(-1)
-    out["lane_key_valid_mask"] = out["lane_valid_mask"].any(-1)
-    out["origin"] = torch.cat([r["origin"] for r in rows], dim=0)
-    out["theta"] = torch.cat([r["theta"] for r in rows])
-    out["timestamp"] = torch.cat([r["timestamp"] for r in rows])
-    return out
+    return finish_row(p, h, v, m, a, agent_ids, lp, l_ctr, l_ang, lv, lane_ids, origin, theta, step)
 
 
 def build_stream(worlds: Sequence[World]) -> List[Dict[str, torch.Tensor]]:
