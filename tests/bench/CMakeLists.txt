@@ -9,3 +9,69 @@ target_compile_definitions(sharp_bench_step PRIVATE
   SHARP_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   SHARP_PYTHON="${SHARP_PYTHON}"
   SHARP_DEFAULT_TESTDATA="${CMAKE_BINARY_DIR}/testdata")
+
+# ---- measurement side (tests/bench, docs/performance.md): blocks, timing tool, checks ----
+# sharp_bench_blocks      Google Benchmark: per block and per step for B = 1..64 targets,
+#                         FLOP-model counters (flop_model.h)
+# sharp_time_steps        timing tool: .npy step dirs (compare_pytorch.py), latency
+#                         distribution, stack high-water, one callgrind step
+# sharp_flop_model_check  FLOP model == FLOPs counted at the GEMM entry points (ctest)
+# Everything slow is run by tests/bench/run_benchmarks.sh, not by ctest.
+set(SHARP_BENCH_DEFS
+  SHARP_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  SHARP_PYTHON="${SHARP_PYTHON}"
+  SHARP_DEFAULT_TESTDATA="${CMAKE_BINARY_DIR}/testdata")
+
+add_executable(sharp_bench_blocks bench_blocks.cpp)
+target_link_libraries(sharp_bench_blocks PRIVATE sharp::sharp sharp::platform benchmark::benchmark)
+target_compile_options(sharp_bench_blocks PRIVATE -Wall -Wextra)
+target_compile_definitions(sharp_bench_blocks PRIVATE ${SHARP_BENCH_DEFS})
+
+# The .npy batch reader of examples/common (built here too when examples are off).
+if(TARGET sharp_tools_common)
+  set(SHARP_BENCH_NPY_LIB sharp_tools_common)
+else()
+  add_library(sharp_bench_npy STATIC
+    ${CMAKE_SOURCE_DIR}/examples/common/npy.cpp
+    ${CMAKE_SOURCE_DIR}/examples/common/batch_io.cpp)
+  target_include_directories(sharp_bench_npy PUBLIC ${CMAKE_SOURCE_DIR}/examples)
+  target_link_libraries(sharp_bench_npy PUBLIC sharp::sharp sharp::platform)
+  set(SHARP_BENCH_NPY_LIB sharp_bench_npy)
+endif()
+
+add_executable(sharp_time_steps sharp_time_steps.cpp)
+target_link_libraries(sharp_time_steps PRIVATE ${SHARP_BENCH_NPY_LIB} sharp::sharp sharp::platform)
+target_compile_options(sharp_time_steps PRIVATE -Wall -Wextra)
+target_compile_definitions(sharp_time_steps PRIVATE ${SHARP_BENCH_DEFS})
+
+# GemmNT / GemmNN / GemmPacked wrapped at link time to count the FLOPs they perform.
+add_executable(sharp_flop_model_check flop_model_check.cpp)
+target_link_libraries(sharp_flop_model_check PRIVATE sharp::sharp sharp::platform)
+target_compile_options(sharp_flop_model_check PRIVATE -Wall -Wextra)
+target_compile_definitions(sharp_flop_model_check PRIVATE ${SHARP_BENCH_DEFS})
+target_link_options(sharp_flop_model_check PRIVATE
+  "LINKER:--wrap=_ZN5sharp3ops6GemmNTEiiiPKfiS2_iPfiRKNS0_8EpilogueEPNS0_11GemmScratchE"
+  "LINKER:--wrap=_ZN5sharp3ops6GemmNNEiiiPKfiS2_iPfiRKNS0_8EpilogueEPNS0_11GemmScratchE"
+  "LINKER:--wrap=_ZN5sharp3ops10GemmPackedEiiiPKfiRKNS0_10PackedViewEPfiRKNS0_8EpilogueE")
+
+# Fast deterministic checks only (no timing assertions): the FLOP model and
+# the stack bound. They use the test suite's blob fixture when tests are built.
+if(SHARP_BUILD_TESTS)
+  add_test(NAME bench_flop_model COMMAND sharp_flop_model_check)
+  set_tests_properties(bench_flop_model PROPERTIES FIXTURES_REQUIRED test_blobs SKIP_RETURN_CODE 77
+                       ENVIRONMENT "SHARP_TESTDATA=${CMAKE_BINARY_DIR}/testdata" LABELS bench)
+  add_test(NAME bench_step_stack_bound COMMAND sharp_time_steps stack --scene worst --limit-kib 64)
+  set_tests_properties(bench_step_stack_bound PROPERTIES FIXTURES_REQUIRED test_blobs
+                       ENVIRONMENT "SHARP_TESTDATA=${CMAKE_BINARY_DIR}/testdata" LABELS bench)
+  # Instruction-count invariance under callgrind: ~40 s of CPU, so labelled
+  # "slow" (ctest -LE slow leaves it out); skips (77) in AVX-512 builds, which
+  # valgrind 3.19 cannot run.
+  find_program(SHARP_VALGRIND valgrind)
+  if(SHARP_VALGRIND)
+    add_test(NAME bench_instruction_invariance
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_instruction_invariance.sh ${CMAKE_BINARY_DIR})
+    set_tests_properties(bench_instruction_invariance PROPERTIES FIXTURES_REQUIRED test_blobs SKIP_RETURN_CODE 77
+                         TIMEOUT 300 ENVIRONMENT "SHARP_TESTDATA=${CMAKE_BINARY_DIR}/testdata" LABELS "bench;slow")
+  endif()
+endif()
+# ---- end measurement side ----

@@ -1,4 +1,5 @@
-// Google Benchmark: one streaming step of SharpModel<Av2Default>, 1 thread.
+// Google Benchmark: one step of SharpModel<Av2Default> on 1 or 2 threads, and
+// a batch of B streams stepped together (StepMany).
 //
 //   sharp_bench_step [--sharp_blob=PATH] [Google Benchmark flags]
 //
@@ -11,7 +12,11 @@
 // the mean set size per mode of the measured step.
 // Benchmarks: FirstStep (a stream's first step: no memory, no target-centric
 // context or relay) and StreamingStep (every later step: memory read,
-// target-centric encoder, trajectory relay; timestamps 1 s apart).
+// target-centric encoder, trajectory relay; timestamps 1 s apart), each with
+// the argument `threads` (1: serial; 2: a platform WorkerPool of 2 threads
+// as the model's TaskRunner); StreamingBatch: B streams of the full scene
+// stepped by one StepMany call (time per batch), with `threads` as above.
+// Threads are not pinned (the machine may be shared); --sharp_pin=1 pins them.
 // The model, its input and output live in static storage.
 //
 // Weights (random, not trained; timing does not depend on their values): the
@@ -34,8 +39,11 @@
 #include "sharp/model/model_io.h"
 #include "sharp/model/sharp_model.h"
 #include "sharp/model/step_trace.h"
+#include "sharp/ops/gemm.h"
+#include "sharp/parallel.h"
 #include "sharp/status.h"
 #include "sharp_platform/file.h"
+#include "sharp_platform/worker_pool.h"
 
 namespace {
 
@@ -49,6 +57,16 @@ sharp::ModelOutput<Cfg> g_output;
 sharp::WeightBlob g_blob;
 sharp::StepTrace<Cfg> g_trace;
 sharp::platform::AlignedFile g_blob_file;
+sharp::platform::WorkerPool g_pool;
+sharp::TaskRunnerFor<sharp::platform::WorkerPool> g_runner(&g_pool);
+
+// Batches: a model with 16 streams.
+using BatchCfg = sharp::Av2EngineConfig<64, 256, true, 16>;
+using BatchModel = sharp::SharpModel<BatchCfg>;
+constexpr int kMaxBatch = BatchCfg::kMaxStreams;
+BatchModel g_batch_model;
+sharp::ModelInput<BatchCfg> g_batch_input;
+sharp::ModelOutput<BatchCfg> g_batch_output[kMaxBatch];
 
 // Deterministic pseudo-random numbers (no <random>: identical on every libstdc++).
 struct Lcg {
@@ -61,10 +79,11 @@ struct Lcg {
 
 // A plausible scene in the focal frame: agents moving along lanes within
 // +-80 m, full 1 s histories (a few agents partially observed), 20-point lanes.
-void MakeScene(int num_agents, int num_lanes, float spread, sharp::ModelInput<Cfg>* in) {
+template <class C>
+void MakeScene(int num_agents, int num_lanes, float spread, sharp::ModelInput<C>* in) {
   std::memset(static_cast<void*>(in), 0, sizeof(*in));
   Lcg rng{12345};
-  constexpr int T = Cfg::kHistorySteps, P = Cfg::kLanePoints;
+  constexpr int T = C::kHistorySteps, P = C::kLanePoints;
   in->num_agents = num_agents;
   in->num_lanes = num_lanes;
   for (int n = 0; n < num_agents; ++n) {
@@ -81,7 +100,7 @@ void MakeScene(int num_agents, int num_lanes, float spread, sharp::ModelInput<Cf
       in->x_angles[n][t] = valid ? heading : 0.0f;
     }
     in->x_key_valid_mask[n] = true;
-    in->x_type[n] = n == 0 ? 0 : n % Cfg::kActorTypes;
+    in->x_type[n] = n == 0 ? 0 : n % C::kActorTypes;
     in->x_centers[n][0] = n == 0 ? 0.0f : rng.Uniform(-spread, spread);
     in->x_centers[n][1] = n == 0 ? 0.0f : rng.Uniform(-spread, spread);
     in->agent_ids[n] = 1000 + 17 * n;
@@ -153,6 +172,7 @@ bool Setup(const std::string& flag) {
   }
   sharp::Status s = sharp::LoadWeightBlob(g_blob_file.data(), g_blob_file.size(), Cfg::kModel, &g_blob);
   if (s == sharp::Status::kOk) s = g_model.Init(g_blob);
+  if (s == sharp::Status::kOk) s = g_batch_model.Init(g_blob);
   if (s != sharp::Status::kOk) {
     std::fprintf(stderr, "sharp_bench_step: %s: %s (a biased AV2 blob is needed)\n", path.c_str(),
                  sharp::StatusName(s));
@@ -184,6 +204,8 @@ void SetCounters(benchmark::State& state, bool streaming) {
 void Scene(benchmark::State& state) {
   MakeScene(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)), static_cast<float>(state.range(2)),
             &g_input);
+  g_model.SetTaskRunner(state.range(3) > 1 ? &g_runner : nullptr);
+  state.counters["threads"] = static_cast<double>(state.range(3) > 1 ? g_pool.workers() : 1);
 }
 
 // A stream's first step (no memory).
@@ -222,11 +244,50 @@ void BM_StreamingStep(benchmark::State& state) {
   SetCounters(state, true);
 }
 
+// B streams of the full scene stepped together (StepMany), 1 s apart.
+void BM_StreamingBatch(benchmark::State& state) {
+  const int batch = static_cast<int>(state.range(0));
+  MakeScene(64, 256, 80.0f, &g_batch_input);
+  g_batch_model.SetTaskRunner(state.range(1) > 1 ? &g_runner : nullptr);
+  BatchModel::StepRequest req[kMaxBatch];
+  for (int i = 0; i < batch; ++i) {
+    req[i].stream = i;
+    req[i].input = &g_batch_input;
+    req[i].output = &g_batch_output[i];
+  }
+  const float t0 = g_batch_input.timestamp;
+  auto restart = [&]() {
+    for (int i = 0; i < batch; ++i) g_batch_model.ResetStream(i);
+    g_batch_input.timestamp = t0;
+    return g_batch_model.StepMany(req, batch);
+  };
+  if (!StepOk(state, restart())) return;
+  int since_reset = 0;
+  for (auto _ : state) {
+    if (++since_reset > 50) {
+      state.PauseTiming();
+      restart();
+      since_reset = 1;
+      state.ResumeTiming();
+    }
+    g_batch_input.timestamp += 1.0f;
+    if (!StepOk(state, g_batch_model.StepMany(req, batch))) break;
+    benchmark::DoNotOptimize(g_batch_output[0].y_hat[0][0][0]);
+  }
+  state.counters["batch"] = batch;
+  state.counters["threads"] = static_cast<double>(state.range(1) > 1 ? g_pool.workers() : 1);
+  state.counters["ms_per_step"] = benchmark::Counter(static_cast<double>(batch) * 1e-3,
+                                                     benchmark::Counter::kIsIterationInvariantRate |
+                                                         benchmark::Counter::kInvert);
+}
+
 void Scenes(benchmark::internal::Benchmark* b) {
-  b->ArgNames({"agents", "lanes", "spread_m"});
-  b->Args({64, 256, 80});  // full
-  b->Args({40, 180, 80});  // typical
-  b->Args({64, 256, 30});  // dense
+  b->ArgNames({"agents", "lanes", "spread_m", "threads"});
+  for (int threads : {1, 2}) {
+    b->Args({64, 256, 80, threads});  // full
+    b->Args({40, 180, 80, threads});  // typical
+    b->Args({64, 256, 30, threads});  // dense
+  }
   b->Unit(benchmark::kMillisecond);
   b->Threads(1);
   b->UseRealTime();
@@ -236,16 +297,29 @@ void Scenes(benchmark::internal::Benchmark* b) {
 
 BENCHMARK(BM_FirstStep)->Apply(Scenes);
 BENCHMARK(BM_StreamingStep)->Apply(Scenes);
+BENCHMARK(BM_StreamingBatch)
+    ->ArgNames({"B", "threads"})
+    ->Args({16, 1})
+    ->Args({16, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(3)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
 
 }  // namespace
 
 int main(int argc, char** argv) {
   std::string blob_flag;
+  bool pin = false;
   std::vector<char*> args;
   for (int i = 0; i < argc; ++i) {
     const char* kFlag = "--sharp_blob=";
+    const char* kPin = "--sharp_pin=";
     if (std::strncmp(argv[i], kFlag, std::strlen(kFlag)) == 0) {
       blob_flag = argv[i] + std::strlen(kFlag);
+    } else if (std::strncmp(argv[i], kPin, std::strlen(kPin)) == 0) {
+      pin = std::atoi(argv[i] + std::strlen(kPin)) != 0;
     } else {
       args.push_back(argv[i]);
     }
@@ -254,7 +328,13 @@ int main(int argc, char** argv) {
   benchmark::Initialize(&n, args.data());
   if (benchmark::ReportUnrecognizedArguments(n, args.data())) return 2;
   if (!Setup(blob_flag)) return 1;
-  benchmark::AddCustomContext("engine", "SharpModel<Av2Default>, 1 thread, random weights");
+  if (!g_pool.Init(2, pin)) {
+    std::fprintf(stderr, "sharp_bench_step: cannot start 2 worker threads\n");
+    return 1;
+  }
+  benchmark::AddCustomContext("engine", "SharpModel<Av2Default>, random weights");
+  benchmark::AddCustomContext("gemm_isa", sharp::ops::GemmIsaName());
+  benchmark::AddCustomContext("model_bytes", std::to_string(sizeof(Model)));
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   return 0;

@@ -23,11 +23,14 @@ std::vector<float> Random(size_t n, uint32_t seed, float scale = 1.0f) {
   return v;
 }
 
-// The contract: acc = 0; acc += a*b in ascending k; + bias; C_old + t; act.
+// One term of the chain: fma in FMA builds, multiply then add otherwise.
+float Step(float a, float b, float acc) { return kGemmFusedMultiplyAdd ? std::fma(a, b, acc) : acc + a * b; }
+
+// The contract: acc = 0; acc = step(a, b, acc) in ascending k; + bias; C_old + t; act.
 float NaiveElement(int k, const float* a, int a_step, const float* b, int b_step, const float* bias, int j,
                    bool accumulate, float c_old, Activation act) {
   float acc = 0.0f;
-  for (int p = 0; p < k; ++p) acc += a[p * a_step] * b[p * b_step];
+  for (int p = 0; p < k; ++p) acc = Step(a[p * a_step], b[p * b_step], acc);
   float t = acc;
   if (bias != nullptr) t = t + bias[j];
   if (accumulate) t = c_old + t;

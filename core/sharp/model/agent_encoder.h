@@ -9,7 +9,9 @@
 // leaves the others zero.
 //
 // Agents are processed kChunk at a time (kChunk * T_h token rows per GEMM),
-// which bounds the scratch and keeps the working set in cache.
+// which bounds the scratch and keeps the working set in cache. Agents are
+// independent, so chunks are independent tasks (the engine runs them on its
+// workers, next to the lane encoder's); the chunking never changes a result.
 #pragma once
 
 #include <cstdint>
@@ -30,15 +32,30 @@ class AgentEncoder {
   static constexpr int kChunk = Cfg::kMaxAgents < 16 ? Cfg::kMaxAgents : 16;
   static constexpr int kRows = kChunk * kT;
   static constexpr BlockDims kDims{Cfg::kEmbedDim, Cfg::kNumHeads, Cfg::kMlpHidden};
-  static constexpr size_t kScratchFloats = Pad16(static_cast<size_t>(kRows) * kF) +
-                                           Pad16(static_cast<size_t>(kRows) * kD) +
-                                           SelfAttentionBlockScratchFloats(kRows, kT, kDims);
+  // Scratch of one chunk (one task).
+  static constexpr size_t kChunkScratchFloats = Pad16(static_cast<size_t>(kRows) * kF) +
+                                                Pad16(static_cast<size_t>(kRows) * kD) +
+                                                SelfAttentionBlockScratchFloats(kRows, kT, kDims, 1);
+  static constexpr size_t ScratchFloats(int workers) { return static_cast<size_t>(workers) * kChunkScratchFloats; }
   static_assert(kF == 5, "AV2 history features: dx, dy, dspeed, valid, t");
+
+  static int Chunks(int n) { return (n + kChunk - 1) / kChunk; }
 
   // out[i * kD ..] = encoding of agent row rows[i], for i < n.
   static void Forward(const SharpWeights& w, const ModelInput<Cfg>& in, const int16_t* rows, int n, float* out,
-                      Scratch scratch, ops::GemmScratch* gs) {
-    for (int a0 = 0; a0 < n; a0 += kChunk) {
+                      Scratch scratch, const Exec& ex) {
+    float* base = scratch.Take(static_cast<size_t>(ex.workers) * kChunkScratchFloats);
+    auto task = [&](int c, int wk) {
+      Chunk(w, in, rows, n, c, out, Scratch(base + wk * kChunkScratchFloats, kChunkScratchFloats), ex.Serial(wk));
+    };
+    ex.For(Chunks(n), task);
+  }
+
+  // Agents [chunk * kChunk, ...) of the n rows; serial on `ex`.
+  static void Chunk(const SharpWeights& w, const ModelInput<Cfg>& in, const int16_t* rows, int n, int chunk,
+                    float* out, Scratch scratch, const Exec& ex) {
+    {
+      const int a0 = chunk * kChunk;
       const int na = n - a0 < kChunk ? n - a0 : kChunk;
       Scratch s = scratch;
       float* feat = s.Take(static_cast<size_t>(kRows) * kF);
@@ -57,9 +74,9 @@ class AgentEncoder {
           padding[a * kT + t] = valid ? 0 : 1;
         }
       }
-      ops::Linear(w.h_proj, feat, kF, na * kT, x, kD, gs);
+      ops::Linear(w.h_proj, feat, kF, na * kT, x, kD, ex.gemm);
       for (const TransformerBlockWeights& blk : w.h_embed) {
-        SelfAttentionBlock(blk, kDims, x, na, kT, padding, s.Rest(), gs);
+        SelfAttentionBlock(blk, kDims, x, na, kT, padding, s.Rest(), ex);
       }
       for (int a = 0; a < na; ++a) {
         float* o = out + static_cast<size_t>(a0 + a) * kD;

@@ -16,7 +16,7 @@ class AuxiliaryPredictor {
   static constexpr int kA = Cfg::kMaxAgents;
   static constexpr int kTf = Cfg::kFutureSteps;
   static constexpr int kHidden = 256;
-  static constexpr size_t kScratchFloats = Pad16(static_cast<size_t>(kA) * kHidden);
+  static constexpr size_t ScratchFloats(int /*workers*/) { return Pad16(static_cast<size_t>(kA) * kHidden); }
 
   // tokens [n x D] -> out [n x 2 T_f].
   static void Forward(const SharpWeights& w, const float* tokens, int n, float* out, Scratch s,

@@ -43,13 +43,15 @@ class ContextStreamer {
   static constexpr int kS = Cfg::kMaxTokens;
   static constexpr int kA = Cfg::kMaxAgents;
   static constexpr BlockDims kDims{Cfg::kEmbedDim, Cfg::kNumHeads, Cfg::kMlpHidden};
-  static constexpr size_t kScratchFloats =
-      4 * Pad16(kD) + Pad16(static_cast<size_t>(kS) * kD) + Pad16(static_cast<size_t>(kA) * kS) +
-      MaxOf(MlnCodeScratchFloats(kD), InterBlockScratchFloats(kS, kS, kDims));
+  static constexpr size_t ScratchFloats(int workers) {
+    return 4 * Pad16(kD) + Pad16(static_cast<size_t>(kS) * kD) + Pad16(static_cast<size_t>(kA) * kS) +
+           MaxOf(MlnCodeScratchFloats(kD), InterBlockScratchFloats(kS, kS, kDims, workers));
+  }
 
   // x [na + nl x D]: in, tokens + pos_embed (agents then lanes); out, streamed.
   static void Forward(const SharpWeights& w, float* x, const float* ids, int na, int nl, const StreamerMemory& memory,
-                      const float pose[4], Scratch scratch, ops::GemmScratch* gs) {
+                      const float pose[4], Scratch scratch, const Exec& ex) {
+    ops::GemmScratch* gs = ex.gemm;
     const InteractionWeights& iw = w.scene_interact;
     const int n = na + nl;
     const bool first = memory.tokens == nullptr;
@@ -92,7 +94,7 @@ class ContextStreamer {
       seg[1].q_count = nl;
       seg[1].k_begin = nm_agents;
       seg[1].k_count = nm - nm_agents;
-      InterBlock(blk.block, kDims, x, n, mem, nm, seg, 2, s.Rest(), gs);
+      InterBlock(blk.block, kDims, x, n, mem, nm, seg, 2, s.Rest(), ex);
     }
   }
 };

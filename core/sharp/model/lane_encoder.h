@@ -10,11 +10,13 @@
 // BatchNorms are folded into conv0/conv0' by the converter. Exact rewrite: the
 // global half of conv0' is the same for all points of a lane, so it is
 // computed once per lane (W[:, :256] g + b) and the per-point half
-// (W[:, 256:] f1) is accumulated onto it.
+// (W[:, 256:] f1) is accumulated onto it. Lanes are independent: chunks of
+// kChunk lanes are independent tasks, and the chunking never changes a result.
 #pragma once
 
 #include <cstdint>
 
+#include "sharp/model/exec.h"
 #include "sharp/model/model_io.h"
 #include "sharp/model/scratch.h"
 #include "sharp/model/weights.h"
@@ -32,16 +34,32 @@ class LaneEncoder {
   static constexpr int kC3 = 256;  // second_conv hidden
   static constexpr int kChunk = Cfg::kMaxLanes < 16 ? Cfg::kMaxLanes : 16;
   static constexpr int kRows = kChunk * kP;
-  static constexpr size_t kScratchFloats =
+  // Scratch of one chunk (one task).
+  static constexpr size_t kChunkScratchFloats =
       Pad16(static_cast<size_t>(kRows) * 3) + Pad16(static_cast<size_t>(kRows) * kC1) +
       Pad16(static_cast<size_t>(kRows) * kC2) + Pad16(static_cast<size_t>(kRows) * kC3) +
       Pad16(static_cast<size_t>(kRows) * kD) + 2 * Pad16(static_cast<size_t>(kChunk) * kC2);
+  static constexpr size_t ScratchFloats(int workers) { return static_cast<size_t>(workers) * kChunkScratchFloats; }
+
+  static int Chunks(int n) { return (n + kChunk - 1) / kChunk; }
 
   // out[i * kD ..] = encoding of lane row rows[i], for i < n.
   static void Forward(const SharpWeights& w, const ModelInput<Cfg>& in, const int16_t* rows, int n, float* out,
-                      Scratch scratch, ops::GemmScratch* gs) {
+                      Scratch scratch, const Exec& ex) {
+    float* base = scratch.Take(static_cast<size_t>(ex.workers) * kChunkScratchFloats);
+    auto task = [&](int c, int wk) {
+      Chunk(w, in, rows, n, c, out, Scratch(base + wk * kChunkScratchFloats, kChunkScratchFloats), ex.Serial(wk));
+    };
+    ex.For(Chunks(n), task);
+  }
+
+  // Lanes [chunk * kChunk, ...) of the n rows; serial on `ex`.
+  static void Chunk(const SharpWeights& w, const ModelInput<Cfg>& in, const int16_t* rows, int n, int chunk,
+                    float* out, Scratch scratch, const Exec& ex) {
     const LaneEncoderWeights& lw = w.lane_embed;
-    for (int l0 = 0; l0 < n; l0 += kChunk) {
+    ops::GemmScratch* gs = ex.gemm;
+    {
+      const int l0 = chunk * kChunk;
       const int nl = n - l0 < kChunk ? n - l0 : kChunk;
       const int np = nl * kP;
       Scratch s = scratch;
@@ -68,7 +86,13 @@ class LaneEncoder {
       // Global half of second_conv.0, once per lane (with the bias).
       ops::Epilogue ep;
       ep.bias = lw.second0.bias;
-      ops::GemmNT(nl, kC3, kC2, g, kC2, lw.second0.weight, 2 * kC2, gp, kC3, ep, gs);
+      const bool packed = lw.second0.packed != nullptr;
+      const ops::PackedView second0 = ops::PackedRows(lw.second0.packed, 2 * kC2, 0);
+      if (packed) {
+        ops::GemmPacked(nl, kC3, kC2, g, kC2, second0, gp, kC3, ep);
+      } else {
+        ops::GemmNT(nl, kC3, kC2, g, kC2, lw.second0.weight, 2 * kC2, gp, kC3, ep, gs);
+      }
       for (int l = 0; l < nl; ++l) {
         for (int p = 0; p < kP; ++p) {
           float* hr = h2 + static_cast<size_t>(l * kP + p) * kC3;
@@ -79,7 +103,11 @@ class LaneEncoder {
       ops::Epilogue acc;
       acc.accumulate = true;
       acc.act = ops::Activation::kRelu;
-      ops::GemmNT(np, kC3, kC2, f1, kC2, lw.second0.weight + kC2, 2 * kC2, h2, kC3, acc, gs);
+      if (packed) {
+        ops::GemmPacked(np, kC3, kC2, f1, kC2, ops::PackedColumns(second0, kC2), h2, kC3, acc);
+      } else {
+        ops::GemmNT(np, kC3, kC2, f1, kC2, lw.second0.weight + kC2, 2 * kC2, h2, kC3, acc, gs);
+      }
       ops::Linear(lw.second3, h2, kC3, np, f2, kD, gs);
       MaxOverPoints(f2, nl, kD, out + static_cast<size_t>(l0) * kD);
     }

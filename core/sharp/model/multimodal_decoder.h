@@ -25,22 +25,25 @@ class MultimodalDecoder {
   static constexpr int kK = Cfg::kNumModes;
   static constexpr int kTf = Cfg::kFutureSteps;
   static constexpr BlockDims kDims{Cfg::kEmbedDim, Cfg::kNumHeads, Cfg::kMlpHidden};
-  static constexpr size_t kScratchFloats = MaxOf(MaxOf(CrossAttentionBlockScratchFloats(kK, kS, kDims),
-                                                       CrossAttentionBlockScratchFloats(1, kS, kDims)),
-                                                 Pad16(static_cast<size_t>(kK) * 2 * kD));
+  static constexpr size_t ScratchFloats(int workers) {
+    return MaxOf(MaxOf(CrossAttentionBlockScratchFloats(kK, kS, kDims),
+                       CrossAttentionSetsScratchFloats(kK, kS, kDims, workers)),
+                 Pad16(static_cast<size_t>(kK) * 2 * kD));
+  }
 
   // modes [K x D], y_hat [K x 2 T_f] (x0, y0, x1, ...), pi [K]. sets may be null.
   static void Forward(const SharpWeights& w, const float* scene, int n, const TargetSets<Cfg>* sets, float* modes,
-                      float* y_hat, float* pi, Scratch scratch, ops::GemmScratch* gs) {
+                      float* y_hat, float* pi, Scratch scratch, const Exec& ex) {
+    ops::GemmScratch* gs = ex.gemm;
     const DecoderWeights& dw = w.decoder;
     std::memcpy(modes, dw.mode_embed, sizeof(float) * kK * kD);
     for (int r = 0; r < blob::kArchDecoderDepth; ++r) {
-      CrossAttentionBlock(dw.lane_blks[r], kDims, modes, kK, scene, n, scratch, gs);
+      CrossAttentionBlock(dw.lane_blks[r], kDims, modes, kK, scene, n, scratch, ex);
       if (sets != nullptr) {
-        for (int k = 0; k < kK; ++k) {
-          CrossAttentionBlock(dw.target_blks[r], kDims, modes + static_cast<size_t>(k) * kD, 1, &sets->feat[k][0][0],
-                              sets->count[k], scratch, gs);
-        }
+        // Each mode's query attends its own set (one task per mode).
+        const float* contexts[kK];
+        for (int k = 0; k < kK; ++k) contexts[k] = &sets->feat[k][0][0];
+        CrossAttentionSets(dw.target_blks[r], kDims, modes, kK, contexts, sets->count, kS, scratch, ex);
       }
     }
     Scratch s = scratch;

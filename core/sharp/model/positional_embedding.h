@@ -34,6 +34,7 @@ class PositionalEmbedding {
   static constexpr int kS = Cfg::kMaxTokens;
   static constexpr size_t kScratchFloats =
       Pad16(static_cast<size_t>(kS) * 4) + Pad16(static_cast<size_t>(kS) * kD);
+  static constexpr size_t ScratchFloats(int /*workers*/) { return kScratchFloats; }
 
   // out[i] = pos_embed of (center[i], angle[i]), i < n.
   static void Forward(const TwoLayerWeights& w, const float (*center)[2], const float* angle, int n, float* out,

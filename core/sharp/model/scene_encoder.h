@@ -16,11 +16,11 @@ class SceneEncoder {
   static constexpr int kD = Cfg::kEmbedDim;
   static constexpr int kS = Cfg::kMaxTokens;
   static constexpr BlockDims kDims{Cfg::kEmbedDim, Cfg::kNumHeads, Cfg::kMlpHidden};
-  static constexpr size_t kScratchFloats = SelfAttentionBlockScratchFloats(kS, kS, kDims);
+  static constexpr size_t ScratchFloats(int workers) { return SelfAttentionBlockScratchFloats(kS, kS, kDims, workers); }
 
-  // x [n x D] in place.
-  static void Forward(const SharpWeights& w, float* x, int n, Scratch scratch, ops::GemmScratch* gs) {
-    for (const TransformerBlockWeights& blk : w.blocks) SelfAttentionBlock(blk, kDims, x, 1, n, nullptr, scratch, gs);
+  // x [n x D] in place (rows and heads split between ex's workers).
+  static void Forward(const SharpWeights& w, float* x, int n, Scratch scratch, const Exec& ex) {
+    for (const TransformerBlockWeights& blk : w.blocks) SelfAttentionBlock(blk, kDims, x, 1, n, nullptr, scratch, ex);
     ops::LayerNorm(x, kD, n, kD, w.norm.weight, w.norm.bias, x, kD);
   }
 };

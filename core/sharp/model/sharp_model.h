@@ -8,6 +8,14 @@
 //                                          // can fail for weight reasons
 //   s = model.Step(stream, input, &out);   // one step of one stream
 //   model.ResetStream(stream);             // forget the stream's memory
+//   model.SetTaskRunner(&runner);          // optional: threads (sharp/parallel.h)
+//   s = model.StepMany(requests, n);       // several streams' steps together
+//
+// Threads: with a TaskRunner of W <= kMaxWorkers workers, Step splits its
+// work (encoder chunks, GEMM rows, attention heads, decoder modes) between
+// the workers, and StepMany runs different streams' steps on different
+// workers (each worker has its own step buffers). Outputs and stream states
+// are bit-identical for every W and for Step vs StepMany.
 //
 // Step order (paper terms): agent encoder, lane encoder, type embeddings,
 // [target-centric encoder], + positional embedding, instance-aware context
@@ -41,23 +49,30 @@
 //   out of range; ResetStream and step again). Padding rows are never read.
 //
 // Numerics: every float operation is a fixed IEEE-754 sequence (own
-// exp/erf/sin/cos/atan2 in sharp/ops/float_math.h, fixed-order GEMMs and sums,
-// no FMA), so outputs are bit-identical across builds for SSE2, AVX2 or
-// AVX-512 and across optimization levels. They match the official PyTorch
-// model to float rounding (about 1e-5 m on y_hat; tests/python parity).
+// exp/erf/sin/cos/atan2 in sharp/ops/float_math.h, fixed-order GEMMs and sums),
+// so the same binary gives bit-identical outputs for the same inputs, run to
+// run and for any worker count. The GEMMs use FMA where the build targets it
+// (sharp/ops/gemm.h kGemmFusedMultiplyAdd): FMA builds (AVX2+FMA, AVX-512)
+// agree with each other bit for bit, non-FMA builds (the portable SSE2
+// default) with each other, and the two kinds differ by float rounding
+// (docs/determinism.md). Both match the official PyTorch model to float
+// rounding (about 1e-5 m on y_hat; tests/python parity).
 //
-// Not thread-safe per object: Step on one SharpModel must not run
-// concurrently with itself (streams share the scratch).
+// Not thread-safe per object: Step/StepMany on one SharpModel must not run
+// concurrently with themselves (streams share the scratch); the model's own
+// workers are the TaskRunner's.
 #pragma once
 
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <type_traits>
 
 #include "sharp/blob/blob_loader.h"
 #include "sharp/blob/layout.generated.h"
 #include "sharp/model/agent_encoder.h"
+#include "sharp/model/exec.h"
 #include "sharp/model/auxiliary_predictor.h"
 #include "sharp/model/context_streamer.h"
 #include "sharp/model/frame_geometry.h"
@@ -76,9 +91,22 @@
 #include "sharp/model/weights.h"
 #include "sharp/ops/float_math.h"
 #include "sharp/ops/gemm.h"
+#include "sharp/parallel.h"
 #include "sharp/status.h"
 
 namespace sharp {
+
+namespace detail {
+// Cfg::kMaxWorkers when the configuration has it, else 2.
+template <class C, class = void>
+struct MaxWorkersOf {
+  static constexpr int value = 2;
+};
+template <class C>
+struct MaxWorkersOf<C, std::void_t<decltype(C::kMaxWorkers)>> {
+  static constexpr int value = C::kMaxWorkers;
+};
+}  // namespace detail
 
 template <class Cfg>
 class SharpModel {
@@ -98,15 +126,39 @@ class SharpModel {
   static constexpr int kTf = Cfg::kFutureSteps;
   static constexpr int kStreams = Cfg::kMaxStreams;
 
-  // Floats of the shared block scratch: the largest need of any block.
+  // Most workers of a TaskRunner (SetTaskRunner): each has its own step
+  // buffers and GEMM scratch.
+  static constexpr int kMaxWorkers = detail::MaxWorkersOf<Cfg>::value;
+  static_assert(kMaxWorkers >= 1 && kMaxWorkers <= 64, "1..64 workers");
+
+  // Scratch of one task of the encoders' region (an agent chunk, a lane chunk, the positional embedding).
+  static constexpr size_t kEncoderTaskFloats =
+      model::MaxOf(model::MaxOf(model::AgentEncoder<Cfg>::kChunkScratchFloats,
+                                model::LaneEncoder<Cfg>::kChunkScratchFloats),
+                   model::PositionalEmbedding<Cfg>::kScratchFloats);
+
+  // Floats of a step's block scratch: the largest need of any block with kMaxWorkers workers.
   static constexpr size_t kArenaFloats = model::MaxOf(
-      model::MaxOf(model::MaxOf(model::AgentEncoder<Cfg>::kScratchFloats, model::LaneEncoder<Cfg>::kScratchFloats),
-                   model::MaxOf(model::PositionalEmbedding<Cfg>::kScratchFloats,
-                                model::TargetCentricEncoder<Cfg>::kScratchFloats)),
-      model::MaxOf(model::MaxOf(model::ContextStreamer<Cfg>::kScratchFloats, model::SceneEncoder<Cfg>::kScratchFloats),
-                   model::MaxOf(model::MaxOf(model::MultimodalDecoder<Cfg>::kScratchFloats,
-                                             model::AuxiliaryPredictor<Cfg>::kScratchFloats),
-                                model::TrajectoryRelay<Cfg>::kScratchFloats)));
+      model::MaxOf(static_cast<size_t>(kMaxWorkers) * kEncoderTaskFloats,
+                   model::TargetCentricEncoder<Cfg>::ScratchFloats(kMaxWorkers)),
+      model::MaxOf(model::MaxOf(model::ContextStreamer<Cfg>::ScratchFloats(kMaxWorkers),
+                                model::SceneEncoder<Cfg>::ScratchFloats(kMaxWorkers)),
+                   model::MaxOf(model::MaxOf(model::MultimodalDecoder<Cfg>::ScratchFloats(kMaxWorkers),
+                                             model::AuxiliaryPredictor<Cfg>::ScratchFloats(kMaxWorkers)),
+                                model::TrajectoryRelay<Cfg>::ScratchFloats(kMaxWorkers))));
+
+  // Floats of the GEMM weights packed at Init (sharp/ops/gemm.h PackWeights).
+  static constexpr model::WeightDims kDims{kD, Cfg::kMlpHidden, kK, kTf, Cfg::kActorTypes, Cfg::kHistFeatures,
+                                           Cfg::kPoseFeatures, Cfg::kBiasedInteraction};
+  static constexpr size_t kPackedWeightFloats = model::PackedSharpWeightFloats(kDims);
+
+  // One stream's step in a batch (StepMany); `status` is set by the call.
+  struct StepRequest {
+    int stream = 0;
+    const Input* input = nullptr;
+    Output* output = nullptr;
+    Status status = Status::kOk;
+  };
 
   static_assert(kS < 32768 && kA < 32768, "token indices are int16");
   static_assert(Cfg::kHeadDim % 16 == 0 || kS <= ops::kGemmMaxK, "attention P*V packing limit");
@@ -132,17 +184,31 @@ class SharpModel {
     if (blob_biased != Cfg::kBiasedInteraction) {
       return Cfg::kBiasedInteraction ? Status::kBlobTensorMissing : Status::kBlobConfigMismatch;
     }
-    model::WeightDims dims{kD, Cfg::kMlpHidden, kK, kTf, Cfg::kActorTypes, Cfg::kHistFeatures,
-                           Cfg::kPoseFeatures, Cfg::kBiasedInteraction};
     model::SharpWeights w;
-    const Status s = model::ResolveSharpWeights(blob, dims, &w);
+    const Status s = model::ResolveSharpWeights(blob, kDims, &w);
     if (s != Status::kOk) return s;
+    packed_used_ = model::PackSharpWeights(&w, packed_, kPackedWeightFloats);
     w_ = w;
     initialized_ = true;
     return Status::kOk;
   }
 
   bool initialized() const { return initialized_; }
+
+  // Floats of packed weights Init wrote (kPackedWeightFloats after a successful Init).
+  size_t packed_weight_floats() const { return packed_used_; }
+
+  // Threads for Step and StepMany: `runner` (which must outlive its use) with
+  // 1..kMaxWorkers workers, or null for serial (the default).
+  // kInvalidArgument (and no change) for more workers than kMaxWorkers.
+  Status SetTaskRunner(TaskRunner* runner) {
+    if (runner != nullptr && (runner->workers() < 1 || runner->workers() > kMaxWorkers)) {
+      return Status::kInvalidArgument;
+    }
+    runner_ = runner;
+    return Status::kOk;
+  }
+  TaskRunner* task_runner() const { return runner_; }
 
   // Forgets the stream's memory: the next Step is that stream's first. Out of
   // range streams are ignored.
@@ -164,7 +230,71 @@ class SharpModel {
     State& state = streams_[stream];
     const Status valid = Validate(in, state);
     if (valid != Status::kOk) return valid;
-    Run(in, state, out, trace);
+    Run(in, state, out, trace, ctx_[0], StepExec());
+    return Status::kOk;
+  }
+
+  // The steps of n requests, each exactly as Step(r.stream, *r.input,
+  // r.output) would do it (same checks, same bits), different streams on
+  // different workers. Each request gets its status; returns kOk when all
+  // succeeded, else the first failing request's status. kInvalidArgument
+  // (nothing run, statuses untouched): n < 0, requests null with n > 0, or
+  // one stream in two requests.
+  Status StepMany(StepRequest* requests, int n) {
+    if (n < 0 || (n > 0 && requests == nullptr)) return Status::kInvalidArgument;
+    for (int i = 0; i < n; ++i) {
+      for (int j = 0; j < i; ++j) {
+        if (requests[i].stream == requests[j].stream) return Status::kInvalidArgument;
+      }
+    }
+    int runnable = 0;
+    for (int i = 0; i < n; ++i) {
+      StepRequest& r = requests[i];
+      if (!initialized_) {
+        r.status = Status::kStepNotInitialized;
+      } else if (r.stream < 0 || r.stream >= kStreams) {
+        r.status = Status::kStepBadStream;
+      } else if (r.input == nullptr || r.output == nullptr) {
+        r.status = Status::kInvalidArgument;
+      } else {
+        r.status = Validate(*r.input, streams_[r.stream]);
+      }
+      if (r.status == Status::kOk) ++runnable;
+    }
+    const bool across = runner_ != nullptr && runner_->workers() > 1 && runnable > 1;
+    if (!across) {
+      for (int i = 0; i < n; ++i) {
+        StepRequest& r = requests[i];
+        if (r.status == Status::kOk) Run(*r.input, streams_[r.stream], r.output, nullptr, ctx_[0], StepExec());
+      }
+    } else {
+      struct Batch {
+        SharpModel* self;
+        StepRequest* requests;
+        int order[64];
+      };
+      // Runnable requests in order, 64 per parallel round.
+      Batch b{this, requests, {}};
+      for (int i0 = 0; i0 < n;) {
+        int count = 0;
+        for (; i0 < n && count < 64; ++i0) {
+          if (requests[i0].status == Status::kOk) b.order[count++] = i0;
+        }
+        runner_->ParallelFor(
+            count,
+            [](void* ctx, int task, int worker) {
+              Batch* bt = static_cast<Batch*>(ctx);
+              StepRequest& r = bt->requests[bt->order[task]];
+              model::Exec ex;
+              ex.gemm = &bt->self->gemm_[worker];
+              bt->self->Run(*r.input, bt->self->streams_[r.stream], r.output, nullptr, bt->self->ctx_[worker], ex);
+            },
+            &b);
+      }
+    }
+    for (int i = 0; i < n; ++i) {
+      if (requests[i].status != Status::kOk) return requests[i].status;
+    }
     return Status::kOk;
   }
 
@@ -213,10 +343,58 @@ class SharpModel {
     return Status::kOk;
   }
 
-  void Run(const Input& in, State& state, Output* out, Trace* trace) {
-    model::Scratch arena(arena_, kArenaFloats);
-    ops::GemmScratch* gs = &gemm_;
-    model::SceneTokens<Cfg>& tok = tokens_;
+  // The per-step buffers of one worker's step.
+  struct Context {
+    model::SceneTokens<Cfg> tokens;
+    alignas(64) float x[kS][kD];
+    alignas(64) float pos[kS][kD];
+    model::TargetSets<Cfg> sets;
+    float previous[kK][2 * kTf];
+    float modes[kK][kD];
+    float y_hat[kK][2 * kTf];
+    float pi[kK];
+    float others[kA][2 * kTf];
+    alignas(64) float arena[kArenaFloats];
+  };
+
+  // Step's execution: the runner's workers (each with its GEMM scratch), or serial.
+  model::Exec StepExec() {
+    model::Exec ex;
+    if (runner_ != nullptr && runner_->workers() > 1) {
+      ex.runner = runner_;
+      ex.workers = runner_->workers();
+    }
+    ex.gemm = gemm_;
+    return ex;
+  }
+
+  // Agent encoder, lane encoder and positional embedding as one set of tasks
+  // (agent chunks, the positional embedding, lane chunks).
+  static void Encode(const model::SharpWeights& w, const Input& in, model::SceneTokens<Cfg>& tok, float* pos,
+                     float* arena, const model::Exec& ex) {
+    using AgentEnc = model::AgentEncoder<Cfg>;
+    using LaneEnc = model::LaneEncoder<Cfg>;
+    const int na = tok.num_agents, nl = tok.num_lanes;
+    const int agent_chunks = AgentEnc::Chunks(na);
+    const int lane_chunks = LaneEnc::Chunks(nl);
+    auto task = [&](int t, int wk) {
+      model::Scratch s(arena + static_cast<size_t>(wk) * kEncoderTaskFloats, kEncoderTaskFloats);
+      const model::Exec serial = ex.Serial(wk);
+      if (t < agent_chunks) {
+        AgentEnc::Chunk(w, in, tok.row, na, t, &tok.embed[0][0], s, serial);
+      } else if (t == agent_chunks) {
+        model::PositionalEmbedding<Cfg>::Forward(w.pos_embed, tok.center, tok.angle, na + nl, pos, s, serial.gemm);
+      } else {
+        LaneEnc::Chunk(w, in, tok.row + na, nl, t - agent_chunks - 1, &tok.embed[na][0], s, serial);
+      }
+    };
+    ex.For(agent_chunks + 1 + lane_chunks, task);
+  }
+
+  void Run(const Input& in, State& state, Output* out, Trace* trace, Context& c, const model::Exec& ex) {
+    model::Scratch arena(c.arena, kArenaFloats);
+    ops::GemmScratch* gs = ex.gemm;
+    model::SceneTokens<Cfg>& tok = c.tokens;
 
     // Compact token axis: valid agents (focal first), then valid lanes.
     int na = 0, nl = 0;
@@ -246,19 +424,17 @@ class SharpModel {
     const int n = na + nl;
     if (trace != nullptr) BeginTrace(in, trace);
 
-    // Encoders and type embeddings.
-    model::AgentEncoder<Cfg>::Forward(w_, in, tok.row, na, &tok.embed[0][0], arena, gs);
-    model::LaneEncoder<Cfg>::Forward(w_, in, tok.row + na, nl, &tok.embed[na][0], arena, gs);
+    // Encoders, positional embedding, type embeddings.
+    Encode(w_, in, tok, &c.pos[0][0], c.arena, ex);
     if (trace != nullptr) {
       for (int i = 0; i < na; ++i) std::memcpy(trace->agent_encoder[tok.row[i]], tok.embed[i], sizeof(float) * kD);
       for (int i = na; i < n; ++i) std::memcpy(trace->lane_encoder[tok.row[i]], tok.embed[i], sizeof(float) * kD);
     }
     for (int i = 0; i < na; ++i) model::AddActorTypeEmbedding(w_, kD, in.x_type[tok.row[i]], tok.embed[i]);
     for (int i = na; i < n; ++i) model::AddLaneTypeEmbedding(w_, kD, tok.embed[i]);
-    model::PositionalEmbedding<Cfg>::Forward(w_.pos_embed, tok.center, tok.angle, n, &pos_[0][0], arena, gs);
     if (trace != nullptr) {
       ScatterTokens(tok, &tok.embed[0][0], &trace->tokens[0][0]);
-      ScatterTokens(tok, &pos_[0][0], &trace->pos_embed[0][0]);
+      ScatterTokens(tok, &c.pos[0][0], &trace->pos_embed[0][0]);
     }
 
     // Memory read: previous predictions in this frame, memory pose, target-centric sets.
@@ -266,25 +442,26 @@ class SharpModel {
     float pose[4] = {0.0f, 0.0f, 0.0f, 0.0f};
     if (has_prev) {
       const int idx = model::RelayIndex(in.timestamp, state.timestamp, Cfg::kFrameRate);
-      model::ReprojectPrevious(&state.glo_y_hat[0][0][0], kK, kTf, idx, in.theta, &previous_[0][0]);
+      model::ReprojectPrevious(&state.glo_y_hat[0][0][0], kK, kTf, idx, in.theta, &c.previous[0][0]);
       model::MemoryPose(in.timestamp, in.theta, in.origin, state.timestamp, state.theta, state.origin, pose);
-      model::TargetCentricEncoder<Cfg>::Forward(w_, tok, &previous_[0][0], &sets_, arena, gs);
+      model::TargetCentricEncoder<Cfg>::Forward(w_, tok, &c.previous[0][0], &c.sets, arena, ex);
       if (trace != nullptr) {
         trace->has_previous = true;
         trace->relay_index = idx;
         std::memcpy(trace->memory_pose, pose, sizeof pose);
-        std::memcpy(trace->previous_y_hat, previous_, sizeof previous_);
+        std::memcpy(trace->previous_y_hat, c.previous, sizeof c.previous);
         for (int k = 0; k < kK; ++k) {
-          trace->target_count[k] = sets_.count[k];
-          for (int j = 0; j < sets_.count[k]; ++j) trace->target_members[k][j] = tok.source[sets_.member[k][j]];
-          std::memcpy(trace->target_sets[k], sets_.feat[k], sizeof(float) * static_cast<size_t>(sets_.count[k]) * kD);
+          trace->target_count[k] = c.sets.count[k];
+          for (int j = 0; j < c.sets.count[k]; ++j) trace->target_members[k][j] = tok.source[c.sets.member[k][j]];
+          std::memcpy(trace->target_sets[k], c.sets.feat[k],
+                      sizeof(float) * static_cast<size_t>(c.sets.count[k]) * kD);
         }
       }
     }
 
     // x = tokens + pos_embed, then the context streamer.
     for (int i = 0; i < n; ++i) {
-      for (int c = 0; c < kD; ++c) x_[i][c] = tok.embed[i][c] + pos_[i][c];
+      for (int j = 0; j < kD; ++j) c.x[i][j] = tok.embed[i][j] + c.pos[i][j];
     }
     model::StreamerMemory memory;
     if (has_prev) {
@@ -293,44 +470,44 @@ class SharpModel {
       memory.count = state.num_tokens;
       memory.num_agents = state.num_agents;
     }
-    model::ContextStreamer<Cfg>::Forward(w_, &x_[0][0], tok.id, na, nl, memory, pose, arena, gs);
-    if (trace != nullptr) ScatterTokens(tok, &x_[0][0], &trace->streamed[0][0]);
+    model::ContextStreamer<Cfg>::Forward(w_, &c.x[0][0], tok.id, na, nl, memory, pose, arena, ex);
+    if (trace != nullptr) ScatterTokens(tok, &c.x[0][0], &trace->streamed[0][0]);
 
     // Scene encoder.
-    model::SceneEncoder<Cfg>::Forward(w_, &x_[0][0], n, arena, gs);
-    if (trace != nullptr) ScatterTokens(tok, &x_[0][0], &trace->scene_encoded[0][0]);
+    model::SceneEncoder<Cfg>::Forward(w_, &c.x[0][0], n, arena, ex);
+    if (trace != nullptr) ScatterTokens(tok, &c.x[0][0], &trace->scene_encoded[0][0]);
 
     // Decoder and auxiliary predictor.
-    model::MultimodalDecoder<Cfg>::Forward(w_, &x_[0][0], n, has_prev ? &sets_ : nullptr, &modes_[0][0],
-                                           &y_hat_[0][0], pi_, arena, gs);
+    model::MultimodalDecoder<Cfg>::Forward(w_, &c.x[0][0], n, has_prev ? &c.sets : nullptr, &c.modes[0][0],
+                                           &c.y_hat[0][0], c.pi, arena, ex);
     if (trace != nullptr) {
-      std::memcpy(trace->decoder_modes, modes_, sizeof modes_);
-      std::memcpy(trace->y_hat_decoder, y_hat_, sizeof y_hat_);
-      std::memcpy(trace->pi_decoder, pi_, sizeof pi_);
+      std::memcpy(trace->decoder_modes, c.modes, sizeof c.modes);
+      std::memcpy(trace->y_hat_decoder, c.y_hat, sizeof c.y_hat);
+      std::memcpy(trace->pi_decoder, c.pi, sizeof c.pi);
     }
-    if (na > 1) model::AuxiliaryPredictor<Cfg>::Forward(w_, &x_[1][0], na - 1, &others_[0][0], arena, gs);
+    if (na > 1) model::AuxiliaryPredictor<Cfg>::Forward(w_, &c.x[1][0], na - 1, &c.others[0][0], arena, gs);
 
     // Trajectory relay.
     if (has_prev) {
-      model::TrajectoryRelay<Cfg>::Forward(w_, &modes_[0][0], &y_hat_[0][0], &state.x_mode[0][0], &previous_[0][0],
-                                           pose, arena, gs);
+      model::TrajectoryRelay<Cfg>::Forward(w_, &c.modes[0][0], &c.y_hat[0][0], &state.x_mode[0][0],
+                                           &c.previous[0][0], pose, arena, ex);
     }
-    if (trace != nullptr) std::memcpy(trace->modes_relayed, modes_, sizeof modes_);
+    if (trace != nullptr) std::memcpy(trace->modes_relayed, c.modes, sizeof c.modes);
 
     // Outputs.
-    std::memcpy(out->y_hat, y_hat_, sizeof out->y_hat);
-    std::memcpy(out->pi, pi_, sizeof out->pi);
-    float m = pi_[0];
-    for (int k = 1; k < kK; ++k) m = pi_[k] > m ? pi_[k] : m;
+    std::memcpy(out->y_hat, c.y_hat, sizeof out->y_hat);
+    std::memcpy(out->pi, c.pi, sizeof out->pi);
+    float m = c.pi[0];
+    for (int k = 1; k < kK; ++k) m = c.pi[k] > m ? c.pi[k] : m;
     float sum = 0.0f;
     for (int k = 0; k < kK; ++k) {
-      out->probability[k] = ops::ExpF(pi_[k] - m);
+      out->probability[k] = ops::ExpF(c.pi[k] - m);
       sum = sum + out->probability[k];
     }
     for (int k = 0; k < kK; ++k) out->probability[k] = out->probability[k] / sum;
     std::memset(out->y_hat_others, 0, sizeof out->y_hat_others);
     for (int i = 1; i < na; ++i) {
-      std::memcpy(out->y_hat_others[tok.row[i] - 1], others_[i - 1], sizeof(float) * 2 * kTf);
+      std::memcpy(out->y_hat_others[tok.row[i] - 1], c.others[i - 1], sizeof(float) * 2 * kTf);
     }
     out->num_others = in.num_agents - 1;
 
@@ -344,9 +521,9 @@ class SharpModel {
     state.timestamp = in.timestamp;
     std::memcpy(state.ids, tok.id, sizeof(float) * n);
     std::memcpy(state.source_index, tok.source, sizeof(int16_t) * n);
-    std::memcpy(state.x_mode, modes_, sizeof state.x_mode);
-    model::WorldOriented(&y_hat_[0][0], kK * kTf, in.theta, &state.glo_y_hat[0][0][0]);
-    std::memcpy(state.x_encoder, x_, sizeof(float) * static_cast<size_t>(n) * kD);
+    std::memcpy(state.x_mode, c.modes, sizeof state.x_mode);
+    model::WorldOriented(&c.y_hat[0][0], kK * kTf, in.theta, &state.glo_y_hat[0][0][0]);
+    std::memcpy(state.x_encoder, c.x, sizeof(float) * static_cast<size_t>(n) * kD);
     // Bytes past the stored tokens are zero, so equal memories compare equal.
     if (n < kS) {
       std::memset(state.ids + n, 0, sizeof(float) * (kS - n));
@@ -373,18 +550,12 @@ class SharpModel {
 
   model::SharpWeights w_{};
   bool initialized_ = false;
+  TaskRunner* runner_ = nullptr;
+  size_t packed_used_ = 0;
   State streams_[kStreams];
-  model::SceneTokens<Cfg> tokens_;
-  alignas(64) float x_[kS][kD];
-  alignas(64) float pos_[kS][kD];
-  model::TargetSets<Cfg> sets_;
-  float previous_[kK][2 * kTf];
-  float modes_[kK][kD];
-  float y_hat_[kK][2 * kTf];
-  float pi_[kK];
-  float others_[kA][2 * kTf];
-  ops::GemmScratch gemm_;
-  alignas(64) float arena_[kArenaFloats];
+  Context ctx_[kMaxWorkers];
+  ops::GemmScratch gemm_[kMaxWorkers];
+  alignas(64) float packed_[kPackedWeightFloats];
 };
 
 }  // namespace sharp

@@ -15,7 +15,8 @@
 //
 // The official code pads the sets to a common length and masks the padding;
 // here each set is compacted, which is the same computation without the
-// masked keys. Exact rewrite for mode 0: its members all enter as the same
+// masked keys. Modes are independent tasks (run on the engine's workers).
+// Exact rewrite for mode 0: its members all enter as the same
 // (zero) vector and every block treats rows alike, so all its rows stay equal;
 // the blocks run on one row, which is copied to the others (the attention of
 // one key instead of n equal keys differs only by rounding).
@@ -55,20 +56,33 @@ class TargetCentricEncoder {
   static constexpr int kOffset = Cfg::kTargetOffset;
   static constexpr int kHeadingLag = 4;
   static constexpr BlockDims kDims{Cfg::kEmbedDim, Cfg::kNumHeads, Cfg::kMlpHidden};
-  static constexpr size_t kScratchFloats =
+  // Scratch of one mode (one task).
+  static constexpr size_t kModeScratchFloats =
       MaxOf(Pad16(static_cast<size_t>(kS) * 4) + Pad16(static_cast<size_t>(kS) * kD),
-            SelfAttentionBlockScratchFloats(kS, kS, kDims)) +
+            SelfAttentionBlockScratchFloats(kS, kS, kDims, 1)) +
       3 * Pad16(kD);
+  static constexpr size_t ScratchFloats(int workers) { return static_cast<size_t>(workers) * kModeScratchFloats; }
 
   // previous: [K][T_f][2] previous predictions in this frame.
   static void Forward(const SharpWeights& w, const SceneTokens<Cfg>& tok, const float* previous,
-                      TargetSets<Cfg>* out, Scratch scratch, ops::GemmScratch* gs) {
+                      TargetSets<Cfg>* out, Scratch scratch, const Exec& ex) {
+    float* base = scratch.Take(static_cast<size_t>(ex.workers) * kModeScratchFloats);
+    auto task = [&](int k, int wk) {
+      Mode(w, tok, previous, k, out, Scratch(base + wk * kModeScratchFloats, kModeScratchFloats), ex.Serial(wk));
+    };
+    ex.For(kK, task);
+  }
+
+  // Mode k's set; serial on `ex`.
+  static void Mode(const SharpWeights& w, const SceneTokens<Cfg>& tok, const float* previous, int k,
+                   TargetSets<Cfg>* out, Scratch scratch, const Exec& exec) {
+    ops::GemmScratch* gs = exec.gemm;
     const int n = tok.count();
     Scratch keep = scratch;
     float* e_in = keep.Take(kD);      // endpoint (2 values) padded
     float* center_hidden = keep.Take(kD);
     float* center = keep.Take(kD);
-    for (int k = 0; k < kK; ++k) {
+    {
       const float* pk = previous + static_cast<size_t>(k) * kTf * 2;
       const float ex = pk[2 * kOffset], ey = pk[2 * kOffset + 1];
       const float bx = pk[2 * (kOffset - kHeadingLag)], by = pk[2 * (kOffset - kHeadingLag) + 1];
@@ -102,7 +116,7 @@ class TargetCentricEncoder {
       out->count[k] = count;
       const int rows = k == 0 ? 1 : count;  // mode 0: all rows equal (see above)
       for (const TransformerBlockWeights& blk : w.target_blocks) {
-        SelfAttentionBlock(blk, kDims, feat, 1, rows, nullptr, keep.Rest(), gs);
+        SelfAttentionBlock(blk, kDims, feat, 1, rows, nullptr, keep.Rest(), exec);
       }
       ops::LayerNorm(feat, kD, rows, kD, w.target_norm.weight, w.target_norm.bias, feat, kD);
       for (int j = rows; j < count; ++j) std::memcpy(feat + static_cast<size_t>(j) * kD, feat, sizeof(float) * kD);

@@ -26,13 +26,15 @@ class TrajectoryRelay {
   static constexpr int kK = Cfg::kNumModes;
   static constexpr int kTf = Cfg::kFutureSteps;
   static constexpr BlockDims kDims{Cfg::kEmbedDim, Cfg::kNumHeads, Cfg::kMlpHidden};
-  static constexpr size_t kScratchFloats =
-      4 * Pad16(kD) + 3 * Pad16(static_cast<size_t>(kK) * kD) + Pad16(static_cast<size_t>(kK) * 256) +
-      MaxOf(MlnCodeScratchFloats(kD), InterBlockScratchFloats(kK, kK, kDims));
+  static constexpr size_t ScratchFloats(int workers) {
+    return 4 * Pad16(kD) + 3 * Pad16(static_cast<size_t>(kK) * kD) + Pad16(static_cast<size_t>(kK) * 256) +
+           MaxOf(MlnCodeScratchFloats(kD), InterBlockScratchFloats(kK, kK, kDims, workers));
+  }
 
   // modes [K x D] and y_hat [K x 2 T_f] in place; memory_modes [K x D]; previous [K x 2 T_f].
   static void Forward(const SharpWeights& w, float* modes, float* y_hat, const float* memory_modes,
-                      const float* previous, const float pose[4], Scratch scratch, ops::GemmScratch* gs) {
+                      const float* previous, const float pose[4], Scratch scratch, const Exec& ex) {
+    ops::GemmScratch* gs = ex.gemm;
     const InteractionWeights& iw = w.traj_interact;
     Scratch s = scratch;
     float* gamma_cur = s.Take(kD);
@@ -58,7 +60,7 @@ class TrajectoryRelay {
     AttentionSegment seg;
     seg.q_count = kK;
     seg.k_count = kK;
-    for (const InterBlockWeights& blk : iw.blocks) InterBlock(blk.block, kDims, modes, kK, mem, kK, &seg, 1, s.Rest(), gs);
+    for (const InterBlockWeights& blk : iw.blocks) InterBlock(blk.block, kDims, modes, kK, mem, kK, &seg, 1, s.Rest(), ex);
 
     ops::Linear(w.stream_loc[0], modes, kD, kK, hidden, 256, gs, ops::Activation::kRelu);
     ops::Linear(w.stream_loc[1], hidden, 256, kK, h, kD, gs, ops::Activation::kRelu);

@@ -117,6 +117,39 @@ struct WeightDims {
   bool biased_interaction;
 };
 
+// Floats of the packed panels (sharp/ops/gemm.h PackWeights) of every GEMM
+// weight of the network: Linear weights, attention in/out projections.
+constexpr size_t PackedSharpWeightFloats(const WeightDims& d) {
+  using ops::PackedWeightFloats;
+  const int dm = d.embed_dim, f = d.mlp_hidden, tf = d.future_steps;
+  const size_t block = PackedWeightFloats(3 * dm, dm) + PackedWeightFloats(dm, dm) + PackedWeightFloats(f, dm) +
+                       PackedWeightFloats(dm, f);
+  const size_t interaction = PackedWeightFloats(dm, d.pose_features) + 2 * PackedWeightFloats(dm, dm) +
+                             blob::kArchInteractionDepth * block;
+  return PackedWeightFloats(dm, d.hist_features) + blob::kArchEncoderDepth * block +             // agent encoder
+         PackedWeightFloats(128, 3) + PackedWeightFloats(256, 128) + PackedWeightFloats(256, 512) +  // lane encoder
+         PackedWeightFloats(dm, 256) +                                                               //
+         PackedWeightFloats(dm, 4) + PackedWeightFloats(dm, dm) +                                    // pos_embed
+         blob::kArchEncoderDepth * block +                                                           // scene encoder
+         2 * blob::kArchDecoderDepth * block +                                                       // decoder blocks
+         PackedWeightFloats(2 * dm, dm) + PackedWeightFloats(1, 2 * dm) +                            // decoder.pi
+         PackedWeightFloats(2 * dm, dm) + PackedWeightFloats(2 * tf, 2 * dm) +                       // decoder.loc
+         PackedWeightFloats(256, dm) + PackedWeightFloats(2 * tf, 256) +                             // dense_predictor
+         2 * interaction +                                                                           // scene/traj_interact
+         PackedWeightFloats(256, dm) + PackedWeightFloats(dm, 256) + PackedWeightFloats(2 * tf, dm) +  // stream_loc
+         PackedWeightFloats(dm, 2 * tf) + PackedWeightFloats(dm, dm) +                               // traj_embed
+         PackedWeightFloats(dm, 4) + PackedWeightFloats(dm, dm) +                                    // target_pos_embed
+         PackedWeightFloats(dm, 2) + PackedWeightFloats(dm, dm) +                                    // target_center_embed
+         blob::kArchTargetDepth * block;                                                             // target blocks
+}
+
+// Packs every GEMM weight of *w into `storage` (capacity floats) and points
+// the weights' `packed` fields at the panels. Returns the floats used
+// (PackedSharpWeightFloats of the dims *w was resolved with); more than
+// `capacity` is a programming error and traps. Results are the same with or
+// without packing; the packed GEMMs skip the per-call transposition.
+size_t PackSharpWeights(SharpWeights* w, float* storage, size_t capacity);
+
 // kInvalidArgument: `out` null or the blob not loaded; kBlobTensorMissing: a
 // tensor this configuration needs is absent; kBlobTensorShapeMismatch: a
 // tensor has another element count than `dims` implies. On failure *out is

@@ -32,6 +32,10 @@ struct MhaWeights {
   const float* in_proj_bias = nullptr;     // [3D]
   const float* out_proj_weight = nullptr;  // [D x D]
   const float* out_proj_bias = nullptr;    // [D]
+  // Panels of in_proj_weight / out_proj_weight packed at Init (PackWeights),
+  // or null (then the GEMMs pack on the fly). Same arithmetic either way.
+  const float* in_proj_packed = nullptr;   // PackedWeightFloats(3D, D)
+  const float* out_proj_packed = nullptr;  // PackedWeightFloats(D, D)
 };
 
 // Queries per block of the softmax scratch.
@@ -72,9 +76,14 @@ struct AttendArgs {
   int ld_bias = 0;
   float* out = nullptr;       // [batch * queries_per_seq] x D (heads concatenated)
   int ldo = 0;
+  int head_begin = 0;         // heads [head_begin, head_begin + head_count) only
+  int head_count = -1;        // -1: all heads
 };
 
 // softmax(Q K^T + bias) V for every head; `scratch` holds AttendScratchFloats(keys_per_seq).
+// Each head and each query is computed independently of the others (the
+// same per-element sequence whichever subset of heads or queries a call
+// covers), so callers may split heads or query rows between threads.
 void Attend(const AttendArgs& args, float* scratch, GemmScratch* gs);
 
 // out (+)= attn Wo^T + bo.

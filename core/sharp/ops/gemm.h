@@ -1,24 +1,34 @@
 // Matrix products over row-major token matrices: the engine's only heavy loop.
 //
-//   GemmNT: C = epilogue(A * W^T)   A [m x k], W [n x k] (torch Linear weight layout)
-//   GemmNN: C = epilogue(A * B)     A [m x k], B [k x n]
+//   GemmNT:     C = epilogue(A * W^T)   A [m x k], W [n x k] (torch Linear weight layout)
+//   GemmNN:     C = epilogue(A * B)     A [m x k], B [k x n]
+//   GemmPacked: C = epilogue(A * W^T)   W pre-packed once by PackWeights (weights at Init)
 //
-// Determinism: every element of C is sum_{p = 0..k-1} A[i,p] * B[p,j]
-// accumulated in float32 from 0 in ascending p, one multiply and one add per
-// term (no FMA: the core builds with -ffp-contract=off), then the epilogue.
-// That is exactly the naive triple loop, whatever the blocking, the tile
-// position of (i, j) or how a caller splits rows between threads, and it never
-// depends on the values (no skipping of zeros). Bit-identical run to run.
+// Determinism: every element of C is a chain over p = 0..k-1 in ascending p,
+// started from +0, with one step per term:
+//   * FMA builds (the compiler targets FMA: -march=native on x86-64 with
+//     AVX2+FMA or AVX-512, kGemmFusedMultiplyAdd == true):
+//       acc = fma(A[i,p], B[p,j], acc)     (one rounding per term)
+//   * other builds (the portable x86-64 default, SSE2):
+//       acc = acc + A[i,p] * B[p,j]        (two roundings per term)
+// then the epilogue. Within one build that is exactly the naive loop, whatever
+// the micro-tile, the tile position of (i, j), the B layout (packed, in place)
+// or how a caller splits the rows between threads (each row is computed by
+// the same per-element sequence; k is never split), and it never depends on
+// the values (no skipping of zeros). Bit-identical run to run and for any
+// thread count. Between FMA and non-FMA builds results differ by rounding
+// (docs/determinism.md); AVX2+FMA and AVX-512 builds agree bit for bit.
 //
 // Epilogue, in this order: t = acc; t = t + bias[j] (if bias); t = C_old + t
 // (if accumulate: residual connections); t = act(t).
 //
-// Memory: no heap. NT packs a panel of W (8 or 16 columns, by target) into
-// the caller's GemmScratch (k <= kGemmMaxK); NN reads B in place when n is a
-// multiple of 16 and packs the last panel otherwise (then k <= kGemmMaxK).
-// Larger k in a packing case is a programming error and traps.
+// Memory: no heap. GemmNT packs a panel of W (kGemmPanel columns) into the
+// caller's GemmScratch (k <= kGemmMaxK); GemmNN reads B in place (any k);
+// GemmPacked reads panels made by PackWeights (any k). Larger k in a packing
+// case is a programming error and traps.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 
 namespace sharp::ops {
@@ -31,8 +41,26 @@ struct Epilogue {
   Activation act = Activation::kNone;
 };
 
-inline constexpr int kGemmMaxNr = 16;  // widest micro-tile (AVX-512); 8 on SSE2/AVX2
-inline constexpr int kGemmMaxK = 512;   // deepest packed panel
+#if (defined(__AVX512F__) || defined(__AVX2__)) && defined(__FMA__)
+inline constexpr bool kGemmFusedMultiplyAdd = true;
+#else
+inline constexpr bool kGemmFusedMultiplyAdd = false;
+#endif
+
+// Width of a packed panel (columns of C per panel) by target.
+#if defined(__AVX512F__) && defined(__FMA__)
+inline constexpr int kGemmPanel = 64;  // 4 zmm
+#elif defined(__AVX2__) && defined(__FMA__)
+inline constexpr int kGemmPanel = 16;  // 2 ymm
+#else
+inline constexpr int kGemmPanel = 8;   // 2 xmm
+#endif
+
+inline constexpr int kGemmMaxNr = 64;   // widest panel of any target
+inline constexpr int kGemmMaxK = 512;   // deepest panel GemmNT packs on the fly
+
+// The instruction set the kernels were compiled for ("avx512-fma", "avx2-fma", "sse2").
+const char* GemmIsaName();
 
 struct alignas(64) GemmScratch {
   float pack[kGemmMaxK * kGemmMaxNr];
@@ -43,5 +71,44 @@ void GemmNT(int m, int n, int k, const float* a, int lda, const float* w, int ld
 
 void GemmNN(int m, int n, int k, const float* a, int lda, const float* b, int ldb, float* c, int ldc,
             const Epilogue& ep, GemmScratch* scratch);
+
+// ---------------------------------------------------------------- packed weights
+// Panel q of a packed [n x k] weight holds columns j in [q*P, q*P + P) of
+// W^T (P = kGemmPanel) as k rows of P floats, zero past n; panels follow each
+// other (panel stride P * k floats).
+constexpr size_t PackedWeightFloats(int n, int k) {
+  return static_cast<size_t>((n + kGemmPanel - 1) / kGemmPanel) * kGemmPanel * static_cast<size_t>(k);
+}
+
+// packed[PackedWeightFloats(n, k)] <- W [n x k] (row stride ldw), torch layout.
+void PackWeights(int n, int k, const float* w, int ldw, float* packed);
+
+// A view of a packed weight: element (p, j) of W^T (p < k of the view) at
+//   data[(j / P) * P * k_stride + p * P + j % P].
+// Views of a sub-range of rows of W start at a panel boundary (rows n0 with
+// n0 % P == 0: data += n0 * k_stride); views of columns [k0, k0 + k) of W
+// add k0 * P.
+struct PackedView {
+  const float* data = nullptr;
+  int k_stride = 0;  // k of the packed matrix
+};
+
+// Can rows [n0, ...) of a packed matrix be viewed? (n0 at a panel boundary)
+constexpr bool PackedRowsViewable(int n0) { return n0 % kGemmPanel == 0; }
+
+inline PackedView PackedRows(const float* packed, int k, int n0) {
+  PackedView v;
+  v.data = packed + static_cast<size_t>(n0) * k;
+  v.k_stride = k;
+  return v;
+}
+
+inline PackedView PackedColumns(PackedView v, int k0) {
+  v.data += static_cast<size_t>(k0) * kGemmPanel;
+  return v;
+}
+
+void GemmPacked(int m, int n, int k, const float* a, int lda, const PackedView& w, float* c, int ldc,
+                const Epilogue& ep);
 
 }  // namespace sharp::ops

@@ -1,5 +1,7 @@
 // Linear layers over row-major token matrices: y = x W^T + b, with W in
-// torch's [out x in] layout read in place from the weight blob.
+// torch's [out x in] layout read in place from the weight blob, or from its
+// panels packed once at Init (`packed`, sharp/ops/gemm.h PackWeights): the
+// same arithmetic either way.
 #pragma once
 
 #include "sharp/ops/gemm.h"
@@ -11,6 +13,7 @@ struct LinearWeights {
   const float* bias = nullptr;    // [out] or null
   int out = 0;
   int in = 0;
+  const float* packed = nullptr;  // PackedWeightFloats(out, in) floats, or null
 };
 
 // y[rows x out] (+)= act(x[rows x in] W^T + b).
@@ -20,7 +23,11 @@ inline void Linear(const LinearWeights& l, const float* x, int ldx, int rows, fl
   ep.bias = l.bias;
   ep.act = act;
   ep.accumulate = accumulate;
-  GemmNT(rows, l.out, l.in, x, ldx, l.weight, l.in, y, ldy, ep, gs);
+  if (l.packed != nullptr) {
+    GemmPacked(rows, l.out, l.in, x, ldx, PackedRows(l.packed, l.in, 0), y, ldy, ep);
+  } else {
+    GemmNT(rows, l.out, l.in, x, ldx, l.weight, l.in, y, ldy, ep, gs);
+  }
 }
 
 }  // namespace sharp::ops

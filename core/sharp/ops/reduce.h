@@ -5,6 +5,8 @@
 // vectorize without reassociating, so the result is the same on every target.
 #pragma once
 
+#include <cstdint>
+
 namespace sharp::ops {
 
 inline float SumFixed(const float* x, int n) {
@@ -38,6 +40,31 @@ inline float MaxOf(const float* x, int n) {
   float m = x[0];
   for (int i = 1; i < n; ++i) m = x[i] > m ? x[i] : m;
   return m;
+}
+
+// max over x[0..n) in 16 interleaved lanes (element i to lane i % 16; lane
+// maxima combined pairwise in a fixed order), in vector registers. Equal to
+// MaxOf for inputs without NaN (up to the sign of a zero maximum).
+inline float MaxFixed(const float* x, int n) {
+  if (n < 16) return MaxOf(x, n);
+  typedef float F16 __attribute__((vector_size(64)));
+  typedef int32_t I16 __attribute__((vector_size(64)));
+  F16 l;
+  __builtin_memcpy(&l, x, sizeof l);
+  int i = 16;
+  for (; i + 16 <= n; i += 16) {
+    F16 v;
+    __builtin_memcpy(&v, x + i, sizeof v);
+    const I16 gt = v > l;
+    l = (F16)(((I16)v & gt) | ((I16)l & ~gt));  // vector casts reinterpret the bits
+  }
+  float t[16];
+  __builtin_memcpy(t, &l, sizeof t);
+  for (int j = 0; i < n; ++i, ++j) t[j] = x[i] > t[j] ? x[i] : t[j];
+  for (int w = 8; w >= 1; w /= 2) {
+    for (int j = 0; j < w; ++j) t[j] = t[j + w] > t[j] ? t[j + w] : t[j];
+  }
+  return t[0];
 }
 
 }  // namespace sharp::ops

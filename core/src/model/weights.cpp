@@ -155,7 +155,90 @@ class Resolver {
   Status status_ = Status::kOk;
 };
 
+// Visits every GEMM weight: f(weight, n, k, &packed) in one fixed order.
+class WeightVisitor {
+ public:
+  virtual void Matrix(const float* weight, int n, int k, const float** packed) = 0;
+
+  void Linear(ops::LinearWeights& l) { Matrix(l.weight, l.out, l.in, &l.packed); }
+  void Attention(ops::MhaWeights& a, int d) {
+    Matrix(a.in_proj_weight, 3 * d, d, &a.in_proj_packed);
+    Matrix(a.out_proj_weight, d, d, &a.out_proj_packed);
+  }
+  void Block(TransformerBlockWeights& b, int d) {
+    Attention(b.attn, d);
+    Linear(b.mlp.fc1);
+    Linear(b.mlp.fc2);
+  }
+  void Cross(CrossBlockWeights& b, int d) {
+    Attention(b.attn, d);
+    Linear(b.mlp.fc1);
+    Linear(b.mlp.fc2);
+  }
+  void TwoLayer(TwoLayerWeights& t) {
+    Linear(t.l0);
+    Linear(t.l2);
+  }
+  void Interaction(InteractionWeights& w, int d) {
+    Linear(w.mln.reduce);
+    Linear(w.mln.gamma);
+    Linear(w.mln.beta);
+    for (InterBlockWeights& b : w.blocks) Block(b.block, d);
+  }
+  void All(SharpWeights& w) {
+    const int d = w.h_proj.out;
+    Linear(w.h_proj);
+    for (TransformerBlockWeights& b : w.h_embed) Block(b, d);
+    Linear(w.lane_embed.first0);
+    Linear(w.lane_embed.first3);
+    Linear(w.lane_embed.second0);
+    Linear(w.lane_embed.second3);
+    TwoLayer(w.pos_embed);
+    for (TransformerBlockWeights& b : w.blocks) Block(b, d);
+    for (CrossBlockWeights& b : w.decoder.lane_blks) Cross(b, d);
+    for (CrossBlockWeights& b : w.decoder.target_blks) Cross(b, d);
+    TwoLayer(w.decoder.pi);
+    TwoLayer(w.decoder.loc);
+    TwoLayer(w.dense_predictor);
+    Interaction(w.scene_interact, d);
+    Interaction(w.traj_interact, d);
+    for (ops::LinearWeights& l : w.stream_loc) Linear(l);
+    TwoLayer(w.traj_embed);
+    TwoLayer(w.target_pos_embed);
+    TwoLayer(w.target_center_embed);
+    for (TransformerBlockWeights& b : w.target_blocks) Block(b, d);
+  }
+
+ protected:
+  ~WeightVisitor() = default;
+};
+
+class Packer final : public WeightVisitor {
+ public:
+  Packer(float* storage, size_t capacity) : storage_(storage), capacity_(capacity) {}
+  void Matrix(const float* weight, int n, int k, const float** packed) override {
+    const size_t need = ops::PackedWeightFloats(n, k);
+    if (weight == nullptr || need > capacity_ - used_) __builtin_trap();
+    float* p = storage_ + used_;
+    ops::PackWeights(n, k, weight, k, p);
+    *packed = p;
+    used_ += need;
+  }
+  size_t used() const { return used_; }
+
+ private:
+  float* storage_;
+  size_t capacity_;
+  size_t used_ = 0;
+};
+
 }  // namespace
+
+size_t PackSharpWeights(SharpWeights* w, float* storage, size_t capacity) {
+  Packer p(storage, capacity);
+  p.All(*w);
+  return p.used();
+}
 
 Status ResolveSharpWeights(const WeightBlob& blob, const WeightDims& dims, SharpWeights* out) {
   if (out == nullptr || !blob.loaded()) return Status::kInvalidArgument;
