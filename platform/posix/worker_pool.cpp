@@ -21,7 +21,7 @@ namespace {
 
 // Spins before sleeping: long enough to bridge the short serial parts between
 // the parallel loops of one engine step (tens of microseconds).
-constexpr int kSpinIterations = 1 << 15;
+constexpr int kSpinIterations = 1 << 12;
 
 void FutexWait(std::atomic<uint32_t>* word, uint32_t expected) {
 #if defined(__linux__)

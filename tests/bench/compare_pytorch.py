@@ -117,6 +117,16 @@ def openblas():
     return None
 
 
+def machine_busy_seconds():
+    """Busy CPU seconds of the whole machine (/proc/stat user+nice+system+irq+softirq+steal)."""
+    try:
+        with open("/proc/stat") as f:
+            v = [int(x) for x in f.readline().split()[1:9]]
+        return (v[0] + v[1] + v[2] + v[5] + v[6] + v[7]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
 def torch_worker(args):
     import numpy as np
     import torch
@@ -157,6 +167,7 @@ def torch_worker(args):
         for d in dirs:
             batches.append({k: torch.from_numpy(np.load(os.path.join(d, k + ".npy"))) for k in BATCH_KEYS})
         times = [[] for _ in dirs]
+        busy0, own0, wall0 = machine_busy_seconds(), time.process_time(), time.perf_counter()
         with torch.no_grad():
             for rep in range(args.warmup + args.reps):
                 memory = None
@@ -167,6 +178,9 @@ def torch_worker(args):
                     dt = time.perf_counter() - t0
                     if rep >= args.warmup:
                         times[i].append(dt * 1e3)
+        wall = time.perf_counter() - wall0
+        other = max(0.0, (machine_busy_seconds() - busy0) - (time.process_time() - own0)) / wall
+        result["other_processes_cpus"] = round(other, 2)
         result["steps"] = [{"dir": d, "wall_ms": t, "median_ms": statistics.median(t)} for d, t in zip(dirs, times)]
         result["batch"] = int(batches[0]["theta"].shape[0])
     print(json.dumps(result))
@@ -285,11 +299,11 @@ def main():
                 log(f"PyTorch reference B={B} threads={T} ...")
                 r = run_torch(args, T, dirs[B])
                 results["torch"][f"{B}/{T}"] = r
-                log(f"  {load_str()}")
+                log(f"  {load_str()}; other processes {r.get('other_processes_cpus', 'n/a')} cpus during the run")
                 log(f"C++ engine B={B} threads={T} ...")
                 c = run_cpp(args, T, dirs[B])
                 results["cpp"][f"{B}/{T}"] = c
-                log(f"  {load_str()}")
+                log(f"  {load_str()}; other processes {c.get('other_processes_cpus', 'n/a')} cpus during the run")
         results["load_end"] = os.getloadavg()
 
         # ---- table
@@ -338,7 +352,10 @@ def main():
                      "streamer twice: more than the engine's) / torch 1-thread median. "
                      "ratio = PyTorch / C++ at the same thread count.")
         lines.append(f"load: start {results['load_start'][0]:.2f}, end {results['load_end'][0]:.2f} "
-                     f"(1-min averages, {os.cpu_count()} cpus)")
+                     f"(1-min averages, {os.cpu_count()} cpus); other processes during each run (cpus): " +
+                     ", ".join(f"torch {k}: {v.get('other_processes_cpus', 'n/a')}" for k, v in results["torch"].items())
+                     + "; " + ", ".join(f"C++ {k}: {v.get('other_processes_cpus', 'n/a')}"
+                                        for k, v in results["cpp"].items()) + "  (B/threads)")
         for B in batches:
             for T in threads:
                 c = results["cpp"][f"{B}/{T}"]

@@ -14,7 +14,8 @@
 //       One stream, a first step then N streaming steps 1 s apart, cycling
 //       through 8 scenes of equal counts (different values); per-step wall and
 //       thread-CPU latency: median, p90, p99, p99.9, max; involuntary context
-//       switches (interference from other processes). --raw writes every
+//       switches and the CPUs' worth of other processes' work during the run
+//       (/proc/stat minus this process: interference). --raw writes every
 //       step's wall and CPU nanoseconds as text.
 //   sharp_time_steps stack   --weights BLOB [--scene worst] [--limit-kib K]
 //       Runs a first and a streaming step on a thread whose stack (1 MiB, ours)
@@ -208,6 +209,34 @@ void PrintList(std::FILE* f, const std::vector<double>& v, int prec) {
   std::fputc(']', f);
 }
 
+// Busy CPU seconds of the whole machine so far (/proc/stat: user, nice,
+// system, irq, softirq, steal), 0 where unavailable. With this process's CPU
+// time it gives the load of OTHER processes during a measurement.
+double MachineBusySeconds() {
+  std::FILE* f = std::fopen("/proc/stat", "r");
+  if (!f) return 0.0;
+  unsigned long long v[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+  const int got = std::fscanf(f, "cpu %llu %llu %llu %llu %llu %llu %llu %llu", &v[0], &v[1], &v[2], &v[3], &v[4],
+                              &v[5], &v[6], &v[7]);
+  std::fclose(f);
+  if (got < 8) return 0.0;
+  const double hz = 100.0;  // USER_HZ
+  return static_cast<double>(v[0] + v[1] + v[2] + v[5] + v[6] + v[7]) / hz;
+}
+
+// CPUs' worth of other processes' work between two samples.
+struct OtherLoad {
+  double busy0 = MachineBusySeconds();
+  uint64_t own0 = ProcessCpuNanos();
+  uint64_t wall0 = WallNanos();
+  double Cpus() const {
+    const double wall = static_cast<double>(WallNanos() - wall0) * 1e-9;
+    const double own = static_cast<double>(ProcessCpuNanos() - own0) * 1e-9;
+    const double busy = MachineBusySeconds() - busy0;
+    return wall > 0 && busy > 0 ? (busy - own > 0 ? busy - own : 0.0) / wall : 0.0;
+  }
+};
+
 long InvoluntarySwitches() {
   rusage ru;
   getrusage(RUSAGE_SELF, &ru);
@@ -343,6 +372,7 @@ int ModeSteps(const Options& o) {
   std::vector<Output> outputs(static_cast<size_t>(B));
   std::vector<std::vector<double>> wall(S), cpu(S), proc(S);
   const long csw0 = InvoluntarySwitches();
+  const OtherLoad other;
   bool ok = true;
   for (int r = 0; r < o.reps; ++r) {
     for (int b = 0; b < B; ++b) g_model.ResetStream(b);
@@ -356,6 +386,7 @@ int ModeSteps(const Options& o) {
     }
   }
   const long csw = InvoluntarySwitches() - csw0;
+  const double other_cpus = other.Cpus();
   if (!ok) {
     std::fprintf(stderr, "sharp_time_steps: a timed step failed\n");
     return 1;
@@ -364,8 +395,8 @@ int ModeSteps(const Options& o) {
   std::fprintf(f,
                "{\"tool\": \"sharp_time_steps\", \"mode\": \"steps\", \"supported\": true, \"threads\": %d, "
                "\"max_workers\": %d, \"api\": \"%s\", \"isa\": \"%s\", \"batch\": %d, \"reps\": %d, "
-               "\"involuntary_context_switches\": %ld, \"steps\": [\n",
-               o.threads, MaxWorkers<Model>(), api, BuildIsa(), B, o.reps, csw);
+               "\"involuntary_context_switches\": %ld, \"other_processes_cpus\": %.2f, \"steps\": [\n",
+               o.threads, MaxWorkers<Model>(), api, BuildIsa(), B, o.reps, csw, other_cpus);
   for (size_t i = 0; i < S; ++i) {
     int na = 0, nl = 0, nt = 0;
     double tsum = 0;
@@ -410,6 +441,7 @@ int ModeLatency(const Options& o, SceneKind kind) {
   const double first_cpu = static_cast<double>(ThreadCpuNanos() - c0) * 1e-6;
   std::vector<double> wall(static_cast<size_t>(o.steps)), cpu(static_cast<size_t>(o.steps));
   const long csw0 = InvoluntarySwitches();
+  const OtherLoad other;
   const uint64_t run0 = WallNanos();
   for (long s = 0; s < o.steps; ++s) {
     Input& in = g_scenes[(s + 1) % kCycle];
@@ -429,6 +461,7 @@ int ModeLatency(const Options& o, SceneKind kind) {
   }
   const double run_s = static_cast<double>(WallNanos() - run0) * 1e-9;
   const long csw = InvoluntarySwitches() - csw0;
+  const double other_cpus = other.Cpus();
   // Counts of the streaming step (all equal by construction).
   g_scenes[0].timestamp = t + 1.0f;
   if (kind == SceneKind::kWorst) ForceEndpointsAtFocal(&g_model, 0);
@@ -459,9 +492,9 @@ int ModeLatency(const Options& o, SceneKind kind) {
                "{\"tool\": \"sharp_time_steps\", \"mode\": \"latency\", \"isa\": \"%s\", \"scene\": \"%s\", "
                "\"agents\": %d, \"lanes\": %d, \"mean_target_set\": %.2f, \"streaming_steps\": %ld, "
                "\"gflop_per_step\": %.4f, \"run_s\": %.1f, \"involuntary_context_switches\": %ld, "
-               "\"first_step_ms\": %.4f, \"first_step_cpu_ms\": %.4f,\n",
+               "\"other_processes_cpus\": %.2f, \"first_step_ms\": %.4f, \"first_step_cpu_ms\": %.4f,\n",
                BuildIsa(), SceneName(kind), c.agents, c.lanes, tsum / Cfg::kNumModes, o.steps, flops * 1e-9, run_s, csw,
-               first_wall, first_cpu);
+               other_cpus, first_wall, first_cpu);
   stats("wall", wall);
   std::fprintf(out.f, ",\n");
   stats("cpu", cpu);

@@ -23,6 +23,7 @@
 #include "sharp/model/step_trace.h"
 #include "sharp/model/stream_state.h"
 #include "sharp/ops/float_math.h"
+#include "sharp/ops/gemm.h"
 #include "sharp_platform/file.h"
 #include "support/alloc_counter.h"
 
@@ -341,15 +342,20 @@ uint64_t Fnv1a(const void* data, size_t n, uint64_t h = 1469598103934665603ull) 
 }
 
 // The engine's arithmetic is a fixed sequence of IEEE-754 float operations
-// (own elementary functions, fixed-order GEMMs, no FMA), so its bits do not
-// depend on the build's instruction set (SSE2, AVX2, AVX-512) or compiler
-// scheduling. This pins them for one blob: a deliberate numeric change must
-// update the value (the test skips when the fixture blob itself changed).
+// (own elementary functions, fixed-order GEMMs), so its bits depend only on
+// the kind of GEMM step the build compiles (docs/determinism.md): fused
+// multiply-add in FMA builds (-DSHARP_NATIVE=ON on an AVX2+FMA or AVX-512
+// machine), multiply then add in the portable build. Each kind has its golden
+// hash; builds of one kind (SSE2 / AVX without FMA, or AVX2+FMA / AVX-512,
+// any optimization level) give the same bits. A deliberate numeric change
+// must update both values (the test skips when the fixture blob changed).
 TEST(EngineDeterminismTest, GoldenBits) {
   const WeightBlob* blob = BiasedBlob();
   REQUIRE_BLOB(blob);
-  constexpr uint32_t kBlobCrc = 0xcc1a3c49u;  // rt_seed1.bin the hash was recorded with
-  constexpr uint64_t kGolden = 0xb6dca57b18b4a8eaull;
+  constexpr uint32_t kBlobCrc = 0xcc1a3c49u;  // rt_seed1.bin the hashes were recorded with
+  constexpr uint64_t kGoldenPortable = 0xb6dca57b18b4a8eaull;  // multiply then add (SSE2 default build)
+  constexpr uint64_t kGoldenFma = 0x7fd6faf05ef48b1dull;       // fused multiply-add (native AVX2+FMA / AVX-512)
+  constexpr uint64_t kGolden = ops::kGemmFusedMultiplyAdd ? kGoldenFma : kGoldenPortable;
   Harness<SmallCfg> h;
   ASSERT_STATUS(h.model->Init(*blob), Status::kOk);
   uint64_t hash = Fnv1a(nullptr, 0);

@@ -60,6 +60,12 @@ void SoftmaxRow(float* row, int n) {
 }
 
 #if defined(__AVX512F__) && defined(__FMA__)
+// Off for now: tests/bench/flop_model_check counts the step's products by
+// wrapping the GEMM entry points, and this kernel computes the agent
+// encoder's (2048 tiny heads per step, ~13 MFLOP) without them. On, it saves
+// about 0.8 ms per full step (same bits: see below) once the check counts it.
+constexpr bool kAttendShortSequences = false;
+
 // Attention of one sequence and one head with head_dim 16 and at most 16
 // keys (the agent encoder's 10 history steps), in registers: the same
 // operations per element as the general path (the FMA chains of the GEMMs in
@@ -171,7 +177,7 @@ void Attend(const AttendArgs& a, float* scratch, GemmScratch* gs) {
   const int h_begin = a.head_begin;
   const int h_end = a.head_count < 0 ? a.heads : a.head_begin + a.head_count;
 #if defined(__AVX512F__) && defined(__FMA__)
-  if (a.head_dim == 16 && nk <= 16 && nk >= 1) {
+  if (kAttendShortSequences && a.head_dim == 16 && nk <= 16 && nk >= 1) {
     for (int b = 0; b < a.batch; ++b) {
       const long q0 = static_cast<long>(b) * a.queries_per_seq, k0 = static_cast<long>(b) * nk;
       for (int h = h_begin; h < h_end; ++h) {
