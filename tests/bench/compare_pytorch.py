@@ -26,7 +26,8 @@ What it does:
      directories, same checkpoint as a blob) with 1 and 2 threads ("n/a"
      where the engine or the tool has no thread support);
   5. single-thread sgemm peak of the machine (torch.mm 2048^3 on 1 thread
-     with OpenBLAS's AVX-512 kernel, median of 10) and the engine's share.
+     with OpenBLAS's AVX-512 kernel, best of 20; the median is printed too)
+     and the engine's share of it.
 
 Every time is the median of >= --reps runs of the whole stream (reset, then
 the steps in order); the first step (no memory) and the streaming steps (all
@@ -152,7 +153,7 @@ def torch_worker(args):
         for _ in range(3):
             torch.mm(a, b)
         ts = []
-        for _ in range(10):
+        for _ in range(20):
             t0 = time.perf_counter()
             torch.mm(a, b)
             ts.append(time.perf_counter() - t0)
@@ -293,7 +294,8 @@ def main():
         peak = run_torch(args, 1, sgemm=True)
         results["sgemm"] = peak["sgemm"]
         results["torch_info"] = peak["info"]
-        log(f"  {peak['sgemm']['gflops_median']:.1f} GFLOP/s median ({peak['info']['openblas_core']}); {load_str()}")
+        log(f"  {peak['sgemm']['gflops_best']:.1f} GFLOP/s best, {peak['sgemm']['gflops_median']:.1f} median "
+            f"({peak['info']['openblas_core']}); {load_str()}")
         for B in batches:
             for T in threads:
                 log(f"PyTorch reference B={B} threads={T} ...")
@@ -317,7 +319,8 @@ def main():
               "".join(f"{'ratio ' + str(t) + 't':>11}" for t in threads) + f"{'C++ GFLOP/s':>13}{'peak %':>8}" + \
               f"{'torch GFLOP/s':>15}"
         lines.append(hdr)
-        peak_gf = results["sgemm"]["gflops_median"]
+        # The peak is the best of 20 (a property of the machine: slower runs were disturbed).
+        peak_gf = results["sgemm"]["gflops_best"]
         summary = []
         for B in batches:
             for idx, kind in ((0, "first"), (1, "streaming")):
@@ -343,8 +346,8 @@ def main():
                 summary.append({"B": B, "step": kind, "torch_gflops_1t_own_flops": tgf, "torch_ms": dict(zip(threads, tv)),
                                 "cpp_ms": dict(zip(threads, cv)), "ratio_torch_over_cpp": dict(zip(threads, ratios)),
                                 "cpp_gflops_1t": gf, "cpp_share_of_sgemm_peak_pct": share})
-        lines.append(f"machine sgemm peak, 1 thread: {peak_gf:.1f} GFLOP/s median "
-                     f"({results['sgemm']['gflops_best']:.1f} best; torch.mm {results['sgemm']['n']}^3, "
+        lines.append(f"machine sgemm peak, 1 thread: {peak_gf:.1f} GFLOP/s best of 20 "
+                     f"({results['sgemm']['gflops_median']:.1f} median; torch.mm {results['sgemm']['n']}^3, "
                      f"OpenBLAS {info['openblas_core']})")
         lines.append("C++ GFLOP/s: analytic GEMM FLOPs of the step (tests/bench/flop_model.h) / C++ 1-thread median; "
                      "peak % = that / the sgemm peak (an FMA kernel; the engine's portable build has no FMA).")

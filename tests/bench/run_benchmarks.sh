@@ -17,8 +17,10 @@
 #   4. tests/bench/compare_pytorch.py (PyTorch reference vs C++, B = 1 and 16).
 # Results go to DIR (default build-bench-results/<date>), a summary to
 # DIR/summary.md. --quick: B = 1 only, 200 latency steps, 3 comparison runs
-# (a smoke test of the pipeline, not numbers to report). Takes ~30 min in full
-# on the 2-core reference machine; it is not part of ctest.
+# (a smoke test of the pipeline, not numbers to report). Takes ~30-40 min in
+# full on the 2-core reference machine; it is not part of ctest.
+# SHARP_BENCH_REVISION names the sources in machine.txt when they are not a
+# git checkout (e.g. a `git archive` snapshot).
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 cd "$ROOT"
@@ -33,7 +35,7 @@ while [ $# -gt 0 ]; do
     --out) OUT=$2; shift ;;
     --skip-build) SKIP_BUILD=1 ;;
     --skip-compare) SKIP_COMPARE=1 ;;
-    -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,/^set -euo/p' "$0" | grep '^#'; exit 0 ;;
     *) echo "unknown option $1" >&2; exit 2 ;;
   esac
   shift
@@ -53,7 +55,9 @@ load() { cut -d' ' -f1-3 /proc/loadavg; }
 
 {
   echo "date: $(date -Is)"
-  if git -C "$ROOT" rev-parse --short HEAD >/dev/null 2>&1; then
+  if [ -n "${SHARP_BENCH_REVISION:-}" ]; then
+    echo "git: $SHARP_BENCH_REVISION"   # e.g. for a git-archive snapshot
+  elif git -C "$ROOT" rev-parse --short HEAD >/dev/null 2>&1; then
     echo "git: $(git -C "$ROOT" rev-parse --short HEAD)$(git -C "$ROOT" diff --quiet HEAD -- core platform || echo ' (+ uncommitted engine changes)')"
   else
     echo "git: n/a"
