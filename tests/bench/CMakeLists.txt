@@ -44,7 +44,7 @@ target_link_libraries(sharp_time_steps PRIVATE ${SHARP_BENCH_NPY_LIB} sharp::sha
 target_compile_options(sharp_time_steps PRIVATE -Wall -Wextra)
 target_compile_definitions(sharp_time_steps PRIVATE ${SHARP_BENCH_DEFS})
 
-# GemmNT / GemmNN / GemmPacked wrapped at link time to count the FLOPs they perform.
+# GemmNT / GemmNN / GemmPacked / AttendShortSequences wrapped at link time to count the FLOPs they perform.
 add_executable(sharp_flop_model_check flop_model_check.cpp)
 target_link_libraries(sharp_flop_model_check PRIVATE sharp::sharp sharp::platform)
 target_compile_options(sharp_flop_model_check PRIVATE -Wall -Wextra)
@@ -52,7 +52,8 @@ target_compile_definitions(sharp_flop_model_check PRIVATE ${SHARP_BENCH_DEFS})
 target_link_options(sharp_flop_model_check PRIVATE
   "LINKER:--wrap=_ZN5sharp3ops6GemmNTEiiiPKfiS2_iPfiRKNS0_8EpilogueEPNS0_11GemmScratchE"
   "LINKER:--wrap=_ZN5sharp3ops6GemmNNEiiiPKfiS2_iPfiRKNS0_8EpilogueEPNS0_11GemmScratchE"
-  "LINKER:--wrap=_ZN5sharp3ops10GemmPackedEiiiPKfiRKNS0_10PackedViewEPfiRKNS0_8EpilogueE")
+  "LINKER:--wrap=_ZN5sharp3ops10GemmPackedEiiiPKfiRKNS0_10PackedViewEPfiRKNS0_8EpilogueE"
+  "LINKER:--wrap=_ZN5sharp3ops20AttendShortSequencesERKNS0_10AttendArgsE")
 
 # Fast deterministic checks only (no timing assertions): the FLOP model and
 # the stack bound. They use the test suite's blob fixture when tests are built.

@@ -5,7 +5,10 @@
 //
 // The link wraps sharp::ops::GemmNT, GemmNN and GemmPacked (ld --wrap,
 // see tests/bench/CMakeLists.txt): every call adds 2*m*n*k to a counter, then
-// runs the real kernel. For first and streaming steps of several scenes
+// runs the real kernel. It also wraps sharp::ops::AttendShortSequences, the
+// register kernel that computes short attention sequences without GEMM calls:
+// a call that computes its arguments adds both products (Q K^T and P V) of
+// every sequence and head it covers. For first and streaming steps of several scenes
 // (full, typical, worst, a small one, partially valid ones with padding rows)
 // the counted FLOPs must equal CountStepFlops of the step's token and
 // target-set counts exactly. Deterministic, about a second: a ctest test.
@@ -19,6 +22,7 @@
 #include "bench_common.h"
 #include "flop_model.h"
 #include "sharp/blob/blob_loader.h"
+#include "sharp/ops/attention.h"
 #include "sharp/status.h"
 #include "sharp_platform/file.h"
 
@@ -37,6 +41,7 @@ long g_calls = 0;
 #define SHARP_NT _ZN5sharp3ops6GemmNTEiiiPKfiS2_iPfiRKNS0_8EpilogueEPNS0_11GemmScratchE
 #define SHARP_NN _ZN5sharp3ops6GemmNNEiiiPKfiS2_iPfiRKNS0_8EpilogueEPNS0_11GemmScratchE
 #define SHARP_PACKED _ZN5sharp3ops10GemmPackedEiiiPKfiRKNS0_10PackedViewEPfiRKNS0_8EpilogueE
+#define SHARP_SHORT _ZN5sharp3ops20AttendShortSequencesERKNS0_10AttendArgsE
 #define SHARP_CAT2(a, b) a##b
 #define SHARP_CAT(a, b) SHARP_CAT2(a, b)
 extern "C" {
@@ -46,6 +51,18 @@ void SHARP_CAT(__real_, SHARP_NN)(int, int, int, const float*, int, const float*
                                   void*);
 void SHARP_CAT(__real_, SHARP_PACKED)(int, int, int, const float*, int, const void*, float*, int,
                                       const void*) __attribute__((weak));
+
+bool SHARP_CAT(__real_, SHARP_SHORT)(const sharp::ops::AttendArgs&);
+
+bool SHARP_CAT(__wrap_, SHARP_SHORT)(const sharp::ops::AttendArgs& a) {
+  const bool computed = SHARP_CAT(__real_, SHARP_SHORT)(a);
+  if (computed) {
+    const int heads = a.head_count < 0 ? a.heads - a.head_begin : a.head_count;
+    g_counted += 2.0 * 2.0 * a.batch * heads * a.queries_per_seq * a.keys_per_seq * a.head_dim;
+    ++g_calls;
+  }
+  return computed;
+}
 
 void SHARP_CAT(__wrap_, SHARP_NT)(int m, int n, int k, const float* a, int lda, const float* w, int ldw, float* c,
                                   int ldc, const void* ep, void* s) {

@@ -86,6 +86,13 @@ struct AttendArgs {
 // covers), so callers may split heads or query rows between threads.
 void Attend(const AttendArgs& args, float* scratch, GemmScratch* gs);
 
+// The register kernel Attend uses for head_dim 16 and at most 16 keys per
+// sequence (AVX-512 FMA builds; core/src/ops/attention_short.cpp): computes
+// `args` and returns true, or returns false (other shapes and targets) and
+// leaves Attend's general path to do it. Same bits either way. Its own entry
+// point so that tests/bench/flop_model_check can count its products.
+bool AttendShortSequences(const AttendArgs& args);
+
 // out (+)= attn Wo^T + bo.
 void ProjectOutput(const MhaWeights& w, int dim, const float* attn, int lda, int rows, float* out, int ldo,
                    bool accumulate, GemmScratch* gs);

@@ -6,9 +6,6 @@
 
 #include "sharp/ops/float_math.h"
 
-#if defined(__AVX512F__) && defined(__FMA__)
-#include <immintrin.h>
-#endif
 #include "sharp/ops/reduce.h"
 
 // 16-float vector values (sharp/ops/float_math.h vec::) in inline code only:
@@ -59,62 +56,95 @@ void SoftmaxRow(float* row, int n) {
   for (int i = 0; i < n; ++i) row[i] = row[i] * inv;
 }
 
-#if defined(__AVX512F__) && defined(__FMA__)
-// Off for now: tests/bench/flop_model_check counts the step's products by
-// wrapping the GEMM entry points, and this kernel computes the agent
-// encoder's (2048 tiny heads per step, ~13 MFLOP) without them. On, it saves
-// about 0.8 ms per full step (same bits: see below) once the check counts it.
-constexpr bool kAttendShortSequences = false;
-
-// Attention of one sequence and one head with head_dim 16 and at most 16
-// keys (the agent encoder's 10 history steps), in registers: the same
-// operations per element as the general path (the FMA chains of the GEMMs in
-// ascending order, the same additions of bias and padding, MaxOf's value,
-// vec::ExpF, SumFixed's order, the same scaling), so the same bits.
-void AttendShortHead(int nq, int nk, const float* q, int ldq, const float* k, int ldk, const float* v, int ldv,
-                     const uint8_t* pad, const float* bias, int ld_bias, float* out, int ldo) {
-  alignas(64) float kt[16][16];
-  for (int j = 0; j < 16; ++j) {
-    for (int p = 0; p < 16; ++p) kt[p][j] = j < nk ? k[static_cast<long>(j) * ldk + p] : 0.0f;
+// row[j] = row[j] + bias[j] (if bias), then + key_bias[j] (if key_bias), then
+// SoftmaxRow: the same operations in the same order, in fewer passes over
+// the row (the additions share MaxFixed's pass, exp shares SumFixed's).
+void BiasedSoftmaxRow(float* row, int n, const float* bias, const float* key_bias) {
+  if (n < 16) {
+    for (int j = 0; j < n; ++j) {
+      float x = row[j];
+      if (bias != nullptr) x = x + bias[j];
+      if (key_bias != nullptr) x = x + key_bias[j];
+      row[j] = x;
+    }
+    SoftmaxRow(row, n);
+    return;
   }
-  __m512 ktv[16];
-  for (int p = 0; p < 16; ++p) ktv[p] = _mm512_load_ps(kt[p]);
-  const __mmask16 valid = static_cast<__mmask16>((1u << nk) - 1u);
-  alignas(64) float kb[16] = {};
-  if (pad != nullptr) {
-    for (int j = 0; j < nk; ++j) kb[j] = pad[j] ? -std::numeric_limits<float>::infinity() : 0.0f;
+  using vec::F16;
+  using vec::I16;
+  // MaxFixed: lane j % 16 maxima from the first 16 elements on, tail elements
+  // into lanes 0.., lanes folded pairwise.
+  F16 lanes;
+  int j = 0;
+  for (; j + 16 <= n; j += 16) {
+    F16 v;
+    std::memcpy(&v, row + j, sizeof v);
+    if (bias != nullptr) {
+      F16 b;
+      std::memcpy(&b, bias + j, sizeof b);
+      v = v + b;
+    }
+    if (key_bias != nullptr) {
+      F16 b;
+      std::memcpy(&b, key_bias + j, sizeof b);
+      v = v + b;
+    }
+    std::memcpy(row + j, &v, sizeof v);
+    if (j == 0) {
+      lanes = v;
+    } else {
+      const I16 gt = v > lanes;
+      lanes = vec::Select(gt, v, lanes);
+    }
   }
-  const __m512 key_bias = _mm512_load_ps(kb);
-  for (int i = 0; i < nq; ++i) {
-    const float* qi = q + static_cast<long>(i) * ldq;
-    __m512 acc = _mm512_setzero_ps();
-    for (int p = 0; p < 16; ++p) acc = _mm512_fmadd_ps(_mm512_set1_ps(qi[p]), ktv[p], acc);
-    if (bias != nullptr) acc = _mm512_add_ps(acc, _mm512_maskz_loadu_ps(valid, bias + static_cast<long>(i) * ld_bias));
-    if (pad != nullptr) acc = _mm512_add_ps(acc, key_bias);
-    alignas(64) float lv[16];
-    _mm512_store_ps(lv, acc);
-    const float m = MaxOf(lv, nk);
-    __m512 o = _mm512_setzero_ps();
-    if (m != -std::numeric_limits<float>::infinity()) {
-      vec::F16 x = static_cast<vec::F16>(_mm512_sub_ps(acc, _mm512_set1_ps(m)));
-      __m512 e = _mm512_maskz_mov_ps(valid, static_cast<__m512>(vec::ExpF(x)));
-      // SumFixed: lanes j and j + 8 into 8 partial sums, then ((0+4)+(2+6))+((1+5)+(3+7)).
-      alignas(64) float ev[16];
-      _mm512_store_ps(ev, e);
-      float l[8];
-      for (int j = 0; j < 8; ++j) l[j] = ev[j] + ev[j + 8];  // + 0 past n is exact (e >= 0)
-      const float sum = ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]));
-      const __m512 pv = _mm512_mul_ps(e, _mm512_set1_ps(1.0f / sum));
-      alignas(64) float pr[16];
-      _mm512_store_ps(pr, pv);
-      for (int j = 0; j < nk; ++j) {
-        o = _mm512_fmadd_ps(_mm512_set1_ps(pr[j]), _mm512_loadu_ps(v + static_cast<long>(j) * ldv), o);
-      }
-    }  // else all keys padding: zero weights, and the chain over zeros gives +0
-    _mm512_storeu_ps(out + static_cast<long>(i) * ldo, o);
+  const int full = j;
+  float t[16];
+  std::memcpy(t, &lanes, sizeof t);
+  for (int q = 0; j < n; ++j, ++q) {
+    float x = row[j];
+    if (bias != nullptr) x = x + bias[j];
+    if (key_bias != nullptr) x = x + key_bias[j];
+    row[j] = x;
+    t[q] = x > t[q] ? x : t[q];
   }
+  for (int w = 8; w >= 1; w /= 2) {
+    for (int q = 0; q < w; ++q) t[q] = t[q + w] > t[q] ? t[q + w] : t[q];
+  }
+  const float m = t[0];
+  if (m == -std::numeric_limits<float>::infinity()) {
+    for (int i = 0; i < n; ++i) row[i] = 0.0f;
+    return;
+  }
+  // SumFixed: element i into partial sum i % 8, in ascending i.
+  typedef float F8 __attribute__((vector_size(32)));
+  F8 sum8 = {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
+  const F16 mv = vec::Splat(m);
+  for (j = 0; j < full; j += 16) {
+    F16 v;
+    std::memcpy(&v, row + j, sizeof v);
+    v = vec::ExpF(v - mv);
+    std::memcpy(row + j, &v, sizeof v);
+    F8 lo, hi;
+    std::memcpy(&lo, &v, sizeof lo);
+    std::memcpy(&hi, reinterpret_cast<const char*>(&v) + sizeof lo, sizeof hi);
+    sum8 += lo;
+    sum8 += hi;
+  }
+  float l[8];
+  std::memcpy(l, &sum8, sizeof l);
+  if (j < n) {
+    float e[16] = {};
+    std::memcpy(e, row + j, sizeof(float) * (n - j));
+    F16 v;
+    std::memcpy(&v, e, sizeof v);
+    v = vec::ExpF(v - mv);
+    std::memcpy(e, &v, sizeof v);
+    std::memcpy(row + j, e, sizeof(float) * (n - j));
+    for (int q = 0; q < n - j; ++q) l[q % 8] += e[q];
+  }
+  const float inv = 1.0f / (((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7])));
+  for (int i = 0; i < n; ++i) row[i] = row[i] * inv;
 }
-#endif
 
 // PackWeights for the columns the GEMM reads (no zero padding past n).
 void PackKeys(int n, int k, const float* w, int ldw, float* packed) {
@@ -176,21 +206,7 @@ void Attend(const AttendArgs& a, float* scratch, GemmScratch* gs) {
   const Epilogue plain;
   const int h_begin = a.head_begin;
   const int h_end = a.head_count < 0 ? a.heads : a.head_begin + a.head_count;
-#if defined(__AVX512F__) && defined(__FMA__)
-  if (kAttendShortSequences && a.head_dim == 16 && nk <= 16 && nk >= 1) {
-    for (int b = 0; b < a.batch; ++b) {
-      const long q0 = static_cast<long>(b) * a.queries_per_seq, k0 = static_cast<long>(b) * nk;
-      for (int h = h_begin; h < h_end; ++h) {
-        const int col = h * a.head_dim;
-        AttendShortHead(a.queries_per_seq, nk, a.q + q0 * a.ldq + col, a.ldq, a.k + k0 * a.ldk + col, a.ldk,
-                        a.v + k0 * a.ldv + col, a.ldv, a.key_padding_mask != nullptr ? a.key_padding_mask + k0 : nullptr,
-                        a.bias != nullptr ? a.bias + q0 * a.ld_bias : nullptr, a.ld_bias, a.out + q0 * a.ldo + col,
-                        a.ldo);
-      }
-    }
-    return;
-  }
-#endif
+  if (AttendShortSequences(a)) return;
   // K_h of one sequence packed once for all its query blocks (when it fits the GEMM scratch).
   const bool pack_keys = PackedWeightFloats(nk, a.head_dim) <= sizeof(gs->pack) / sizeof(float);
   for (int b = 0; b < a.batch; ++b) {
@@ -215,15 +231,9 @@ void Attend(const AttendArgs& a, float* scratch, GemmScratch* gs) {
           GemmNT(nq, nk, a.head_dim, a.q + qi * a.ldq + col, a.ldq, kh, a.ldk, logits, ld_logits, plain, gs);
         }
         for (int i = 0; i < nq; ++i) {
-          float* row = logits + static_cast<long>(i) * ld_logits;
-          if (a.bias != nullptr) {
-            const float* br = a.bias + (qi + i) * a.ld_bias;
-            for (int j = 0; j < nk; ++j) row[j] = row[j] + br[j];
-          }
-          if (pad != nullptr) {
-            for (int j = 0; j < nk; ++j) row[j] = row[j] + key_bias[j];
-          }
-          SoftmaxRow(row, nk);
+          BiasedSoftmaxRow(logits + static_cast<long>(i) * ld_logits, nk,
+                           a.bias != nullptr ? a.bias + (qi + i) * a.ld_bias : nullptr,
+                           pad != nullptr ? key_bias : nullptr);
         }
         // out_h = P V_h (V read in place)
         GemmNN(nq, a.head_dim, nk, logits, ld_logits, a.v + k_row0 * a.ldv + col, a.ldv, a.out + qi * a.ldo + col,
