@@ -168,16 +168,30 @@ inline F16 Select(I16 mask, F16 a, F16 b) {
   return (F16)(((U16)a & m) | ((U16)b & ~m));
 }
 
+// a > b ? a : b per lane (b when either is NaN, b for +0 vs -0): what
+// x86's max instructions compute, one instruction instead of compare+blend.
+inline F16 MaxKeepSecond(F16 a, F16 b) {
+#if defined(__AVX512F__)
+  return static_cast<F16>(_mm512_max_ps(static_cast<__m512>(a), static_cast<__m512>(b)));
+#else
+  return Select(a > b, a, b);
+#endif
+}
+
 inline F16 Pow2I(I16 n) { return (F16)((U16)(n + 127) << 23); }
 
-inline F16 ExpF(F16 x) {
+// kNonPositive: the caller guarantees x <= 0 or NaN (softmax's x - max, GELU's
+// -z). The upper clamp and the overflow select are then identities, and
+// leaving them out gives the same bits for every such x.
+template <bool kNonPositive>
+inline F16 ExpImpl(F16 x) {
 #if defined(__AVX512F__)
   // The same values with AVX-512 instructions: max/min are the clamps'
   // selects (NaN gives the second operand, like Select), and scalef rounds
   // p * 2^n once, as the two exact-then-rounding multiplications do.
   const __m512 xv = static_cast<__m512>(x);
   __m512 xc = _mm512_max_ps(xv, _mm512_set1_ps(-104.0f));
-  xc = _mm512_min_ps(xc, _mm512_set1_ps(88.75f));
+  if (!kNonPositive) xc = _mm512_min_ps(xc, _mm512_set1_ps(88.75f));
   const __m512 round = _mm512_set1_ps(12582912.0f);
   __m512 kf = _mm512_add_ps(_mm512_mul_ps(xc, _mm512_set1_ps(1.44269504089f)), round);
   kf = _mm512_sub_ps(kf, round);
@@ -192,8 +206,10 @@ inline F16 ExpF(F16 x) {
   p = _mm512_add_ps(_mm512_mul_ps(p, r), _mm512_set1_ps(1.0f));
   p = _mm512_add_ps(_mm512_mul_ps(p, r), _mm512_set1_ps(1.0f));
   __m512 y = _mm512_scalef_ps(p, kf);
-  y = _mm512_mask_mov_ps(y, _mm512_cmp_ps_mask(xv, _mm512_set1_ps(88.7228394f), _CMP_GT_OQ),
-                         _mm512_set1_ps(std::numeric_limits<float>::infinity()));
+  if (!kNonPositive) {
+    y = _mm512_mask_mov_ps(y, _mm512_cmp_ps_mask(xv, _mm512_set1_ps(88.7228394f), _CMP_GT_OQ),
+                           _mm512_set1_ps(std::numeric_limits<float>::infinity()));
+  }
   y = _mm512_mask_mov_ps(y, _mm512_cmp_ps_mask(xv, xv, _CMP_UNORD_Q), xv);
   return static_cast<F16>(y);
 #else
@@ -203,7 +219,7 @@ inline F16 ExpF(F16 x) {
   const F16 kRound = Splat(12582912.0f);
   const F16 lo = Splat(-104.0f), hi = Splat(88.75f);
   F16 xc = Select(x > lo, x, lo);
-  xc = Select(xc < hi, xc, hi);
+  if (!kNonPositive) xc = Select(xc < hi, xc, hi);
   F16 kf = xc * kLog2e + kRound;
   kf = kf - kRound;
   F16 r = xc - kf * kLn2Hi;
@@ -220,10 +236,14 @@ inline F16 ExpF(F16 x) {
   p = p * r + Splat(1.0f);
   F16 y = p * Pow2I(n1);
   y = y * Pow2I(n - n1);
-  y = Select(x > Splat(88.7228394f), Splat(std::numeric_limits<float>::infinity()), y);
+  if (!kNonPositive) y = Select(x > Splat(88.7228394f), Splat(std::numeric_limits<float>::infinity()), y);
   return Select(x != x, x, y);
 #endif
 }
+
+inline F16 ExpF(F16 x) { return ExpImpl<false>(x); }
+// e^x for x <= 0 or NaN (anything else is a caller error): the same bits as ExpF.
+inline F16 ExpNonPositiveF(F16 x) { return ExpImpl<true>(x); }
 
 // GeluF on 16 floats: the same operations lane by lane (the same bits).
 inline F16 GeluF(F16 x) {
@@ -251,7 +271,7 @@ inline F16 GeluF(F16 x) {
   q = q * u + Splat(2.864077687e-03f);
   q = q * u + Splat(5.637342930e-01f);
   q = q * u + Splat(2.531619793e-05f);
-  F16 erfc = ExpF(-z) * q;
+  F16 erfc = ExpNonPositiveF(-z) * q;  // -z <= 0 or NaN
   erfc = Select(a < Splat(4.0f), erfc, Splat(0.0f));
   const I16 is_small = a < one;
   const F16 pos = Select(is_small, one + small, Splat(2.0f) - erfc);

@@ -40,7 +40,7 @@ void SoftmaxRow(float* row, int n) {
   for (; j + 16 <= n; j += 16) {
     vec::F16 v;
     std::memcpy(&v, row + j, sizeof v);
-    v = vec::ExpF(v - mv);
+    v = vec::ExpNonPositiveF(v - mv);  // v <= max
     std::memcpy(row + j, &v, sizeof v);
   }
   if (j < n) {
@@ -48,7 +48,7 @@ void SoftmaxRow(float* row, int n) {
     std::memcpy(t, row + j, sizeof(float) * (n - j));
     vec::F16 v;
     std::memcpy(&v, t, sizeof v);
-    v = vec::ExpF(v - mv);
+    v = vec::ExpNonPositiveF(v - mv);  // v <= max
     std::memcpy(t, &v, sizeof v);
     std::memcpy(row + j, t, sizeof(float) * (n - j));
   }
@@ -71,7 +71,6 @@ void BiasedSoftmaxRow(float* row, int n, const float* bias, const float* key_bia
     return;
   }
   using vec::F16;
-  using vec::I16;
   // MaxFixed: lane j % 16 maxima from the first 16 elements on, tail elements
   // into lanes 0.., lanes folded pairwise.
   F16 lanes;
@@ -90,12 +89,7 @@ void BiasedSoftmaxRow(float* row, int n, const float* bias, const float* key_bia
       v = v + b;
     }
     std::memcpy(row + j, &v, sizeof v);
-    if (j == 0) {
-      lanes = v;
-    } else {
-      const I16 gt = v > lanes;
-      lanes = vec::Select(gt, v, lanes);
-    }
+    lanes = j == 0 ? v : vec::MaxKeepSecond(v, lanes);
   }
   const int full = j;
   float t[16];
@@ -122,13 +116,10 @@ void BiasedSoftmaxRow(float* row, int n, const float* bias, const float* key_bia
   for (j = 0; j < full; j += 16) {
     F16 v;
     std::memcpy(&v, row + j, sizeof v);
-    v = vec::ExpF(v - mv);
+    v = vec::ExpNonPositiveF(v - mv);  // v <= max
     std::memcpy(row + j, &v, sizeof v);
-    F8 lo, hi;
-    std::memcpy(&lo, &v, sizeof lo);
-    std::memcpy(&hi, reinterpret_cast<const char*>(&v) + sizeof lo, sizeof hi);
-    sum8 += lo;
-    sum8 += hi;
+    sum8 += __builtin_shufflevector(v, v, 0, 1, 2, 3, 4, 5, 6, 7);
+    sum8 += __builtin_shufflevector(v, v, 8, 9, 10, 11, 12, 13, 14, 15);
   }
   float l[8];
   std::memcpy(l, &sum8, sizeof l);
@@ -137,7 +128,7 @@ void BiasedSoftmaxRow(float* row, int n, const float* bias, const float* key_bia
     std::memcpy(e, row + j, sizeof(float) * (n - j));
     F16 v;
     std::memcpy(&v, e, sizeof v);
-    v = vec::ExpF(v - mv);
+    v = vec::ExpNonPositiveF(v - mv);  // v <= max
     std::memcpy(e, &v, sizeof v);
     std::memcpy(row + j, e, sizeof(float) * (n - j));
     for (int q = 0; q < n - j; ++q) l[q % 8] += e[q];
