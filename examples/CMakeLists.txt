@@ -6,10 +6,11 @@ add_executable(sharp_blob_info sharp_blob_info.cpp)
 target_link_libraries(sharp_blob_info PRIVATE sharp::sharp sharp::platform)
 target_compile_options(sharp_blob_info PRIVATE -Wall -Wextra)
 
-# Shared tool code: .npy reader/writer, batch-directory reader.
+# Shared tool code: .npy reader/writer, batch-directory reader, blob flags and directories.
 add_library(sharp_tools_common STATIC
   common/npy.cpp
-  common/batch_io.cpp)
+  common/batch_io.cpp
+  common/tool_files.cpp)
 target_include_directories(sharp_tools_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(sharp_tools_common PUBLIC sharp::sharp sharp::platform)
 target_compile_options(sharp_tools_common PRIVATE -Wall -Wextra)

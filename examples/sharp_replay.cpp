@@ -62,6 +62,7 @@
 
 #include "common/npy.h"
 #include "common/scenario_file.h"
+#include "common/tool_files.h"
 #include "sharp/blob/blob_loader.h"
 #include "sharp/engine/world_engine.h"
 #include "sharp/engine_config.h"
@@ -154,37 +155,6 @@ bool ParseArgs(int argc, char** argv, Options* o, std::string* why) {
     return false;
   }
   return true;
-}
-
-bool MakeDir(const std::string& path, std::string* error) {
-  std::error_code ec;
-  std::filesystem::create_directories(path, ec);
-  if (ec || !std::filesystem::is_directory(path, ec)) {
-    *error = path + ": cannot create directory";
-    return false;
-  }
-  return true;
-}
-
-// The blob's biased_interaction flag and producer, after the container checks.
-bool InspectBlob(const sharp::platform::AlignedFile& file, bool* biased, std::string* producer, std::string* error) {
-  sharp::BlobView view;
-  const Status st = sharp::InspectWeightBlob(file.data(), file.size(), &view);
-  if (!sharp::Ok(st)) {
-    *error = std::string("weight blob rejected: ") + StatusName(st);
-    return false;
-  }
-  *producer = view.header().producer;
-  for (uint32_t i = 0; i < view.header().config_count; ++i) {
-    sharp::BlobConfigEntryInfo e;
-    if (!sharp::Ok(view.config_entry(i, &e))) continue;
-    if (std::strcmp(e.key, "biased_interaction") == 0) {
-      *biased = e.int_value != 0;
-      return true;
-    }
-  }
-  *error = "weight blob has no biased_interaction config entry";
-  return false;
 }
 
 // ------------------------------------------------------------------ metrics
@@ -327,7 +297,7 @@ template <class Result>
 bool DumpStep(const std::string& dir, const Result& res, std::string* error) {
   using R = typename std::remove_reference<decltype(res.targets[0])>::type;
   constexpr int K = R::kK, Tf = R::kTf;
-  if (!MakeDir(dir, error)) return false;
+  if (!sharp::tools::MakeDir(dir, error)) return false;
   std::ofstream st(dir + "/status.txt");
   for (int t = 0; t < res.num_targets; ++t) {
     const R& r = res.targets[t];
@@ -638,8 +608,8 @@ int Replay(const Options& opt, const Scenario& sc, const sharp::platform::Aligne
   std::printf(" (%zu, %d stream slots)\n", targets.size(), Engine::kSlots);
 
   std::string error;
-  if ((!opt.svg_dir.empty() && !MakeDir(opt.svg_dir, &error)) ||
-      (!opt.dump_dir.empty() && !MakeDir(opt.dump_dir, &error))) {
+  if ((!opt.svg_dir.empty() && !sharp::tools::MakeDir(opt.svg_dir, &error)) ||
+      (!opt.dump_dir.empty() && !sharp::tools::MakeDir(opt.dump_dir, &error))) {
     std::fprintf(stderr, "sharp_replay: %s\n", error.c_str());
     return 1;
   }
@@ -764,15 +734,15 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "sharp_replay: %s: cannot read\n", opt.weights.c_str());
     return 1;
   }
-  bool biased = true;
-  std::string producer;
-  if (!InspectBlob(blob_file, &biased, &producer, &why)) {
+  sharp::tools::BlobFlags flags;
+  if (!sharp::tools::ReadBlobFlags(blob_file, &flags, &why)) {
     std::fprintf(stderr, "sharp_replay: %s: %s\n", opt.weights.c_str(), why.c_str());
     return 1;
   }
+  const bool biased = flags.biased_interaction;
   std::printf("scenario %s (%s): %zu tracks, %zu lanes, %d timesteps of %g s\n", sc.scenario_id.c_str(),
               sc.city.c_str(), sc.tracks.size(), sc.lanes.size(), sc.num_timesteps, sc.timestep_s);
-  std::printf("weights %s (producer \"%s\", biased_interaction %d)\n", opt.weights.c_str(), producer.c_str(),
+  std::printf("weights %s (producer \"%s\", biased_interaction %d)\n", opt.weights.c_str(), flags.producer.c_str(),
               biased ? 1 : 0);
   std::printf("NOTE: this project ships no trained weights. Unless this blob was converted from the official SHARP "
               "checkpoint (docs/converting_checkpoints.md), its weights are RANDOM: the predictions and metrics "

@@ -25,6 +25,7 @@
 
 #include "common/batch_io.h"
 #include "common/npy.h"
+#include "common/tool_files.h"
 #include "common/trace_dump.h"
 #include "sharp/blob/blob_loader.h"
 #include "sharp/engine_config.h"
@@ -109,36 +110,6 @@ bool ParseArgs(int argc, char** argv, Options* o, const char** why) {
   return true;
 }
 
-// The blob's biased_interaction flag (config entry), after the container checks.
-bool ReadBiasedFlag(const sharp::platform::AlignedFile& file, bool* biased, std::string* error) {
-  sharp::BlobView view;
-  const Status st = sharp::InspectWeightBlob(file.data(), file.size(), &view);
-  if (!sharp::Ok(st)) {
-    *error = std::string("weight blob rejected: ") + StatusName(st);
-    return false;
-  }
-  for (uint32_t i = 0; i < view.header().config_count; ++i) {
-    sharp::BlobConfigEntryInfo e;
-    if (!sharp::Ok(view.config_entry(i, &e))) continue;
-    if (std::strcmp(e.key, "biased_interaction") == 0) {
-      *biased = e.int_value != 0;
-      return true;
-    }
-  }
-  *error = "weight blob has no biased_interaction config entry";
-  return false;
-}
-
-bool MakeDir(const std::string& path, std::string* error) {
-  std::error_code ec;
-  std::filesystem::create_directories(path, ec);
-  if (ec || !std::filesystem::is_directory(path, ec)) {
-    *error = path + ": cannot create directory";
-    return false;
-  }
-  return true;
-}
-
 template <class Cfg>
 int Replay(const Options& opt, const sharp::platform::AlignedFile& blob_file) {
   using Engine = sharp::SharpModel<Cfg>;
@@ -171,7 +142,7 @@ int Replay(const Options& opt, const sharp::platform::AlignedFile& blob_file) {
     }
   }
   std::string error;
-  if (!MakeDir(opt.out, &error)) return Fail(error);
+  if (!sharp::tools::MakeDir(opt.out, &error)) return Fail(error);
   for (int b = 0; b < steps[0].B; ++b) engine.ResetStream(b);
   int failures = 0;
   for (size_t i = 0; i < steps.size(); ++i) {
@@ -182,7 +153,7 @@ int Replay(const Options& opt, const sharp::platform::AlignedFile& blob_file) {
     std::vector<float> others(static_cast<size_t>(B) * (N - 1) * Tf * 2, 0.0f);
     std::string statuses;
     const std::string step_dir = opt.out + "/step_" + std::to_string(i);
-    if (!MakeDir(step_dir, &error)) return Fail(error);
+    if (!sharp::tools::MakeDir(step_dir, &error)) return Fail(error);
     uint64_t nanos = 0;
     for (int b = 0; b < B; ++b) {
       FillModelInput<Cfg>(s, b, &input);
@@ -202,7 +173,7 @@ int Replay(const Options& opt, const sharp::platform::AlignedFile& blob_file) {
       }
       if (opt.dump_blocks) {
         const std::string row_dir = step_dir + "/blocks/row_" + std::to_string(b);
-        if (!MakeDir(row_dir, &error)) return Fail(error);
+        if (!sharp::tools::MakeDir(row_dir, &error)) return Fail(error);
         if (!DumpStepTrace<Cfg>(trace, row_dir, &error)) return Fail(error);
       }
     }
@@ -241,9 +212,10 @@ int main(int argc, char** argv) {
   if (!sharp::platform::ReadFileAligned(opt.weights.c_str(), &blob_file)) {
     return Fail(opt.weights + ": cannot read");
   }
-  bool biased = true;
+  sharp::tools::BlobFlags flags;
   std::string error;
-  if (!ReadBiasedFlag(blob_file, &biased, &error)) return Fail(opt.weights + ": " + error);
+  if (!sharp::tools::ReadBlobFlags(blob_file, &flags, &error)) return Fail(opt.weights + ": " + error);
+  const bool biased = flags.biased_interaction;
   for (const std::string& d : opt.steps) {
     if (!std::filesystem::is_directory(d, ec)) return Fail(d + ": not a directory");
   }

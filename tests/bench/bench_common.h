@@ -1,5 +1,5 @@
-// Shared pieces of the measurement tools in tests/bench (not bench_step.cpp):
-// the engine configuration they time, deterministic synthetic scenes, the
+// Shared pieces of the measurement tools in tests/bench: the engine
+// configuration they time, deterministic synthetic scenes, the
 // weight-blob search, clocks, token counts of a step and the worst-case
 // target-set forcing.
 //
@@ -58,17 +58,16 @@ inline const char* SceneName(SceneKind k) {
 inline int SceneAgents(SceneKind k) { return k == SceneKind::kTypical ? 40 : 64; }
 inline int SceneLanes(SceneKind k) { return k == SceneKind::kTypical ? 180 : 256; }
 
-// A plausible scene in the focal frame: agents moving along random headings,
-// full 1 s histories (every 7th agent observed for the last 6 steps only),
-// 20-point straight lanes. `seed` changes every value, never a count or a
-// mask: scenes of one kind differ in values only.
-inline void MakeScene(SceneKind kind, uint64_t seed, Input* in) {
+// A plausible scene in the focal frame: agents moving along random headings
+// within +-spread, full 1 s histories (every 7th agent observed for the last 6
+// steps only), 20-point straight lanes with centres within +-lane_spread.
+// `seed` changes every value, never a count or a mask. Any engine
+// configuration C (bench_step.cpp times sharp::Av2Default).
+template <class C>
+void MakeSceneOf(int num_agents, int num_lanes, float spread, float lane_spread, uint64_t seed, ModelInput<C>* in) {
   std::memset(static_cast<void*>(in), 0, sizeof(*in));
   Lcg rng{12345 + 7919 * seed};
-  constexpr int T = Cfg::kHistorySteps, P = Cfg::kLanePoints;
-  const int num_agents = SceneAgents(kind), num_lanes = SceneLanes(kind);
-  const float spread = kind == SceneKind::kWorst ? 20.0f : 80.0f;
-  const float lane_spread = kind == SceneKind::kWorst ? 20.0f : 140.0f;
+  constexpr int T = C::kHistorySteps, P = C::kLanePoints;
   in->num_agents = num_agents;
   in->num_lanes = num_lanes;
   for (int n = 0; n < num_agents; ++n) {
@@ -85,7 +84,7 @@ inline void MakeScene(SceneKind kind, uint64_t seed, Input* in) {
       in->x_angles[n][t] = valid ? heading : 0.0f;
     }
     in->x_key_valid_mask[n] = true;
-    in->x_type[n] = n == 0 ? 0 : n % Cfg::kActorTypes;
+    in->x_type[n] = n == 0 ? 0 : n % C::kActorTypes;
     in->x_centers[n][0] = n == 0 ? 0.0f : rng.Uniform(-spread, spread);
     in->x_centers[n][1] = n == 0 ? 0.0f : rng.Uniform(-spread, spread);
     in->agent_ids[n] = 1000 + 17 * n + 100000 * static_cast<int64_t>(seed % 1000);
@@ -109,6 +108,13 @@ inline void MakeScene(SceneKind kind, uint64_t seed, Input* in) {
   in->origin[1] = -1936.5f + rng.Uniform(-500.0f, 500.0f);
   in->theta = rng.Uniform(-3.0f, 3.0f);
   in->timestamp = 5.0f;
+}
+
+// The scene of one kind (sizes and spreads above).
+inline void MakeScene(SceneKind kind, uint64_t seed, Input* in) {
+  const float spread = kind == SceneKind::kWorst ? 20.0f : 80.0f;
+  const float lane_spread = kind == SceneKind::kWorst ? 20.0f : 140.0f;
+  MakeSceneOf<Cfg>(SceneAgents(kind), SceneLanes(kind), spread, lane_spread, seed, in);
 }
 
 // Makes the stream's previous predictions all zero, so that at its next step

@@ -17,7 +17,8 @@
 // as the model's TaskRunner); StreamingBatch: B streams of the full scene
 // stepped by one StepMany call (time per batch), with `threads` as above.
 // Threads are not pinned (the machine may be shared); --sharp_pin=1 pins them.
-// The model, its input and output live in static storage.
+// The model, its input and output live in static storage. Scenes and the
+// blob search are tests/bench/bench_common.h's (MakeSceneOf, FindOrBuildBlob).
 //
 // Weights (random, not trained; timing does not depend on their values): the
 // blob given by --sharp_blob, else $SHARP_BENCH_BLOB, else
@@ -34,6 +35,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_common.h"
 #include "sharp/blob/blob_loader.h"
 #include "sharp/engine_config.h"
 #include "sharp/model/model_io.h"
@@ -68,100 +70,8 @@ BatchModel g_batch_model;
 sharp::ModelInput<BatchCfg> g_batch_input;
 sharp::ModelOutput<BatchCfg> g_batch_output[kMaxBatch];
 
-// Deterministic pseudo-random numbers (no <random>: identical on every libstdc++).
-struct Lcg {
-  uint64_t s;
-  float Uniform(float lo, float hi) {
-    s = s * 6364136223846793005ull + 1442695040888963407ull;
-    return lo + (hi - lo) * static_cast<float>((s >> 40) & 0xFFFFFF) / 16777216.0f;
-  }
-};
-
-// A plausible scene in the focal frame: agents moving along lanes within
-// +-80 m, full 1 s histories (a few agents partially observed), 20-point lanes.
-template <class C>
-void MakeScene(int num_agents, int num_lanes, float spread, sharp::ModelInput<C>* in) {
-  std::memset(static_cast<void*>(in), 0, sizeof(*in));
-  Lcg rng{12345};
-  constexpr int T = C::kHistorySteps, P = C::kLanePoints;
-  in->num_agents = num_agents;
-  in->num_lanes = num_lanes;
-  for (int n = 0; n < num_agents; ++n) {
-    const float heading = n == 0 ? 0.0f : rng.Uniform(-3.1f, 3.1f);
-    const float speed = rng.Uniform(0.0f, 12.0f);
-    const int first_valid = (n % 7 == 3) ? 4 : 0;  // some agents observed for part of the window
-    for (int t = 0; t < T; ++t) {
-      const bool valid = t >= first_valid;
-      in->x_valid_mask[n][t] = valid;
-      const bool diff = valid && t > first_valid;
-      in->x_positions_diff[n][t][0] = diff ? speed * 0.1f * std::cos(heading) : 0.0f;
-      in->x_positions_diff[n][t][1] = diff ? speed * 0.1f * std::sin(heading) : 0.0f;
-      in->x_velocity_diff[n][t] = diff ? rng.Uniform(-0.2f, 0.2f) : 0.0f;
-      in->x_angles[n][t] = valid ? heading : 0.0f;
-    }
-    in->x_key_valid_mask[n] = true;
-    in->x_type[n] = n == 0 ? 0 : n % C::kActorTypes;
-    in->x_centers[n][0] = n == 0 ? 0.0f : rng.Uniform(-spread, spread);
-    in->x_centers[n][1] = n == 0 ? 0.0f : rng.Uniform(-spread, spread);
-    in->agent_ids[n] = 1000 + 17 * n;
-  }
-  for (int m = 0; m < num_lanes; ++m) {
-    const float lane_spread = 1.75f * spread;
-    const float cx = rng.Uniform(-lane_spread, lane_spread), cy = rng.Uniform(-lane_spread, lane_spread);
-    const float a = rng.Uniform(-3.1f, 3.1f);
-    for (int p = 0; p < P; ++p) {
-      const float s = (static_cast<float>(p) - 9.5f) * 1.2f;
-      in->lane_positions[m][p][0] = cx + s * std::cos(a);
-      in->lane_positions[m][p][1] = cy + s * std::sin(a);
-      in->lane_valid_mask[m][p] = true;
-    }
-    in->lane_centers[m][0] = cx;
-    in->lane_centers[m][1] = cy;
-    in->lane_angles[m] = a;
-    in->lane_key_valid_mask[m] = true;
-    in->lane_ids[m] = 3000.0f + 0.37f * static_cast<float>(m);
-  }
-  in->origin[0] = 4821.4f;
-  in->origin[1] = -1936.5f;
-  in->theta = 0.6f;
-  in->timestamp = 5.0f;
-}
-
-bool FileExists(const std::string& p) {
-  std::FILE* f = std::fopen(p.c_str(), "rb");
-  if (f) std::fclose(f);
-  return f != nullptr;
-}
-
-std::string FindOrBuildBlob(const std::string& flag) {
-  if (!flag.empty()) return flag;
-  if (const char* e = std::getenv("SHARP_BENCH_BLOB")) return e;
-  if (const char* d = std::getenv("SHARP_TESTDATA")) {
-    const std::string p = std::string(d) + "/rt_seed1.bin";
-    if (FileExists(p)) return p;
-  }
-#ifdef SHARP_DEFAULT_TESTDATA
-  {
-    const std::string p = std::string(SHARP_DEFAULT_TESTDATA) + "/rt_seed1.bin";
-    if (FileExists(p)) return p;
-  }
-#endif
-#if defined(SHARP_SOURCE_DIR) && defined(SHARP_PYTHON)
-  const char* tmp = std::getenv("TMPDIR");
-  const std::string base = std::string(tmp ? tmp : "/tmp") + "/sharp_bench_seed1";
-  if (FileExists(base + ".bin")) return base + ".bin";
-  const std::string src = SHARP_SOURCE_DIR;
-  const std::string cmd = std::string(SHARP_PYTHON) + " " + src + "/codegen/sharp-random-checkpoint --seed 1 " + base +
-                          ".ckpt >/dev/null && " + SHARP_PYTHON + " " + src + "/codegen/sharp-convert --quiet " +
-                          base + ".ckpt " + base + ".bin";
-  std::fprintf(stderr, "sharp_bench_step: building a random-weight blob: %s\n", cmd.c_str());
-  if (std::system(cmd.c_str()) == 0 && FileExists(base + ".bin")) return base + ".bin";
-#endif
-  return "";
-}
-
 bool Setup(const std::string& flag) {
-  const std::string path = FindOrBuildBlob(flag);
+  const std::string path = sharp::bench::FindOrBuildBlob(flag, "sharp_bench_step");
   if (path.empty()) {
     std::fprintf(stderr, "sharp_bench_step: no weight blob (give --sharp_blob=PATH or SHARP_BENCH_BLOB)\n");
     return false;
@@ -202,8 +112,9 @@ void SetCounters(benchmark::State& state, bool streaming) {
 }
 
 void Scene(benchmark::State& state) {
-  MakeScene(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)), static_cast<float>(state.range(2)),
-            &g_input);
+  const float spread = static_cast<float>(state.range(2));
+  sharp::bench::MakeSceneOf<Cfg>(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)), spread,
+                                 1.75f * spread, 0, &g_input);
   g_model.SetTaskRunner(state.range(3) > 1 ? &g_runner : nullptr);
   state.counters["threads"] = static_cast<double>(state.range(3) > 1 ? g_pool.workers() : 1);
 }
@@ -247,7 +158,7 @@ void BM_StreamingStep(benchmark::State& state) {
 // B streams of the full scene stepped together (StepMany), 1 s apart.
 void BM_StreamingBatch(benchmark::State& state) {
   const int batch = static_cast<int>(state.range(0));
-  MakeScene(64, 256, 80.0f, &g_batch_input);
+  sharp::bench::MakeSceneOf<BatchCfg>(64, 256, 80.0f, 140.0f, 0, &g_batch_input);
   g_batch_model.SetTaskRunner(state.range(1) > 1 ? &g_runner : nullptr);
   BatchModel::StepRequest req[kMaxBatch];
   for (int i = 0; i < batch; ++i) {

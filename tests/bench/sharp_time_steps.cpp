@@ -10,13 +10,17 @@
 //       per step the wall and thread-CPU time of the B rows. JSON on stdout
 //       (or FILE): per step the median, min, all repetitions and the FLOPs.
 //   sharp_time_steps latency --weights BLOB [--steps N=10000] [--scene full|typical|worst]
-//                            [--raw FILE] [--json FILE]
-//       One stream, a first step then N streaming steps 1 s apart, cycling
+//                            [--warmup W=16] [--pin CPU] [--raw FILE] [--json FILE]
+//       One stream, a first step, W untimed streaming steps (caches and
+//       branch predictors in their steady state, as in an ECU cycle), then N
+//       timed streaming steps 1 s apart, cycling
 //       through 8 scenes of equal counts (different values); per-step wall and
 //       thread-CPU latency: median, p90, p99, p99.9, max; involuntary context
 //       switches and the CPUs' worth of other processes' work during the run
 //       (/proc/stat minus this process: interference). --raw writes every
-//       step's wall and CPU nanoseconds as text.
+//       step's wall and CPU nanoseconds as text. --pin runs the thread on one
+//       CPU (sched_setaffinity); the tool also tries mlockall (no page faults
+//       mid-run) and reports whether it could.
 //   sharp_time_steps stack   --weights BLOB [--scene worst] [--limit-kib K]
 //       Runs a first and a streaming step on a thread whose stack (1 MiB, ours)
 //       is painted with a pattern, and reports the high-water mark minus that
@@ -39,6 +43,7 @@
 // and why, without timing. Exit: 0 ok, 1 failure, 2 usage.
 #include <pthread.h>
 #include <sched.h>
+#include <sys/mman.h>
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -127,6 +132,8 @@ struct Options {
   int seed = 0;
   bool streaming = false;
   long limit_kib = 64;
+  long warmup = 16;
+  int pin = -1;  // CPU for latency mode, -1: not pinned
   std::vector<std::string> dirs;
 };
 
@@ -135,8 +142,8 @@ int Usage(const char* why) {
   std::fprintf(stderr,
                "usage: sharp_time_steps steps   --weights BLOB [--reps N] [--threads T] [--api step|many|auto]"
                " [--json FILE] STEP_DIR...\n"
-               "       sharp_time_steps latency --weights BLOB [--steps N] [--scene full|typical|worst] [--raw FILE]"
-               " [--json FILE]\n"
+               "       sharp_time_steps latency --weights BLOB [--steps N] [--scene full|typical|worst] [--warmup W]"
+               " [--pin CPU] [--raw FILE] [--json FILE]\n"
                "       sharp_time_steps stack   --weights BLOB [--scene S] [--limit-kib K]\n"
                "       sharp_time_steps once    --weights BLOB [--scene S] [--seed N] [--streaming]\n");
   return 2;
@@ -432,6 +439,15 @@ int ModeLatency(const Options& o, SceneKind kind) {
   Out out(o.json);
   if (!out.f) return Usage("cannot write --json file");
   for (int i = 0; i < kCycle; ++i) MakeScene(kind, static_cast<uint64_t>(i), &g_scenes[i]);
+  bool pinned = false;
+  if (o.pin >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(o.pin, &set);
+    pinned = sched_setaffinity(0, sizeof set, &set) == 0;
+    if (!pinned) std::fprintf(stderr, "sharp_time_steps: could not pin to CPU %d\n", o.pin);
+  }
+  const bool locked = mlockall(MCL_CURRENT | MCL_FUTURE) == 0;
   g_model.ResetStream(0);
   float t = 5.0f;
   g_scenes[0].timestamp = t;
@@ -439,12 +455,19 @@ int ModeLatency(const Options& o, SceneKind kind) {
   if (g_model.Step(0, g_scenes[0], &g_output) != sharp::Status::kOk) return 1;
   const double first_wall = static_cast<double>(WallNanos() - w0) * 1e-6;
   const double first_cpu = static_cast<double>(ThreadCpuNanos() - c0) * 1e-6;
+  for (long s = 0; s < o.warmup; ++s) {
+    Input& in = g_scenes[(s + 1) % kCycle];
+    t += 1.0f;
+    in.timestamp = t;
+    if (kind == SceneKind::kWorst) ForceEndpointsAtFocal(&g_model, 0);
+    if (g_model.Step(0, in, &g_output) != sharp::Status::kOk) return 1;
+  }
   std::vector<double> wall(static_cast<size_t>(o.steps)), cpu(static_cast<size_t>(o.steps));
   const long csw0 = InvoluntarySwitches();
   const OtherLoad other;
   const uint64_t run0 = WallNanos();
   for (long s = 0; s < o.steps; ++s) {
-    Input& in = g_scenes[(s + 1) % kCycle];
+    Input& in = g_scenes[(s + o.warmup + 1) % kCycle];
     t += 1.0f;  // exact in float up to 2^24 s
     in.timestamp = t;
     if (kind == SceneKind::kWorst) ForceEndpointsAtFocal(&g_model, 0);
@@ -492,9 +515,10 @@ int ModeLatency(const Options& o, SceneKind kind) {
                "{\"tool\": \"sharp_time_steps\", \"mode\": \"latency\", \"isa\": \"%s\", \"scene\": \"%s\", "
                "\"agents\": %d, \"lanes\": %d, \"mean_target_set\": %.2f, \"streaming_steps\": %ld, "
                "\"gflop_per_step\": %.4f, \"run_s\": %.1f, \"involuntary_context_switches\": %ld, "
-               "\"other_processes_cpus\": %.2f, \"first_step_ms\": %.4f, \"first_step_cpu_ms\": %.4f,\n",
+               "\"other_processes_cpus\": %.2f, \"first_step_ms\": %.4f, \"first_step_cpu_ms\": %.4f, "
+               "\"warmup_steps\": %ld, \"pinned_cpu\": %d, \"memory_locked\": %s,\n",
                BuildIsa(), SceneName(kind), c.agents, c.lanes, tsum / Cfg::kNumModes, o.steps, flops * 1e-9, run_s, csw,
-               other_cpus, first_wall, first_cpu);
+               other_cpus, first_wall, first_cpu, o.warmup, pinned ? o.pin : -1, locked ? "true" : "false");
   stats("wall", wall);
   std::fprintf(out.f, ",\n");
   stats("cpu", cpu);
@@ -744,6 +768,8 @@ int main(int argc, char** argv) {
     else if (a == "--api") o.api = value("step|many|auto");
     else if (a == "--steps") o.steps = std::atol(value("a count"));
     else if (a == "--seed") o.seed = std::atoi(value("a number"));
+    else if (a == "--warmup") o.warmup = std::atol(value("a count"));
+    else if (a == "--pin") o.pin = std::atoi(value("a CPU number"));
     else if (a == "--limit-kib") o.limit_kib = std::atol(value("a size"));
     else if (a == "--streaming") o.streaming = true;
     else if (a == "-h" || a == "--help") return Usage(nullptr);

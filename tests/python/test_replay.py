@@ -14,47 +14,22 @@ import re
 import shutil
 import subprocess
 import sys
-import fcntl
 import tempfile
 import unittest
 import xml.etree.ElementTree as ET
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-BUILD = os.environ.get("SHARP_BUILD_DIR", os.path.join(ROOT, "build"))
-REPLAY = os.path.join(BUILD, "examples", "sharp_replay")
-IMPORTER = os.path.join(ROOT, "codegen", "av2-import", "av2-import")
-SCENARIO_DIR = os.path.join(ROOT, "tests", "data", "av2", "0a1e6f0a-1817-4a98-b02e-db8c9327d151")
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from replay_fixtures import (BUILD, FOCAL, REPLAY, ROOT, SCORED, fixture_checkpoint,  # noqa: E402
+                             import_scenario)
+
 GOLDEN = os.path.join(ROOT, "tests", "data", "replay_golden", "rt_seed1.hash")
 SVG_NS = "{http://www.w3.org/2000/svg}"
-FOCAL, SCORED = 138951, 139344
 NUM_LANES = 71
 STEPS = 10                 # prediction times 1 .. 10 s (110 frames)
 K = 6
 HASH_LINE = re.compile(r"^hash: ([0-9a-f]{16})$")
 STEP_LINE = re.compile(r"^step t=(\d+) s \(frames (\d+)-(\d+), (\d+) tracks, (\d+) lanes\): (\S+), (\d+) targets, "
                        r"([0-9.]+) ms$")
-
-
-def import_scenario(out):
-    """codegen/av2-import of the test scenario. Serialised with a lock file: on first use the
-    wrapper runs `npm ci`, which two tests running in parallel must not do at the same time."""
-    with open(os.path.join(tempfile.gettempdir(), "sharp_av2_import.lock"), "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        r = subprocess.run([IMPORTER, SCENARIO_DIR, out], capture_output=True, text=True, timeout=300)
-    if r.returncode != 0:
-        raise AssertionError(f"av2-import failed ({r.returncode}):\n{r.stdout}\n{r.stderr}")
-
-
-def fixture_blob(tmp):
-    d = os.environ.get("SHARP_TESTDATA")
-    if d and os.path.exists(os.path.join(d, "rt_seed1.bin")):
-        return os.path.join(d, "rt_seed1.bin")
-    ckpt, blob = os.path.join(tmp, "rt_seed1.ckpt"), os.path.join(tmp, "rt_seed1.bin")
-    subprocess.run([sys.executable, os.path.join(ROOT, "codegen", "sharp-random-checkpoint"), "--seed", "1", ckpt],
-                   check=True, capture_output=True)
-    subprocess.run([sys.executable, os.path.join(ROOT, "codegen", "sharp-convert"), ckpt, blob, "--quiet"],
-                   check=True, capture_output=True)
-    return blob
 
 
 def native_build():
@@ -71,7 +46,7 @@ class Replay(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         cls.tmp = tempfile.mkdtemp(prefix="sharp_replay_")
-        cls.blob = fixture_blob(cls.tmp)
+        cls.blob = fixture_checkpoint(cls.tmp)[1]
         cls.scenario = os.path.join(cls.tmp, "av2.scenario")
         import_scenario(cls.scenario)
         cls.svg_dir = os.path.join(cls.tmp, "svg")

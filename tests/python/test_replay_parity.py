@@ -29,7 +29,6 @@ import os
 import shutil
 import subprocess
 import sys
-import fcntl
 import tempfile
 import unittest
 
@@ -38,13 +37,10 @@ import torch
 
 from sharp_codegen.reference import load_reference_checkpoint
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-BUILD = os.environ.get("SHARP_BUILD_DIR", os.path.join(ROOT, "build"))
-REPLAY = os.path.join(BUILD, "examples", "sharp_replay")
-IMPORTER = os.path.join(ROOT, "codegen", "av2-import", "av2-import")
-SCENARIO_DIR = os.path.join(ROOT, "tests", "data", "av2", "0a1e6f0a-1817-4a98-b02e-db8c9327d151")
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from replay_fixtures import FOCAL, REPLAY, ROOT, SCORED, fixture_checkpoint, import_scenario  # noqa: E402
+
 GOLDENS = os.path.join(ROOT, "tests", "data", "av2_preprocess_golden", "goldens.npz")
-FOCAL, SCORED = 138951, 139344          # the scenario's focal and scored tracks
 TIMES = (1, 2, 3, 4, 5)                 # the goldens' split points (steps 10 .. 50)
 TOL_M = 1e-3
 TOL_PROB = 1e-4
@@ -53,29 +49,6 @@ AGENT_KEYS = ("x_positions_diff", "x_velocity_diff", "x_valid_mask", "x_key_vali
               "x_angles", "agent_ids")
 LANE_KEYS = ("lane_positions", "lane_centers", "lane_angles", "lane_valid_mask", "lane_key_valid_mask",
              "lane_ids")
-
-
-def import_scenario(out):
-    """codegen/av2-import of the test scenario. Serialised with a lock file: on first use the
-    wrapper runs `npm ci`, which two tests running in parallel must not do at the same time."""
-    with open(os.path.join(tempfile.gettempdir(), "sharp_av2_import.lock"), "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        r = subprocess.run([IMPORTER, SCENARIO_DIR, out], capture_output=True, text=True, timeout=300)
-    if r.returncode != 0:
-        raise AssertionError(f"av2-import failed ({r.returncode}):\n{r.stdout}\n{r.stderr}")
-
-
-def fixture_checkpoint(tmp):
-    """(ckpt, blob) of seed 1 (biased): the fixture's, else made here."""
-    d = os.environ.get("SHARP_TESTDATA")
-    if d and all(os.path.exists(os.path.join(d, "rt_seed1" + e)) for e in (".ckpt", ".bin")):
-        return os.path.join(d, "rt_seed1.ckpt"), os.path.join(d, "rt_seed1.bin")
-    ckpt, blob = os.path.join(tmp, "rt_seed1.ckpt"), os.path.join(tmp, "rt_seed1.bin")
-    subprocess.run([sys.executable, os.path.join(ROOT, "codegen", "sharp-random-checkpoint"), "--seed", "1", ckpt],
-                   check=True, capture_output=True)
-    subprocess.run([sys.executable, os.path.join(ROOT, "codegen", "sharp-convert"), ckpt, blob, "--quiet"],
-                   check=True, capture_output=True)
-    return ckpt, blob
 
 
 class Goldens:
