@@ -13,7 +13,8 @@
 #      blocks and steps for B = 1, 8, 16, 32, 64; portable: the steps at B = 1, 16)
 #      -> JSON + markdown tables;
 #   3. latency distribution: 10,000 streaming steps at full capacity (native;
-#      $SHARP_LATENCY_STEPS), 2,000 of the worst case, 1,000 portable;
+#      $SHARP_LATENCY_STEPS), 2,000 of the worst case, 1,000 portable, each
+#      pinned to CPU $SHARP_PIN_CPU (default: the last one);
 #   4. tests/bench/compare_pytorch.py (PyTorch reference vs C++, B = 1 and 16).
 # Results go to DIR (default build-bench-results/<date>), a summary to
 # DIR/summary.md. --quick: B = 1 only, 200 latency steps, 3 comparison runs
@@ -47,6 +48,7 @@ NATIVE=$ROOT/build-bench-native
 PORTABLE=$ROOT/build-bench-portable
 JOBS=${SHARP_BENCH_JOBS:-$(nproc)}
 LAT_STEPS=${SHARP_LATENCY_STEPS:-10000}
+PIN_CPU=${SHARP_PIN_CPU:-$(( $(nproc) - 1 ))}   # latency runs on this CPU (sched_setaffinity)
 REPS=${SHARP_COMPARE_REPS:-10}
 if [ $QUICK -eq 1 ]; then LAT_STEPS=200; REPS=3; fi
 
@@ -112,11 +114,11 @@ FILTER_PORTABLE='BM_Step/.*/B:(1|16)/'
   >"$OUT/bench_tables.md"
 
 say "latency distribution (load $(load))"
-"$NATIVE/tests/bench/sharp_time_steps" latency --scene full --steps "$LAT_STEPS" --raw "$OUT/latency-native-full.txt" \
+"$NATIVE/tests/bench/sharp_time_steps" latency --pin "$PIN_CPU" --scene full --steps "$LAT_STEPS" --raw "$OUT/latency-native-full.txt" \
   --json "$OUT/latency-native-full.json"
-"$NATIVE/tests/bench/sharp_time_steps" latency --scene worst --steps $((LAT_STEPS / 5)) \
+"$NATIVE/tests/bench/sharp_time_steps" latency --pin "$PIN_CPU" --scene worst --steps $((LAT_STEPS / 5)) \
   --json "$OUT/latency-native-worst.json"
-"$PORTABLE/tests/bench/sharp_time_steps" latency --scene full --steps $((LAT_STEPS / 10)) \
+"$PORTABLE/tests/bench/sharp_time_steps" latency --pin "$PIN_CPU" --scene full --steps $((LAT_STEPS / 10)) \
   --json "$OUT/latency-portable-full.json"
 
 if [ $SKIP_COMPARE -eq 0 ]; then
