@@ -20,7 +20,12 @@
 //       (/proc/stat minus this process: interference). --raw writes every
 //       step's wall and CPU nanoseconds as text. --pin runs the thread on one
 //       CPU (sched_setaffinity); the tool also tries mlockall (no page faults
-//       mid-run) and reports whether it could.
+//       mid-run) and reports whether it could. After every timed step it also
+//       times a control: a register-only chain of float operations calibrated
+//       (during the warm-up) to the step's median duration, whose work is
+//       exactly the same every time. Its distribution is what the machine
+//       itself adds (frequency, other tenants, interrupts): a step's tail
+//       beyond the control's is the engine's.
 //   sharp_time_steps stack   --weights BLOB [--scene worst] [--limit-kib K]
 //       Runs a first and a streaming step on a thread whose stack (1 MiB, ours)
 //       is painted with a pattern, and reports the high-water mark minus that
@@ -433,6 +438,19 @@ int ModeSteps(const Options& o) {
 
 // ---------------------------------------------------------------- latency
 constexpr int kCycle = 8;
+
+// The control: n iterations of 8 independent multiply-add chains in
+// registers (no memory traffic, no branches but the loop's); the result is
+// returned so that the loop is not removed.
+__attribute__((noinline)) float ControlWork(long n) {
+  float x[8] = {1.0f, 1.1f, 1.2f, 1.3f, 1.4f, 1.5f, 1.6f, 1.7f};
+  for (long i = 0; i < n; ++i) {
+    for (float& v : x) v = v * 0.999999f + 1e-7f;
+    __asm__ volatile("" : "+x"(x[0]), "+x"(x[1]), "+x"(x[2]), "+x"(x[3]), "+x"(x[4]), "+x"(x[5]), "+x"(x[6]),
+                     "+x"(x[7]));
+  }
+  return x[0] + x[1] + x[2] + x[3] + x[4] + x[5] + x[6] + x[7];
+}
 Input g_scenes[kCycle];
 
 int ModeLatency(const Options& o, SceneKind kind) {
@@ -455,14 +473,30 @@ int ModeLatency(const Options& o, SceneKind kind) {
   if (g_model.Step(0, g_scenes[0], &g_output) != sharp::Status::kOk) return 1;
   const double first_wall = static_cast<double>(WallNanos() - w0) * 1e-6;
   const double first_cpu = static_cast<double>(ThreadCpuNanos() - c0) * 1e-6;
+  std::vector<double> warm_ms;
   for (long s = 0; s < o.warmup; ++s) {
     Input& in = g_scenes[(s + 1) % kCycle];
     t += 1.0f;
     in.timestamp = t;
     if (kind == SceneKind::kWorst) ForceEndpointsAtFocal(&g_model, 0);
+    const uint64_t ws = WallNanos();
     if (g_model.Step(0, in, &g_output) != sharp::Status::kOk) return 1;
+    warm_ms.push_back(static_cast<double>(WallNanos() - ws) * 1e-6);
   }
+  // Control calibrated to the warm-up's median step (best of 5 timings of a probe).
+  const double target_ms = warm_ms.empty() ? first_wall : Median(warm_ms);
+  const long probe = 200000;
+  double probe_ms = 1e30;
+  float sink = 0.0f;
+  for (int i = 0; i < 5; ++i) {
+    const uint64_t ws = WallNanos();
+    sink += ControlWork(probe);
+    const double ms = static_cast<double>(WallNanos() - ws) * 1e-6;
+    if (ms < probe_ms) probe_ms = ms;
+  }
+  const long control_iters = static_cast<long>(static_cast<double>(probe) * target_ms / probe_ms);
   std::vector<double> wall(static_cast<size_t>(o.steps)), cpu(static_cast<size_t>(o.steps));
+  std::vector<double> control(static_cast<size_t>(o.steps));
   const long csw0 = InvoluntarySwitches();
   const OtherLoad other;
   const uint64_t run0 = WallNanos();
@@ -481,6 +515,9 @@ int ModeLatency(const Options& o, SceneKind kind) {
     }
     wall[s] = static_cast<double>(w1 - w0) * 1e-6;
     cpu[s] = static_cast<double>(c1 - c0) * 1e-6;
+    const uint64_t k0 = WallNanos();
+    sink += ControlWork(control_iters);
+    control[s] = static_cast<double>(WallNanos() - k0) * 1e-6;
   }
   const double run_s = static_cast<double>(WallNanos() - run0) * 1e-9;
   const long csw = InvoluntarySwitches() - csw0;
@@ -494,8 +531,8 @@ int ModeLatency(const Options& o, SceneKind kind) {
   if (!o.raw.empty()) {
     std::FILE* r = std::fopen(o.raw.c_str(), "w");
     if (r) {
-      std::fprintf(r, "# step wall_ms cpu_ms\n");
-      for (long s = 0; s < o.steps; ++s) std::fprintf(r, "%ld %.5f %.5f\n", s, wall[s], cpu[s]);
+      std::fprintf(r, "# step wall_ms cpu_ms control_wall_ms\n");
+      for (long s = 0; s < o.steps; ++s) std::fprintf(r, "%ld %.5f %.5f %.5f\n", s, wall[s], cpu[s], control[s]);
       std::fclose(r);
     }
   }
@@ -522,7 +559,10 @@ int ModeLatency(const Options& o, SceneKind kind) {
   stats("wall", wall);
   std::fprintf(out.f, ",\n");
   stats("cpu", cpu);
-  std::fprintf(out.f, "\n}\n");
+  std::fprintf(out.f, ",\n");
+  stats("control_wall", control);
+  std::fprintf(out.f, ",\n  \"control_iterations\": %ld, \"control_sink\": %g\n}\n", control_iters,
+               static_cast<double>(sink));
   return 0;
 }
 

@@ -19,6 +19,8 @@
 
 #if defined(__AVX512F__) || defined(__AVX2__)
 #include <immintrin.h>
+#elif defined(__SSE2__)
+#include <emmintrin.h>
 #endif
 
 namespace sharp::ops {
@@ -65,10 +67,39 @@ struct Isa {
   }
 };
 constexpr int MaxRows(int nv) { return nv == 2 ? 6 : 8; }
-#else
+#elif defined(__SSE2__)
 constexpr const char* kIsaName = "sse2";
-// GCC/Clang vector extension, lowered to SSE2 (or whatever the flags allow);
-// multiply and add stay separate (-ffp-contract=off).
+// The x86-64 baseline. Intrinsics rather than vector extensions: with the
+// latter GCC 12 kept this tile's accumulators on the stack (a store and a
+// reload per multiply-add). Multiply then add, two roundings per term.
+struct Isa {
+  using V = __m128;
+  static constexpr int kW = 4;
+  static constexpr int kMaxNv = 2;
+  static V Zero() { return _mm_setzero_ps(); }
+  static V Load(const float* p) { return _mm_loadu_ps(p); }
+  static V LoadN(const float* p, int n) {
+    float t[kW] = {0.0f, 0.0f, 0.0f, 0.0f};
+    for (int i = 0; i < n; ++i) t[i] = p[i];
+    return _mm_loadu_ps(t);
+  }
+  static V Bcast(const float* p) { return _mm_set1_ps(*p); }
+  static V Step(V a, V b, V acc) { return _mm_add_ps(acc, _mm_mul_ps(a, b)); }
+  static V Add(V a, V b) { return _mm_add_ps(a, b); }
+  // t < 0 ? 0 : t (keeps -0 and NaN, as ReluInPlace), without a branch.
+  static V Relu(V t) { return _mm_andnot_ps(_mm_cmplt_ps(t, _mm_setzero_ps()), t); }
+  static void Store(float* p, V v) { _mm_storeu_ps(p, v); }
+  static void StoreN(float* p, V v, int n) {
+    float t[kW];
+    _mm_storeu_ps(t, v);
+    for (int i = 0; i < n; ++i) p[i] = t[i];
+  }
+};
+constexpr int MaxRows(int nv) { return nv == 2 ? 6 : 8; }
+#else
+constexpr const char* kIsaName = "generic";
+// GCC/Clang vector extension for targets without SSE2 intrinsics; multiply
+// and add stay separate (-ffp-contract=off).
 struct Isa {
   typedef float V __attribute__((vector_size(16)));
   static constexpr int kW = 4;
