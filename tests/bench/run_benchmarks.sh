@@ -25,6 +25,10 @@
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 cd "$ROOT"
+bash .ci/install-deps.sh   # the build and test packages (idempotent)
+if ! command -v valgrind >/dev/null 2>&1; then   # the instruction-count check (it skips without)
+  (export DEBIAN_FRONTEND=noninteractive; apt-get update -qq && apt-get install -y -qq --no-install-recommends valgrind) >/dev/null 2>&1 || true
+fi
 PY=/usr/bin/python3
 QUICK=0
 SKIP_BUILD=0
