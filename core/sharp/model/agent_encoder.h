@@ -16,6 +16,7 @@
 
 #include <cstdint>
 
+#include "sharp/model/chunked_forward.h"
 #include "sharp/model/model_io.h"
 #include "sharp/model/scratch.h"
 #include "sharp/model/transformer_blocks.h"
@@ -44,11 +45,7 @@ class AgentEncoder {
   // out[i * kD ..] = encoding of agent row rows[i], for i < n.
   static void Forward(const SharpWeights& w, const ModelInput<Cfg>& in, const int16_t* rows, int n, float* out,
                       Scratch scratch, const Exec& ex) {
-    float* base = scratch.Take(static_cast<size_t>(ex.workers) * kChunkScratchFloats);
-    auto task = [&](int c, int wk) {
-      Chunk(w, in, rows, n, c, out, Scratch(base + wk * kChunkScratchFloats, kChunkScratchFloats), ex.Serial(wk));
-    };
-    ex.For(Chunks(n), task);
+    ForwardByChunks<AgentEncoder<Cfg>, Cfg>(w, in, rows, n, out, scratch, ex);
   }
 
   // Agents [chunk * kChunk, ...) of the n rows; serial on `ex`.

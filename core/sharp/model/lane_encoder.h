@@ -16,6 +16,7 @@
 
 #include <cstdint>
 
+#include "sharp/model/chunked_forward.h"
 #include "sharp/model/exec.h"
 #include "sharp/model/model_io.h"
 #include "sharp/model/scratch.h"
@@ -46,11 +47,7 @@ class LaneEncoder {
   // out[i * kD ..] = encoding of lane row rows[i], for i < n.
   static void Forward(const SharpWeights& w, const ModelInput<Cfg>& in, const int16_t* rows, int n, float* out,
                       Scratch scratch, const Exec& ex) {
-    float* base = scratch.Take(static_cast<size_t>(ex.workers) * kChunkScratchFloats);
-    auto task = [&](int c, int wk) {
-      Chunk(w, in, rows, n, c, out, Scratch(base + wk * kChunkScratchFloats, kChunkScratchFloats), ex.Serial(wk));
-    };
-    ex.For(Chunks(n), task);
+    ForwardByChunks<LaneEncoder<Cfg>, Cfg>(w, in, rows, n, out, scratch, ex);
   }
 
   // Lanes [chunk * kChunk, ...) of the n rows; serial on `ex`.
