@@ -88,20 +88,27 @@ class Resolver {
     return f;
   }
 
-  TransformerBlockWeights Block(const char* prefix, int d, int hidden) {
+  // The parts every pre-norm block has: norm1, attn, norm2, mlp.
+  template <class BlockWeights>
+  void BlockParts(const char* prefix, int d, int hidden, BlockWeights* b) {
     char n[blob::kTensorNameCapacity + 1];
-    TransformerBlockWeights b;
     Name(n, "%s.norm1", prefix);
-    b.norm1 = Norm(n, d);
+    b->norm1 = Norm(n, d);
     Name(n, "%s.attn", prefix);
-    b.attn = Attention(n, d);
+    b->attn = Attention(n, d);
     Name(n, "%s.norm2", prefix);
-    b.norm2 = Norm(n, d);
+    b->norm2 = Norm(n, d);
     Name(n, "%s.mlp", prefix);
-    b.mlp = FeedForward(n, d, hidden);
+    b->mlp = FeedForward(n, d, hidden);
+  }
+
+  TransformerBlockWeights Block(const char* prefix, int d, int hidden) {
+    TransformerBlockWeights b;
+    BlockParts(prefix, d, hidden, &b);
     return b;
   }
 
+  // A cross-attention block: the norms of its keys/values and keys, then the common parts.
   CrossBlockWeights CrossBlock(const char* prefix, int d, int hidden) {
     char n[blob::kTensorNameCapacity + 1];
     CrossBlockWeights b;
@@ -109,14 +116,7 @@ class Resolver {
     b.normkv = Norm(n, d);
     Name(n, "%s.normk", prefix);
     b.normk = Norm(n, d);
-    Name(n, "%s.norm1", prefix);
-    b.norm1 = Norm(n, d);
-    Name(n, "%s.attn", prefix);
-    b.attn = Attention(n, d);
-    Name(n, "%s.norm2", prefix);
-    b.norm2 = Norm(n, d);
-    Name(n, "%s.mlp", prefix);
-    b.mlp = FeedForward(n, d, hidden);
+    BlockParts(prefix, d, hidden, &b);
     return b;
   }
 
