@@ -513,23 +513,14 @@ void Register() {
 }
 
 bool Setup(const std::string& flag) {
-  const std::string path = FindOrBuildBlob(flag, "sharp_bench_blocks");
-  if (path.empty()) {
-    std::fprintf(stderr, "sharp_bench_blocks: no weight blob (give --sharp_blob=PATH or SHARP_BENCH_BLOB)\n");
-    return false;
-  }
-  if (!sharp::platform::ReadFileAligned(path.c_str(), &g_blob_file)) {
-    std::fprintf(stderr, "sharp_bench_blocks: cannot read %s\n", path.c_str());
-    return false;
-  }
-  sharp::Status s = sharp::LoadWeightBlob(g_blob_file.data(), g_blob_file.size(), Cfg::kModel, &g_blob);
-  if (s == sharp::Status::kOk) s = g_model.Init(g_blob);
+  const std::string path = LoadBenchBlob(flag, "sharp_bench_blocks", &g_blob_file, &g_blob);
+  if (path.empty()) return false;
+  sharp::Status s = g_model.Init(g_blob);
   model::WeightDims dims{kD, Cfg::kMlpHidden, kK, kTf, Cfg::kActorTypes, Cfg::kHistFeatures, Cfg::kPoseFeatures,
                          Cfg::kBiasedInteraction};
   if (s == sharp::Status::kOk) s = model::ResolveSharpWeights(g_blob, dims, &g_w);
   if (s != sharp::Status::kOk) {
-    std::fprintf(stderr, "sharp_bench_blocks: %s: %s (a biased AV2 blob is needed)\n", path.c_str(),
-                 sharp::StatusName(s));
+    std::fprintf(stderr, "sharp_bench_blocks: %s: %s\n", path.c_str(), sharp::StatusName(s));
     return false;
   }
   const bool packed = PackLikeTheEngine<Model>(&g_w, 0);

@@ -17,10 +17,13 @@
 #include <string>
 
 #include "flop_model.h"
+#include "sharp/blob/blob_loader.h"
 #include "sharp/engine_config.h"
 #include "sharp/model/model_io.h"
 #include "sharp/model/sharp_model.h"
 #include "sharp/model/step_trace.h"
+#include "sharp/status.h"
+#include "sharp_platform/file.h"
 
 namespace sharp::bench {
 
@@ -196,6 +199,28 @@ inline std::string FindOrBuildBlob(const std::string& flag, const char* tool) {
 #endif
   (void)tool;
   return "";
+}
+
+// The blob FindOrBuildBlob finds, read into `file` and loaded into `blob`
+// for the AV2 model (biased interaction). Returns its path, or "" after
+// printing why to stderr.
+inline std::string LoadBenchBlob(const std::string& flag, const char* tool, platform::AlignedFile* file,
+                                 WeightBlob* blob) {
+  const std::string path = FindOrBuildBlob(flag, tool);
+  if (path.empty()) {
+    std::fprintf(stderr, "%s: no weight blob (give one, or set SHARP_BENCH_BLOB or SHARP_TESTDATA)\n", tool);
+    return "";
+  }
+  if (!platform::ReadFileAligned(path.c_str(), file)) {
+    std::fprintf(stderr, "%s: cannot read %s\n", tool, path.c_str());
+    return "";
+  }
+  const Status s = LoadWeightBlob(file->data(), file->size(), Cfg::kModel, blob);
+  if (s != Status::kOk) {
+    std::fprintf(stderr, "%s: %s: %s (a biased AV2 blob is needed)\n", tool, path.c_str(), StatusName(s));
+    return "";
+  }
+  return path;
 }
 
 // Build flavour, for reports.

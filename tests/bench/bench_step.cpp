@@ -71,21 +71,12 @@ sharp::ModelInput<BatchCfg> g_batch_input;
 sharp::ModelOutput<BatchCfg> g_batch_output[kMaxBatch];
 
 bool Setup(const std::string& flag) {
-  const std::string path = sharp::bench::FindOrBuildBlob(flag, "sharp_bench_step");
-  if (path.empty()) {
-    std::fprintf(stderr, "sharp_bench_step: no weight blob (give --sharp_blob=PATH or SHARP_BENCH_BLOB)\n");
-    return false;
-  }
-  if (!sharp::platform::ReadFileAligned(path.c_str(), &g_blob_file)) {
-    std::fprintf(stderr, "sharp_bench_step: cannot read %s\n", path.c_str());
-    return false;
-  }
-  sharp::Status s = sharp::LoadWeightBlob(g_blob_file.data(), g_blob_file.size(), Cfg::kModel, &g_blob);
-  if (s == sharp::Status::kOk) s = g_model.Init(g_blob);
+  const std::string path = sharp::bench::LoadBenchBlob(flag, "sharp_bench_step", &g_blob_file, &g_blob);
+  if (path.empty()) return false;
+  sharp::Status s = g_model.Init(g_blob);
   if (s == sharp::Status::kOk) s = g_batch_model.Init(g_blob);
   if (s != sharp::Status::kOk) {
-    std::fprintf(stderr, "sharp_bench_step: %s: %s (a biased AV2 blob is needed)\n", path.c_str(),
-                 sharp::StatusName(s));
+    std::fprintf(stderr, "sharp_bench_step: %s: Init: %s\n", path.c_str(), sharp::StatusName(s));
     return false;
   }
   std::fprintf(stderr, "sharp_bench_step: weights %s\n", path.c_str());

@@ -144,13 +144,12 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (std::string(argv[i]) == "--weights" && i + 1 < argc) flag = argv[++i];
   }
-  const std::string path = FindOrBuildBlob(flag, "sharp_flop_model_check");
-  if (path.empty() || !sharp::platform::ReadFileAligned(path.c_str(), &g_file)) {
-    std::printf("FAIL: no weight blob (--weights, SHARP_BENCH_BLOB or SHARP_TESTDATA)\n");
+  const std::string path = LoadBenchBlob(flag, "sharp_flop_model_check", &g_file, &g_blob);
+  if (path.empty()) {
+    std::printf("FAIL: no usable weight blob (--weights, SHARP_BENCH_BLOB or SHARP_TESTDATA)\n");
     return 1;
   }
-  sharp::Status s = sharp::LoadWeightBlob(g_file.data(), g_file.size(), Cfg::kModel, &g_blob);
-  if (s == sharp::Status::kOk) s = g_model.Init(g_blob);
+  const sharp::Status s = g_model.Init(g_blob);
   if (s != sharp::Status::kOk) {
     std::printf("FAIL: %s: %s\n", path.c_str(), sharp::StatusName(s));
     return 1;

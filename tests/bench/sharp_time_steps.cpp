@@ -163,16 +163,11 @@ bool ParseScene(const std::string& s, SceneKind* k) {
 }
 
 bool Load(const Options& o) {
-  const std::string path = FindOrBuildBlob(o.weights, "sharp_time_steps");
-  if (path.empty() || !sharp::platform::ReadFileAligned(path.c_str(), &g_blob_file)) {
-    std::fprintf(stderr, "sharp_time_steps: cannot read weights '%s'\n", path.c_str());
-    return false;
-  }
-  sharp::Status s = sharp::LoadWeightBlob(g_blob_file.data(), g_blob_file.size(), Cfg::kModel, &g_blob);
-  if (s == sharp::Status::kOk) s = g_model.Init(g_blob);
+  const std::string path = LoadBenchBlob(o.weights, "sharp_time_steps", &g_blob_file, &g_blob);
+  if (path.empty()) return false;
+  const sharp::Status s = g_model.Init(g_blob);
   if (s != sharp::Status::kOk) {
-    std::fprintf(stderr, "sharp_time_steps: %s: %s (a biased AV2 blob is needed)\n", path.c_str(),
-                 sharp::StatusName(s));
+    std::fprintf(stderr, "sharp_time_steps: %s: Init: %s\n", path.c_str(), sharp::StatusName(s));
     return false;
   }
   return true;
