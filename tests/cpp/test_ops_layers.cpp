@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstring>
+#include <limits>
 #include <memory>
 #include <random>
 #include <vector>
@@ -12,7 +14,9 @@
 #include "sharp/ops/attention.h"
 #include "sharp/ops/float_math.h"
 #include "sharp/ops/layer_norm.h"
+#include "sharp/ops/gemm.h"
 #include "sharp/ops/nerf.h"
+#include "sharp/ops/reduce.h"
 
 namespace sharp::ops {
 namespace {
@@ -184,6 +188,81 @@ TEST(OpsLayersTest, CrossAttentionWithBiasAndSeparateKeyValue) {
                      scratch.data(), f.gs.get());
   ReferenceMha(f.w, d, MhaFixture::kH, q.data(), nq, k.data(), k.data(), nk, nullptr, nullptr, 0, &ref);
   EXPECT_LE(MaxAbsDiff(out_kv, ref), 2e-5);
+}
+
+// Attend's contract, element by element: the products are ascending chains
+// from +0 (fused multiply-add in FMA builds, multiply then add otherwise), then
+// + bias, + padding (0 or -inf), MaxFixed, ExpF(x - max), SumFixed, * (1 / sum)
+// (all weights 0 when every key is padding).
+// Written out in scalar code, it must give Attend's bits exactly, for the
+// short-sequence register kernel (<= 16 keys on AVX-512 builds) and for the
+// general path with its fused softmax passes (row tails included).
+float MulAddStep(float a, float b, float acc) { return kGemmFusedMultiplyAdd ? std::fma(a, b, acc) : acc + a * b; }
+
+TEST(OpsLayersTest, AttendEqualsItsOperationSequenceBitForBit) {
+  const int heads = 8, hd = 16, d = heads * hd, batch = 2;
+  for (int nk : {1, 7, 10, 16, 17, 40, 333}) {
+    const int nq = nk == 333 ? 37 : nk;  // self-attention-like, and one long cross case
+    const int ld_bias = nk + 5;
+    auto q = Random(static_cast<size_t>(batch) * nq * d, 61, 0.5f);
+    auto k = Random(static_cast<size_t>(batch) * nk * d, 62, 0.5f);
+    auto v = Random(static_cast<size_t>(batch) * nk * d, 63);
+    auto bias = Random(static_cast<size_t>(batch) * nq * ld_bias, 64, 2.0f);
+    std::vector<uint8_t> pad(static_cast<size_t>(batch) * nk, 0);
+    for (int j = 0; j < nk; j += 3) pad[j] = 1;                 // sequence 0: every third key
+    for (int j = 0; j < nk; ++j) pad[nk + j] = j + 1 < nk ? 1 : 0;  // sequence 1: all but the last
+    std::vector<float> out(static_cast<size_t>(batch) * nq * d, -7.0f);
+    std::vector<float> soft(AttendScratchFloats(nk));
+    auto gs = std::make_unique<GemmScratch>();
+    AttendArgs a;
+    a.batch = batch;
+    a.queries_per_seq = nq;
+    a.keys_per_seq = nk;
+    a.heads = heads;
+    a.head_dim = hd;
+    a.q = q.data();
+    a.ldq = d;
+    a.k = k.data();
+    a.ldk = d;
+    a.v = v.data();
+    a.ldv = d;
+    a.key_padding_mask = pad.data();
+    a.bias = bias.data();
+    a.ld_bias = ld_bias;
+    a.out = out.data();
+    a.ldo = d;
+    Attend(a, soft.data(), gs.get());
+    std::vector<float> x(nk), e(nk);
+    long mismatches = 0;
+    for (int b = 0; b < batch; ++b) {
+      for (int h = 0; h < heads; ++h) {
+        for (int i = 0; i < nq; ++i) {
+          const float* qi = q.data() + (static_cast<size_t>(b) * nq + i) * d + h * hd;
+          for (int j = 0; j < nk; ++j) {
+            const float* kj = k.data() + (static_cast<size_t>(b) * nk + j) * d + h * hd;
+            float acc = 0.0f;
+            for (int p = 0; p < hd; ++p) acc = MulAddStep(qi[p], kj[p], acc);
+            acc = acc + bias[(static_cast<size_t>(b) * nq + i) * ld_bias + j];
+            acc = acc + (pad[static_cast<size_t>(b) * nk + j] ? -std::numeric_limits<float>::infinity() : 0.0f);
+            x[j] = acc;
+          }
+          const float m = MaxFixed(x.data(), nk);
+          const bool no_keys = m == -std::numeric_limits<float>::infinity();  // weights 0, not NaN
+          for (int j = 0; j < nk; ++j) e[j] = no_keys ? 0.0f : ExpF(x[j] - m);
+          const float inv = no_keys ? 0.0f : 1.0f / SumFixed(e.data(), nk);
+          for (int c = 0; c < hd; ++c) {
+            float acc = 0.0f;
+            for (int j = 0; j < nk; ++j) {
+              acc = MulAddStep(e[j] * inv, v[(static_cast<size_t>(b) * nk + j) * d + h * hd + c], acc);
+            }
+            const float got = out[(static_cast<size_t>(b) * nq + i) * d + h * hd + c];
+            if (std::memcmp(&got, &acc, sizeof acc) != 0) ++mismatches;
+          }
+        }
+      }
+    }
+    EXPECT_EQ(mismatches, 0) << "keys per sequence " << nk << " (" << GemmIsaName() << ")";
+  }
 }
 
 TEST(OpsLayersTest, AllKeysPaddedGivesZerosNotNaN) {
