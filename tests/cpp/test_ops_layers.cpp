@@ -54,6 +54,24 @@ TEST(OpsLayersTest, LayerNormMatchesDouble) {
   }
 }
 
+// Rows are normalised 8 and 4 at a time (interleaved sums); each row must
+// still get exactly the bits of a one-row call.
+TEST(OpsLayersTest, LayerNormRowGroupsEqualOneRowAtATime) {
+  const int rows = 29, dim = 128, ld = 136;  // 3 groups of 8, one of 4, one single row
+  auto x = Random(rows * ld, 4, 2.0f, -1.0f);
+  auto w = Random(dim, 5);
+  auto b = Random(dim, 6);
+  for (bool affine : {true, false}) {
+    std::vector<float> all(rows * ld, 0.0f), one(rows * ld, 0.0f);
+    LayerNorm(x.data(), ld, rows, dim, affine ? w.data() : nullptr, affine ? b.data() : nullptr, all.data(), ld);
+    for (int r = 0; r < rows; ++r) {
+      LayerNorm(x.data() + r * ld, ld, 1, dim, affine ? w.data() : nullptr, affine ? b.data() : nullptr,
+                one.data() + r * ld, ld);
+    }
+    EXPECT_EQ(std::memcmp(all.data(), one.data(), sizeof(float) * all.size()), 0) << "affine " << affine;
+  }
+}
+
 TEST(OpsLayersTest, ReluAndGeluArrays) {
   std::vector<float> v = {-2.0f, -0.0f, 0.0f, 1.5f, -1e-30f, 3.0f};
   auto r = v;
