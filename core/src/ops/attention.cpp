@@ -56,20 +56,16 @@ void SoftmaxRow(float* row, int n) {
   for (int i = 0; i < n; ++i) row[i] = row[i] * inv;
 }
 
-// row[j] = row[j] + bias[j] (if bias), then + key_bias[j] (if key_bias), then
-// SoftmaxRow: the same operations in the same order, in fewer passes over
-// the row (the additions share MaxFixed's pass, exp shares SumFixed's).
-void BiasedSoftmaxRow(float* row, int n, const float* bias, const float* key_bias) {
-  if (n < 16) {
-    for (int j = 0; j < n; ++j) {
-      float x = row[j];
-      if (bias != nullptr) x = x + bias[j];
-      if (key_bias != nullptr) x = x + key_bias[j];
-      row[j] = x;
-    }
-    SoftmaxRow(row, n);
-    return;
-  }
+// BiasedSoftmaxRows: each row r of `rows` gets row[j] + bias_r[j] (if bias),
+// then + key_bias[j] (if key_bias), then SoftmaxRow: the same operations in
+// the same order, in fewer passes (the additions share MaxFixed's pass, exp
+// shares SumFixed's) and with the exp/sum pass of 4 rows interleaved (one
+// row's partial sums are a serial chain of additions).
+
+typedef float F8 __attribute__((vector_size(32)));
+
+// Bias, padding and MaxFixed of one row of n >= 16 logits; returns the maximum.
+float BiasAndMax(float* row, int n, const float* bias, const float* key_bias) {
   using vec::F16;
   // MaxFixed: lane j % 16 maxima from the first 16 elements on, tail elements
   // into lanes 0.., lanes folded pairwise.
@@ -91,7 +87,6 @@ void BiasedSoftmaxRow(float* row, int n, const float* bias, const float* key_bia
     std::memcpy(row + j, &v, sizeof v);
     lanes = j == 0 ? v : vec::MaxKeepSecond(v, lanes);
   }
-  const int full = j;
   float t[16];
   std::memcpy(t, &lanes, sizeof t);
   for (int q = 0; j < n; ++j, ++q) {
@@ -104,37 +99,91 @@ void BiasedSoftmaxRow(float* row, int n, const float* bias, const float* key_bia
   for (int w = 8; w >= 1; w /= 2) {
     for (int q = 0; q < w; ++q) t[q] = t[q + w] > t[q] ? t[q + w] : t[q];
   }
-  const float m = t[0];
-  if (m == -std::numeric_limits<float>::infinity()) {
-    for (int i = 0; i < n; ++i) row[i] = 0.0f;
+  return t[0];
+}
+
+// exp(x - m) and the normalisation of kRows rows of n >= 16 biased logits
+// with finite maxima m[r]. SumFixed per row: element i into partial sum i % 8,
+// in ascending i.
+template <int kRows>
+void ExpAndNormalize(float* const* rows, const float* m, int n) {
+  using vec::F16;
+  const int full = n / 16 * 16;
+  F8 sum8[kRows];
+  F16 mv[kRows];
+  for (int r = 0; r < kRows; ++r) {
+    sum8[r] = F8{0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
+    mv[r] = vec::Splat(m[r]);
+  }
+  for (int j = 0; j < full; j += 16) {
+    for (int r = 0; r < kRows; ++r) {
+      F16 v;
+      std::memcpy(&v, rows[r] + j, sizeof v);
+      v = vec::ExpNonPositiveF(v - mv[r]);  // v <= max
+      std::memcpy(rows[r] + j, &v, sizeof v);
+      sum8[r] += __builtin_shufflevector(v, v, 0, 1, 2, 3, 4, 5, 6, 7);
+      sum8[r] += __builtin_shufflevector(v, v, 8, 9, 10, 11, 12, 13, 14, 15);
+    }
+  }
+  for (int r = 0; r < kRows; ++r) {
+    float* row = rows[r];
+    float l[8];
+    std::memcpy(l, &sum8[r], sizeof l);
+    if (full < n) {
+      float e[16] = {};
+      std::memcpy(e, row + full, sizeof(float) * (n - full));
+      F16 v;
+      std::memcpy(&v, e, sizeof v);
+      v = vec::ExpNonPositiveF(v - mv[r]);  // v <= max
+      std::memcpy(e, &v, sizeof v);
+      std::memcpy(row + full, e, sizeof(float) * (n - full));
+      for (int q = 0; q < n - full; ++q) l[q % 8] += e[q];
+    }
+    const float inv = 1.0f / (((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7])));
+    for (int i = 0; i < n; ++i) row[i] = row[i] * inv;
+  }
+}
+
+// Rows logits + i * ld (i < nrows) of n logits; bias row i at bias + i * ld_bias.
+void BiasedSoftmaxRows(float* logits, int ld, int nrows, int n, const float* bias, long ld_bias,
+                       const float* key_bias) {
+  if (n < 16) {
+    for (int i = 0; i < nrows; ++i) {
+      float* row = logits + static_cast<long>(i) * ld;
+      const float* br = bias != nullptr ? bias + i * ld_bias : nullptr;
+      for (int j = 0; j < n; ++j) {
+        float x = row[j];
+        if (br != nullptr) x = x + br[j];
+        if (key_bias != nullptr) x = x + key_bias[j];
+        row[j] = x;
+      }
+      SoftmaxRow(row, n);
+    }
     return;
   }
-  // SumFixed: element i into partial sum i % 8, in ascending i.
-  typedef float F8 __attribute__((vector_size(32)));
-  F8 sum8 = {0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
-  const F16 mv = vec::Splat(m);
-  for (j = 0; j < full; j += 16) {
-    F16 v;
-    std::memcpy(&v, row + j, sizeof v);
-    v = vec::ExpNonPositiveF(v - mv);  // v <= max
-    std::memcpy(row + j, &v, sizeof v);
-    sum8 += __builtin_shufflevector(v, v, 0, 1, 2, 3, 4, 5, 6, 7);
-    sum8 += __builtin_shufflevector(v, v, 8, 9, 10, 11, 12, 13, 14, 15);
+  constexpr float kNoKeys = -std::numeric_limits<float>::infinity();
+  for (int i0 = 0; i0 < nrows; i0 += 4) {
+    const int g = nrows - i0 < 4 ? nrows - i0 : 4;
+    float* rows[4];
+    float m[4];
+    bool all_finite = true;
+    for (int r = 0; r < g; ++r) {
+      rows[r] = logits + static_cast<long>(i0 + r) * ld;
+      m[r] = BiasAndMax(rows[r], n, bias != nullptr ? bias + (i0 + r) * ld_bias : nullptr, key_bias);
+      all_finite = all_finite && m[r] != kNoKeys;
+    }
+    if (g == 4 && all_finite) {
+      ExpAndNormalize<4>(rows, m, n);
+      continue;
+    }
+    for (int r = 0; r < g; ++r) {
+      if (m[r] == kNoKeys) {
+        for (int j = 0; j < n; ++j) rows[r][j] = 0.0f;  // every key is padding
+      } else {
+        ExpAndNormalize<1>(&rows[r], &m[r], n);
+      }
+    }
   }
-  float l[8];
-  std::memcpy(l, &sum8, sizeof l);
-  if (j < n) {
-    float e[16] = {};
-    std::memcpy(e, row + j, sizeof(float) * (n - j));
-    F16 v;
-    std::memcpy(&v, e, sizeof v);
-    v = vec::ExpNonPositiveF(v - mv);  // v <= max
-    std::memcpy(e, &v, sizeof v);
-    std::memcpy(row + j, e, sizeof(float) * (n - j));
-    for (int q = 0; q < n - j; ++q) l[q % 8] += e[q];
-  }
-  const float inv = 1.0f / (((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7])));
-  for (int i = 0; i < n; ++i) row[i] = row[i] * inv;
 }
 
 // PackWeights for the columns the GEMM reads (no zero padding past n).
@@ -221,11 +270,8 @@ void Attend(const AttendArgs& a, float* scratch, GemmScratch* gs) {
         } else {
           GemmNT(nq, nk, a.head_dim, a.q + qi * a.ldq + col, a.ldq, kh, a.ldk, logits, ld_logits, plain, gs);
         }
-        for (int i = 0; i < nq; ++i) {
-          BiasedSoftmaxRow(logits + static_cast<long>(i) * ld_logits, nk,
-                           a.bias != nullptr ? a.bias + (qi + i) * a.ld_bias : nullptr,
-                           pad != nullptr ? key_bias : nullptr);
-        }
+        BiasedSoftmaxRows(logits, ld_logits, nq, nk, a.bias != nullptr ? a.bias + qi * a.ld_bias : nullptr, a.ld_bias,
+                          pad != nullptr ? key_bias : nullptr);
         // out_h = P V_h (V read in place)
         GemmNN(nq, a.head_dim, nk, logits, ld_logits, a.v + k_row0 * a.ldv + col, a.ldv, a.out + qi * a.ldo + col,
                a.ldo, plain, gs);
