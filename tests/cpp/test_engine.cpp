@@ -24,8 +24,8 @@
 #include "sharp/model/stream_state.h"
 #include "sharp/ops/float_math.h"
 #include "sharp/ops/gemm.h"
-#include "sharp_platform/file.h"
 #include "support/alloc_counter.h"
+#include "support/fixture_blobs.h"
 
 namespace sharp {
 namespace {
@@ -35,41 +35,10 @@ using SmallUnbiasedCfg = Av2EngineConfig<16, 48, false, 1>;
 using FullCfg = Av2Default;
 
 // ---------------------------------------------------------------- blobs
-struct LoadedBlob {
-  platform::AlignedFile file;
-  WeightBlob blob;
-  bool ok = false;
-};
+const WeightBlob* BiasedBlob() { return testing::BiasedFixtureBlob(); }
+const WeightBlob* UnbiasedBlob() { return testing::UnbiasedFixtureBlob(); }
 
-// Loaded once per process; null when $SHARP_TESTDATA or the file is missing.
-const WeightBlob* LoadOnce(LoadedBlob* slot, bool* tried, const char* name, const ModelConfig& config) {
-  if (!*tried) {
-    *tried = true;
-    const char* dir = std::getenv("SHARP_TESTDATA");
-    if (dir != nullptr) {
-      const std::string path = std::string(dir) + "/" + name;
-      slot->ok = platform::ReadFileAligned(path.c_str(), &slot->file) &&
-                 LoadWeightBlob(slot->file.data(), slot->file.size(), config, &slot->blob) == Status::kOk;
-    }
-  }
-  return slot->ok ? &slot->blob : nullptr;
-}
-
-const WeightBlob* BiasedBlob() {
-  static LoadedBlob b;
-  static bool tried = false;
-  return LoadOnce(&b, &tried, "rt_seed1.bin", kAv2ModelConfig);
-}
-
-const WeightBlob* UnbiasedBlob() {
-  static LoadedBlob b;
-  static bool tried = false;
-  return LoadOnce(&b, &tried, "rt_seed2_unbiased.bin", kAv2UnbiasedModelConfig);
-}
-
-#define REQUIRE_BLOB(ptr)                                                                 \
-  if ((ptr) == nullptr) GTEST_SKIP() << "SHARP_TESTDATA/rt_seed*.bin not available "      \
-                                        "(made by the make_test_blobs ctest fixture)"
+#define REQUIRE_BLOB(ptr) SHARP_REQUIRE_FIXTURE_BLOB(ptr)
 
 // ---------------------------------------------------------------- scenes
 // A synthetic stream in model-input space: a pool of agents that appear and

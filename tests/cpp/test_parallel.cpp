@@ -10,7 +10,6 @@
 #include <atomic>
 #include <cmath>
 #include <cstdint>
-#include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -21,9 +20,9 @@
 #include "sharp/model/model_io.h"
 #include "sharp/model/sharp_model.h"
 #include "sharp/parallel.h"
-#include "sharp_platform/file.h"
 #include "sharp_platform/worker_pool.h"
 #include "support/alloc_counter.h"
+#include "support/fixture_blobs.h"
 
 namespace sharp {
 namespace {
@@ -77,24 +76,9 @@ TEST(WorkerPoolTest, RefusesBadThreadCounts) {
 }
 
 // ---------------------------------------------------------------- engine
-const WeightBlob* Blob() {
-  static platform::AlignedFile file;
-  static WeightBlob blob;
-  static bool tried = false, ok = false;
-  if (!tried) {
-    tried = true;
-    const char* dir = std::getenv("SHARP_TESTDATA");
-    if (dir != nullptr) {
-      const std::string path = std::string(dir) + "/rt_seed1.bin";
-      ok = platform::ReadFileAligned(path.c_str(), &file) &&
-           LoadWeightBlob(file.data(), file.size(), kAv2ModelConfig, &blob) == Status::kOk;
-    }
-  }
-  return ok ? &blob : nullptr;
-}
+const WeightBlob* Blob() { return testing::BiasedFixtureBlob(); }
 
-#define REQUIRE_BLOB(ptr) \
-  if ((ptr) == nullptr) GTEST_SKIP() << "SHARP_TESTDATA/rt_seed1.bin not available (make_test_blobs fixture)"
+#define REQUIRE_BLOB(ptr) SHARP_REQUIRE_FIXTURE_BLOB(ptr)
 
 struct Lcg {
   uint64_t s;

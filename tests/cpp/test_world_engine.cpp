@@ -15,7 +15,6 @@
 
 #include <cmath>
 #include <cstdint>
-#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <set>
@@ -30,8 +29,8 @@
 #include "sharp/scene/preprocess.h"
 #include "sharp/scene/scene_input.h"
 #include "sharp/status.h"
-#include "sharp_platform/file.h"
 #include "support/alloc_counter.h"
+#include "support/fixture_blobs.h"
 
 namespace {
 
@@ -61,26 +60,9 @@ Result g_result2;
 // ---------------------------------------------------------------------------
 // Weights
 
-const sharp::WeightBlob* Blob() {
-  static sharp::platform::AlignedFile file;
-  static sharp::WeightBlob blob;
-  static bool tried = false, ok = false;
-  if (!tried) {
-    tried = true;
-    const char* dir = std::getenv("SHARP_TESTDATA");
-    if (dir != nullptr) {
-      const std::string path = std::string(dir) + "/rt_seed1.bin";
-      ok = sharp::platform::ReadFileAligned(path.c_str(), &file) &&
-           sharp::LoadWeightBlob(file.data(), file.size(), Cfg::kModel, &blob) == Status::kOk;
-    }
-  }
-  return ok ? &blob : nullptr;
-}
-
-#define REQUIRE_BLOB()                                                                        \
-  const sharp::WeightBlob* blob = Blob();                                                     \
-  if (blob == nullptr) GTEST_SKIP() << "SHARP_TESTDATA/rt_seed1.bin not available (ctest " \
-                                       "fixture make_test_blobs)"
+#define REQUIRE_BLOB()                                                   \
+  const sharp::WeightBlob* blob = sharp::testing::BiasedFixtureBlob(); \
+  SHARP_REQUIRE_FIXTURE_BLOB(blob)
 
 // ---------------------------------------------------------------------------
 // Synthetic world

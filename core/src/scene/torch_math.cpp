@@ -10,8 +10,9 @@
 
 #include <cmath>
 #include <cstdint>
-#include <cstring>
 #include <limits>
+
+#include "sharp/ops/float_math.h"
 
 namespace sharp {
 namespace scene {
@@ -23,20 +24,11 @@ struct F2 {
   float lo;
 };
 
-inline uint32_t Bits(float f) {
-  uint32_t u;
-  std::memcpy(&u, &f, sizeof u);
-  return u;
-}
-
-inline float FromBits(uint32_t u) {
-  float f;
-  std::memcpy(&f, &u, sizeof f);
-  return f;
-}
+using ops::detail::BitsToFloat;
+using ops::detail::FloatToBits;
 
 // x with its sign flipped where y is negative (SLEEF's mulsign).
-inline float MulSign(float x, float y) { return FromBits(Bits(x) ^ (Bits(y) & 0x80000000u)); }
+inline float MulSign(float x, float y) { return BitsToFloat(FloatToBits(x) ^ (FloatToBits(y) & 0x80000000u)); }
 
 // Round to nearest, ties to even (the default rounding mode; vroundps / cvtps2dq).
 inline float RoundEven(float x) { return std::nearbyint(x); }
@@ -138,8 +130,8 @@ float Sin(float d) {
   F2 s = TwoSum(v, q_f * -kPiB2);
   s = FastSum(s, q_f * -kPiC2);
   float u = SinKernel(s);
-  if ((q & 1) != 0) u = FromBits(Bits(u) ^ 0x80000000u);
-  if (Bits(d) == 0x80000000u) u = d;  // sin(-0) = -0
+  if ((q & 1) != 0) u = BitsToFloat(FloatToBits(u) ^ 0x80000000u);
+  if (FloatToBits(d) == 0x80000000u) u = d;  // sin(-0) = -0
   return u;
 }
 
@@ -151,7 +143,7 @@ float Cos(float d) {
   s = TwoSum(s, dq * (-kPiB2 * 0.5f));
   s = TwoSum(s, dq * (-kPiC2 * 0.5f));
   float u = SinKernel(s);
-  if ((q & 2) == 0) u = FromBits(Bits(u) ^ 0x80000000u);
+  if ((q & 2) == 0) u = BitsToFloat(FloatToBits(u) ^ 0x80000000u);
   return u;
 }
 
@@ -161,8 +153,8 @@ namespace {
 F2 Atan2Kernel(F2 y, F2 x) {
   int32_t q = x.hi < 0.0f ? -2 : 0;
   if (x.hi < 0.0f) {
-    x.hi = FromBits(Bits(x.hi) ^ 0x80000000u);
-    x.lo = FromBits(Bits(x.lo) ^ 0x80000000u);
+    x.hi = BitsToFloat(FloatToBits(x.hi) ^ 0x80000000u);
+    x.lo = BitsToFloat(FloatToBits(x.lo) ^ 0x80000000u);
   }
   const bool swap = x.hi < y.hi;
   if (swap) q += 1;
@@ -188,7 +180,7 @@ F2 Atan2Kernel(F2 y, F2 x) {
 
 // SLEEF's visinf2(d, m): (sign of d) | m where d is infinite, else +0.
 inline float IsInf2(float d, float m) {
-  return std::isinf(d) ? FromBits((Bits(d) & 0x80000000u) | Bits(m)) : 0.0f;
+  return std::isinf(d) ? BitsToFloat((FloatToBits(d) & 0x80000000u) | FloatToBits(m)) : 0.0f;
 }
 
 }  // namespace
@@ -206,7 +198,7 @@ float Atan2(float y, float x) {
   constexpr float kPi = static_cast<float>(3.141592653589793238462643383279502884);
   if (std::isinf(x) || x == 0.0f) r = kHalfPi - IsInf2(x, MulSign(kHalfPi, x));
   if (std::isinf(y)) r = kHalfPi - IsInf2(x, MulSign(kQuarterPi, x));
-  if (y == 0.0f) r = (Bits(x) & 0x80000000u) != 0 ? kPi : 0.0f;
+  if (y == 0.0f) r = (FloatToBits(x) & 0x80000000u) != 0 ? kPi : 0.0f;
   if (std::isnan(x) || std::isnan(y)) return std::numeric_limits<float>::quiet_NaN();
   return MulSign(r, y);
 }
