@@ -1,7 +1,11 @@
-// The encoders' shared driver: rows (agents or lanes) in chunks of
-// Encoder::kChunk, each chunk an independent task on the step's workers with
-// the worker's own slice of the scratch. Chunks never share data, so how they
-// are spread over workers never changes a result.
+// The encoders' shared driver when one runs alone (AgentEncoder::Forward,
+// LaneEncoder::Forward, as the block benchmarks call them): rows (agents or
+// lanes) in chunks of Encoder::kChunk, each chunk an independent task on the
+// workers with the worker's own slice of the scratch. A step does not come
+// through here: SharpModel::Encode puts both encoders' chunks and the
+// positional embedding into one task set, so that the two workers stay busy
+// across the encoders. Chunks never share data, so how they are spread over
+// workers never changes a result.
 #pragma once
 
 #include <cstddef>
