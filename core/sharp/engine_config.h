@@ -66,3 +66,30 @@ struct Av2EngineConfig {
 using Av2Default = Av2EngineConfig<64, 256>;
 
 }  // namespace sharp
+
+namespace sharp {
+
+// The official AV2 multi-agent model (conf/model/Sharp_ma.yaml: the AV2
+// network plus `decoder.new_mode_embed` and the global consistency module).
+//   MaxRows:    rows (agents predicted jointly) per scene, the reference agent
+//               included; the consistency module's capacity.
+//   MaxStreams: row streams kept (one per agent that is a row); at least MaxRows.
+// Every single-agent size and capacity is the AV2 one (MaxAgents and MaxLanes
+// per row).
+template <int MaxAgents, int MaxLanes, int MaxRows = 8, bool Biased = true, int MaxStreams = MaxRows>
+struct Av2MaEngineConfig : Av2EngineConfig<MaxAgents, MaxLanes, Biased, MaxStreams> {
+  static constexpr ModelConfig kModel = Biased ? kAv2MaModelConfig : kAv2MaUnbiasedModelConfig;
+  static constexpr bool kMultiAgent = true;
+  static constexpr int kMaxRows = MaxRows;
+  static constexpr int kConsistencyHidden = 256;  // loc/pi hidden width of the consistency module
+
+  static_assert(MaxRows >= 1, "the reference agent is always a row");
+  static_assert(MaxStreams >= MaxRows, "every row of a scene needs its own stream");
+  static_assert(kModel.multi_agent == 1, "multi-agent model config");
+};
+
+// The AV2 multi-agent default: 8 rows of 64 agents / 256 lanes each.
+// Why 8: AV2 scenes have 1 focal + at most a few scored agents (typically 1-5).
+using Av2MaDefault = Av2MaEngineConfig<64, 256>;
+
+}  // namespace sharp

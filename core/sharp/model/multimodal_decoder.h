@@ -32,11 +32,13 @@ class MultimodalDecoder {
   }
 
   // modes [K x D], y_hat [K x 2 T_f] (x0, y0, x1, ...), pi [K]. sets may be null.
+  // queries: the initial mode queries [K x D]; null = mode_embed (the
+  // multi-agent model starts its non-reference rows from new_mode_embed).
   static void Forward(const SharpWeights& w, const float* scene, int n, const TargetSets<Cfg>* sets, float* modes,
-                      float* y_hat, float* pi, Scratch scratch, const Exec& ex) {
+                      float* y_hat, float* pi, Scratch scratch, const Exec& ex, const float* queries = nullptr) {
     ops::GemmScratch* gs = ex.gemm;
     const DecoderWeights& dw = w.decoder;
-    std::memcpy(modes, dw.mode_embed, sizeof(float) * kK * kD);
+    std::memcpy(modes, queries != nullptr ? queries : dw.mode_embed, sizeof(float) * kK * kD);
     for (int r = 0; r < blob::kArchDecoderDepth; ++r) {
       CrossAttentionBlock(dw.lane_blks[r], kDims, modes, kK, scene, n, scratch, ex);
       if (sets != nullptr) {

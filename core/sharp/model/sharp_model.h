@@ -106,7 +106,19 @@ template <class C>
 struct MaxWorkersOf<C, std::void_t<decltype(C::kMaxWorkers)>> {
   static constexpr int value = C::kMaxWorkers;
 };
+// Cfg::kMultiAgent when the configuration has it, else false.
+template <class C, class = void>
+struct MultiAgentOf {
+  static constexpr bool value = false;
+};
+template <class C>
+struct MultiAgentOf<C, std::void_t<decltype(C::kMultiAgent)>> {
+  static constexpr bool value = C::kMultiAgent;
+};
 }  // namespace detail
+
+template <class Cfg>
+class MultiAgentModel;
 
 template <class Cfg>
 class SharpModel {
@@ -173,12 +185,15 @@ class SharpModel {
   // Resolves every tensor of the network in `blob` (which must outlive the
   // model). kInvalidArgument: blob not loaded; kBlobTensorMissing /
   // kBlobTensorShapeMismatch: a tensor absent or of another size;
-  // kBlobConfigMismatch: the blob's biased_interaction differs from Cfg's.
+  // kBlobConfigMismatch: the blob's biased_interaction differs from Cfg's;
+  // kBlobVariantMismatch: a multi-agent blob for a single-agent Cfg or vice versa.
   // On failure the model is not initialized (Step refuses). Stream states are
   // not touched.
   Status Init(const WeightBlob& blob) {
     initialized_ = false;
     if (!blob.loaded()) return Status::kInvalidArgument;
+    // A multi-agent blob carries the consistency module and new_mode_embed.
+    if (model::HasMultiAgentTensors(blob) != detail::MultiAgentOf<Cfg>::value) return Status::kBlobVariantMismatch;
     const bool blob_biased =
         blob.tensor(blob::TensorId::scene_interact_inter_blocks_0_id_bias_logit) != nullptr;
     if (blob_biased != Cfg::kBiasedInteraction) {
@@ -299,6 +314,10 @@ class SharpModel {
   }
 
  private:
+  // The multi-agent model runs its rows through Validate and Run.
+  template <class>
+  friend class MultiAgentModel;
+
   static bool Finite(float v) { return std::isfinite(v); }
 
   static bool AllFinite(const float* p, int n) {
@@ -391,7 +410,9 @@ class SharpModel {
     ex.For(agent_chunks + 1 + lane_chunks, task);
   }
 
-  void Run(const Input& in, State& state, Output* out, Trace* trace, Context& c, const model::Exec& ex) {
+  // mode_queries: the decoder's initial queries (null: mode_embed); see MultiAgentModel.
+  void Run(const Input& in, State& state, Output* out, Trace* trace, Context& c, const model::Exec& ex,
+           const float* mode_queries = nullptr) {
     model::Scratch arena(c.arena, kArenaFloats);
     ops::GemmScratch* gs = ex.gemm;
     model::SceneTokens<Cfg>& tok = c.tokens;
@@ -479,7 +500,7 @@ class SharpModel {
 
     // Decoder and auxiliary predictor.
     model::MultimodalDecoder<Cfg>::Forward(w_, &c.x[0][0], n, has_prev ? &c.sets : nullptr, &c.modes[0][0],
-                                           &c.y_hat[0][0], c.pi, arena, ex);
+                                           &c.y_hat[0][0], c.pi, arena, ex, mode_queries);
     if (trace != nullptr) {
       std::memcpy(trace->decoder_modes, c.modes, sizeof c.modes);
       std::memcpy(trace->y_hat_decoder, c.y_hat, sizeof c.y_hat);

@@ -105,6 +105,26 @@ struct SharpWeights {
   LayerNormWeights target_norm;
 };
 
+// Multi-agent model only (config multi_agent == 1): the global consistency
+// module (`consitency_module.*`, the official spelling) and the decoder's
+// query table of the non-reference rows.
+inline constexpr int kConsistencyDepth = 3;  // blocks1 and blocks2 each
+
+struct ConsistencyWeights {
+  const float* actor_type_embed = nullptr;  // [3 x D]: reference, moving, standing
+  TwoLayerWeights pos_embed;                // Linear(4, D) -> GELU -> Linear(D, D)
+  TransformerBlockWeights blocks1[kConsistencyDepth];
+  TransformerBlockWeights blocks2[kConsistencyDepth];
+  LayerNormWeights norm;
+  ops::LinearWeights loc[3];  // .0 D->256, .2 256->D, .4 D->2 T_f (ReLU between)
+  ops::LinearWeights pi[3];   // .0 D->256, .2 256->D, .4 D->1
+};
+
+struct MultiAgentWeights {
+  const float* new_mode_embed = nullptr;  // decoder.new_mode_embed.weight [K x D]
+  ConsistencyWeights consistency;
+};
+
 // Sizes the resolver checks tensors against.
 struct WeightDims {
   int embed_dim;
@@ -155,5 +175,28 @@ size_t PackSharpWeights(SharpWeights* w, float* storage, size_t capacity);
 // tensor has another element count than `dims` implies. On failure *out is
 // left value-initialized.
 Status ResolveSharpWeights(const WeightBlob& blob, const WeightDims& dims, SharpWeights* out);
+
+// Floats of the packed panels of the consistency module's GEMM weights.
+constexpr size_t PackedConsistencyWeightFloats(const WeightDims& d) {
+  using ops::PackedWeightFloats;
+  const int dm = d.embed_dim, f = d.mlp_hidden;
+  const size_t block = PackedWeightFloats(3 * dm, dm) + PackedWeightFloats(dm, dm) + PackedWeightFloats(f, dm) +
+                       PackedWeightFloats(dm, f);
+  const size_t head = PackedWeightFloats(256, dm) + PackedWeightFloats(dm, 256);
+  return PackedWeightFloats(dm, 4) + PackedWeightFloats(dm, dm) +  // pos_embed
+         2 * kConsistencyDepth * block +                           // blocks1, blocks2
+         head + PackedWeightFloats(2 * d.future_steps, dm) +       // loc
+         head + PackedWeightFloats(1, dm);                         // pi
+}
+
+// As PackSharpWeights, for the consistency module.
+size_t PackConsistencyWeights(ConsistencyWeights* w, float* storage, size_t capacity);
+
+// True when the blob holds the multi-agent tensors (it was loaded with a
+// multi_agent == 1 configuration).
+bool HasMultiAgentTensors(const WeightBlob& blob);
+
+// The multi-agent tensors, checked as ResolveSharpWeights checks its own.
+Status ResolveMultiAgentWeights(const WeightBlob& blob, const WeightDims& dims, MultiAgentWeights* out);
 
 }  // namespace sharp::model

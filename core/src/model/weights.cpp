@@ -208,6 +208,14 @@ class WeightVisitor {
     TwoLayer(w.target_center_embed);
     for (TransformerBlockWeights& b : w.target_blocks) Block(b, d);
   }
+  void All(ConsistencyWeights& w) {
+    const int d = w.pos_embed.l2.out;
+    TwoLayer(w.pos_embed);
+    for (TransformerBlockWeights& b : w.blocks1) Block(b, d);
+    for (TransformerBlockWeights& b : w.blocks2) Block(b, d);
+    for (ops::LinearWeights& l : w.loc) Linear(l);
+    for (ops::LinearWeights& l : w.pi) Linear(l);
+  }
 
  protected:
   ~WeightVisitor() = default;
@@ -235,6 +243,12 @@ class Packer final : public WeightVisitor {
 }  // namespace
 
 size_t PackSharpWeights(SharpWeights* w, float* storage, size_t capacity) {
+  Packer p(storage, capacity);
+  p.All(*w);
+  return p.used();
+}
+
+size_t PackConsistencyWeights(ConsistencyWeights* w, float* storage, size_t capacity) {
   Packer p(storage, capacity);
   p.All(*w);
   return p.used();
@@ -286,6 +300,49 @@ Status ResolveSharpWeights(const WeightBlob& blob, const WeightDims& dims, Sharp
     w.target_blocks[i] = r.Block(n, d, f);
   }
   w.target_norm = r.Norm("target_norm", d);
+  if (r.status() != Status::kOk) return r.status();
+  *out = w;
+  return Status::kOk;
+}
+
+namespace {
+constexpr const char kNewModeEmbed[] = "decoder.new_mode_embed.weight";
+}  // namespace
+
+bool HasMultiAgentTensors(const WeightBlob& blob) {
+  if (!blob.loaded()) return false;
+  for (size_t i = 0; i < blob::kTensorCount; ++i) {
+    if (std::strcmp(blob::kTensorTable[i].name, kNewModeEmbed) == 0) {
+      return blob.tensor(static_cast<blob::TensorId>(i)) != nullptr;
+    }
+  }
+  return false;
+}
+
+Status ResolveMultiAgentWeights(const WeightBlob& blob, const WeightDims& dims, MultiAgentWeights* out) {
+  if (out == nullptr || !blob.loaded()) return Status::kInvalidArgument;
+  const int d = dims.embed_dim, f = dims.mlp_hidden, k = dims.num_modes, tf = dims.future_steps;
+  Resolver r(blob);
+  MultiAgentWeights w;
+  char n[blob::kTensorNameCapacity + 1];
+  w.new_mode_embed = r.Get(kNewModeEmbed, static_cast<uint64_t>(k) * d);
+  ConsistencyWeights& c = w.consistency;
+  c.actor_type_embed = r.Get("consitency_module.actor_type_embed", 3ull * d);
+  c.pos_embed = r.TwoLayer("consitency_module.pos_embed", 4, d, d);
+  for (int i = 0; i < kConsistencyDepth; ++i) {
+    r.Name(n, "consitency_module.blocks1.%d", i);
+    c.blocks1[i] = r.Block(n, d, f);
+    r.Name(n, "consitency_module.blocks2.%d", i);
+    c.blocks2[i] = r.Block(n, d, f);
+  }
+  c.norm = r.Norm("consitency_module.norm", d);
+  const int loc_out[3] = {256, d, 2 * tf}, pi_out[3] = {256, d, 1}, in[3] = {d, 256, d};
+  for (int i = 0; i < 3; ++i) {
+    r.Name(n, "consitency_module.loc.%d", 2 * i);
+    c.loc[i] = r.Linear(n, loc_out[i], in[i]);
+    r.Name(n, "consitency_module.pi.%d", 2 * i);
+    c.pi[i] = r.Linear(n, pi_out[i], in[i]);
+  }
   if (r.status() != Status::kOk) return r.status();
   *out = w;
   return Status::kOk;

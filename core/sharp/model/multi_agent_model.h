@@ -1,0 +1,235 @@
+// MultiAgentModel: the official multi-agent SHARP (AV2 MA benchmark) as a
+// streaming step over one scene of R rows.
+//
+//   MultiAgentModel<Av2MaDefault> model;   // fixed size (megabytes): static storage
+//   Status s = model.Init(blob);           // an MA blob (config multi_agent == 1)
+//   int streams[] = {0, 3, 5};             // one stream per row, distinct
+//   const ModelInput<Cfg>* rows[] = {&ref, &a, &b};  // row 0: the reference agent
+//   s = model.Step(streams, rows, 3, &out);
+//   model.ResetStream(3);                  // forget an agent that left
+//
+// A step (pl_modules.py validation_step with one scene per batch):
+//   1. each row is the single-agent forward (SharpModel) in its own frame with
+//      its own stream memory; row 0 starts the decoder from mode_embed, the
+//      other rows from new_mode_embed. Rows run in parallel on the task runner
+//      (one row per worker), with bits independent of the worker count;
+//   2. the consistency module (sharp/model/consistency_module.h) across the
+//      rows, in row order;
+//   3. each row's memory is overwritten with the world-level results:
+//      glo_y_hat := world-oriented consistency y_hat of that row (with that
+//      row's theta, as the single-agent memory write), x_mode := consistency
+//      x_mode (after `norm`). Every other memory entry stays as the row wrote it.
+// A row whose stream has no previous step runs as a first step (memory = the
+// current scene) even when other rows have memory: this is how an agent that
+// joins late works. With the same streams in the same rows at every step this
+// equals the official model exactly. The consistency module keeps no memory.
+//
+// Contract of Step (as SharpModel::Step): validates everything first; on ANY
+// error the output and every stream state are left untouched (byte for byte)
+// and bad_row() names the refused row (-1 when the error is not a row's).
+// Refuses, in this order: kStepNotInitialized; kInvalidArgument (null
+// streams, rows or output); kStepBadRowCount (num_rows outside [1, kMaxRows]);
+// per row in order: kInvalidArgument (null row), kStepBadStream (stream
+// outside [0, kMaxStreams)), kInvalidArgument (a stream already used by an
+// earlier row), then every check of SharpModel::Step on that row.
+// No heap, no exceptions, no locks, deterministic; trace (optional) receives
+// the consistency module's per-block values.
+#pragma once
+
+#include <cstring>
+
+#include "sharp/model/consistency_module.h"
+#include "sharp/model/consistency_trace.h"
+#include "sharp/model/multi_agent_io.h"
+#include "sharp/model/sharp_model.h"
+
+namespace sharp {
+
+template <class Cfg>
+class MultiAgentModel {
+ public:
+  using Rows = SharpModel<Cfg>;
+  using Input = ModelInput<Cfg>;
+  using Output = MultiAgentOutput<Cfg>;
+  using State = StreamState<Cfg>;
+  using Trace = ConsistencyTrace<Cfg>;
+  using Consistency = model::ConsistencyModule<Cfg>;
+
+  static constexpr int kD = Cfg::kEmbedDim;
+  static constexpr int kK = Cfg::kNumModes;
+  static constexpr int kTf = Cfg::kFutureSteps;
+  static constexpr int kMaxRows = Cfg::kMaxRows;
+  static constexpr int kStreams = Cfg::kMaxStreams;
+  static constexpr int kMaxWorkers = Rows::kMaxWorkers;
+  static constexpr size_t kConsistencyArenaFloats = Consistency::ScratchFloats(kMaxWorkers);
+  static constexpr size_t kPackedConsistencyFloats = model::PackedConsistencyWeightFloats(Rows::kDims);
+
+  static_assert(Cfg::kMultiAgent, "MultiAgentModel needs a multi-agent configuration (Av2MaEngineConfig)");
+  static_assert(kMaxRows <= kStreams, "one stream per row");
+
+  MultiAgentModel() = default;
+  MultiAgentModel(const MultiAgentModel&) = delete;
+  MultiAgentModel& operator=(const MultiAgentModel&) = delete;
+
+  // Resolves every tensor (the single-agent network, new_mode_embed and the
+  // consistency module). kBlobVariantMismatch: a single-agent blob; otherwise
+  // the statuses of SharpModel::Init. Stream states are not touched.
+  Status Init(const WeightBlob& blob) {
+    initialized_ = false;
+    if (!blob.loaded()) return Status::kInvalidArgument;
+    if (!model::HasMultiAgentTensors(blob)) return Status::kBlobVariantMismatch;
+    const Status s = rows_.Init(blob);
+    if (s != Status::kOk) return s;
+    model::MultiAgentWeights w;
+    const Status m = model::ResolveMultiAgentWeights(blob, Rows::kDims, &w);
+    if (m != Status::kOk) return m;
+    packed_used_ = model::PackConsistencyWeights(&w.consistency, packed_, kPackedConsistencyFloats);
+    w_ = w;
+    initialized_ = true;
+    return Status::kOk;
+  }
+
+  bool initialized() const { return initialized_ && rows_.initialized(); }
+
+  // Threads for Step: 1..kMaxWorkers workers, or null for serial.
+  Status SetTaskRunner(TaskRunner* runner) { return rows_.SetTaskRunner(runner); }
+  TaskRunner* task_runner() const { return rows_.task_runner(); }
+
+  // Forgets a stream's memory (out of range: ignored).
+  void ResetStream(int stream) { rows_.ResetStream(stream); }
+  const State* stream_state(int stream) const { return rows_.stream_state(stream); }
+
+  // The row refused by the last Step, or -1.
+  int bad_row() const { return bad_row_; }
+
+  // Floats of packed weights Init wrote (network + consistency module).
+  size_t packed_weight_floats() const { return rows_.packed_weight_floats() + packed_used_; }
+
+  // One step of one scene (see the contract above). rows[i] is the input of
+  // row i in its own frame; streams[i] the stream that keeps its memory.
+  Status Step(const int* streams, const Input* const* rows, int num_rows, Output* out, Trace* trace = nullptr) {
+    bad_row_ = -1;
+    if (!initialized()) return Status::kStepNotInitialized;
+    if (streams == nullptr || rows == nullptr || out == nullptr) return Status::kInvalidArgument;
+    if (num_rows < 1 || num_rows > kMaxRows) return Status::kStepBadRowCount;
+    for (int i = 0; i < num_rows; ++i) {
+      Status s = Status::kOk;
+      if (rows[i] == nullptr) {
+        s = Status::kInvalidArgument;
+      } else if (streams[i] < 0 || streams[i] >= kStreams) {
+        s = Status::kStepBadStream;
+      } else {
+        for (int j = 0; j < i; ++j) {
+          if (streams[j] == streams[i]) s = Status::kInvalidArgument;
+        }
+        if (s == Status::kOk) s = Rows::Validate(*rows[i], rows_.streams_[streams[i]]);
+      }
+      if (s != Status::kOk) {
+        bad_row_ = i;
+        return s;
+      }
+    }
+    RunRows(streams, rows, num_rows);
+
+    // Consistency module over the rows' post-relay modes and SA outputs.
+    for (int i = 0; i < num_rows; ++i) {
+      const State& st = rows_.streams_[streams[i]];
+      std::memcpy(x_modes_[i], st.x_mode, sizeof x_modes_[i]);
+      std::memcpy(sa_y_hat_[i], row_out_[i].y_hat, sizeof sa_y_hat_[i]);
+      origin_[i][0] = rows[i]->origin[0];
+      origin_[i][1] = rows[i]->origin[1];
+      theta_[i] = rows[i]->theta;
+    }
+    Consistency::Forward(w_.consistency, num_rows, &x_modes_[0][0][0], origin_, theta_, &sa_y_hat_[0][0][0][0],
+                         &world_y_hat_[0][0][0][0], &world_x_mode_[0][0][0], world_pi_,
+                         model::Scratch(arena_, kConsistencyArenaFloats), rows_.StepExec(), trace);
+
+    // Outputs.
+    std::memset(static_cast<void*>(out), 0, sizeof(Output));
+    out->num_rows = num_rows;
+    for (int i = 0; i < num_rows; ++i) {
+      std::memcpy(out->y_hat[i], row_out_[i].y_hat, sizeof out->y_hat[i]);
+      std::memcpy(out->pi[i], row_out_[i].pi, sizeof out->pi[i]);
+      std::memcpy(out->probability[i], row_out_[i].probability, sizeof out->probability[i]);
+    }
+    for (int k = 0; k < kK; ++k) {
+      std::memcpy(out->world_y_hat[k], world_y_hat_[k], sizeof(float) * num_rows * kTf * 2);
+    }
+    std::memcpy(out->world_pi, world_pi_, sizeof out->world_pi);
+    Softmax(world_pi_, out->world_probability);
+
+    // Memory overwrite with the world-level trajectories and features.
+    for (int i = 0; i < num_rows; ++i) {
+      State& st = rows_.streams_[streams[i]];
+      for (int k = 0; k < kK; ++k) {
+        model::WorldOriented(&world_y_hat_[k][i][0][0], kTf, theta_[i], &st.glo_y_hat[k][0][0]);
+        std::memcpy(st.x_mode[k], world_x_mode_[k][i], sizeof(float) * kD);
+      }
+    }
+    return Status::kOk;
+  }
+
+ private:
+  // Each row's single-agent step: rows on different workers when the runner
+  // has several (each worker its own step buffers), else one after another
+  // with the runner splitting each row's blocks. Same bits either way.
+  void RunRows(const int* streams, const Input* const* rows, int n) {
+    TaskRunner* runner = rows_.runner_;
+    if (runner == nullptr || runner->workers() < 2 || n < 2) {
+      for (int i = 0; i < n; ++i) {
+        rows_.Run(*rows[i], rows_.streams_[streams[i]], &row_out_[i], nullptr, rows_.ctx_[0], rows_.StepExec(),
+                  Queries(i));
+      }
+      return;
+    }
+    struct Batch {
+      MultiAgentModel* self;
+      const int* streams;
+      const Input* const* rows;
+    };
+    Batch b{this, streams, rows};
+    runner->ParallelFor(
+        n,
+        [](void* ctx, int i, int worker) {
+          Batch* bt = static_cast<Batch*>(ctx);
+          Rows& m = bt->self->rows_;
+          model::Exec ex;
+          ex.gemm = &m.gemm_[worker];
+          m.Run(*bt->rows[i], m.streams_[bt->streams[i]], &bt->self->row_out_[i], nullptr, m.ctx_[worker], ex,
+                bt->self->Queries(i));
+        },
+        &b);
+  }
+
+  // Row 0 (the reference agent) starts from mode_embed, the others from new_mode_embed.
+  const float* Queries(int row) const { return row == 0 ? nullptr : w_.new_mode_embed; }
+
+  static void Softmax(const float* logits, float* p) {
+    float m = logits[0];
+    for (int k = 1; k < kK; ++k) m = logits[k] > m ? logits[k] : m;
+    float sum = 0.0f;
+    for (int k = 0; k < kK; ++k) {
+      p[k] = ops::ExpF(logits[k] - m);
+      sum = sum + p[k];
+    }
+    for (int k = 0; k < kK; ++k) p[k] = p[k] / sum;
+  }
+
+  Rows rows_;
+  model::MultiAgentWeights w_{};
+  bool initialized_ = false;
+  int bad_row_ = -1;
+  size_t packed_used_ = 0;
+  ModelOutput<Cfg> row_out_[kMaxRows];
+  float x_modes_[kMaxRows][kK][kD];
+  float sa_y_hat_[kMaxRows][kK][kTf][2];
+  float origin_[kMaxRows][2];
+  float theta_[kMaxRows];
+  float world_y_hat_[kK][kMaxRows][kTf][2];
+  float world_x_mode_[kK][kMaxRows][kD];
+  float world_pi_[kK];
+  alignas(64) float arena_[kConsistencyArenaFloats];
+  alignas(64) float packed_[kPackedConsistencyFloats];
+};
+
+}  // namespace sharp
