@@ -14,6 +14,16 @@ probabilities are not saturated (z = unit-variance noise, see below):
   BN running_mean       0.1 z, running_var uniform in [0.5, 2), num_batches_tracked an integer
   embeddings            0.5 z; id_bias_logit z
 
+Multi-agent checkpoints (`random_ma_checkpoint`) hold the same `model.*` tensors
+as the single-agent checkpoint of the same seed (drawn first, identically), then
+`model.decoder.new_mode_embed.weight` (0.5 z) and every `consitency_module.*`
+tensor by the same rules, in the official order. Consistency-module specials:
+pos_embed.0 gain 0.1 (metres in), loc.4 gain 3 (worlds spread by about a metre), pi.4
+gain 4 (world probabilities not uniform), and loc.4.bias drives along +x like
+decoder.loc.2.bias at every step but the last, which stays near the row's
+origin so that the module's own standing test (endpoint within 1 m) goes both
+ways; next-step context (endpoint index 59) still sees a moving target.
+
 Bit-identical everywhere: the values come from the raw 64-bit stream of
 `np.random.default_rng(seed)`'s PCG64 bit generator (stable across numpy
 versions and machines, unlike the Generator's distribution algorithms), turned
@@ -31,9 +41,14 @@ import torch
 import torch.nn as nn
 
 from .reference.config import AV2, SharpConfig
+from .reference.consistency import ConsistencyModule
 from .reference.model import SharpReference
 
 GENERATOR_VERSION = 2
+
+MODEL_PREFIX = "model."
+CONSISTENCY_PREFIX = "consitency_module."   # official spelling
+NEW_MODE_KEY = "decoder.new_mode_embed.weight"
 
 # Weight gains: below 1 for layers whose inputs are metres (or many of them), so
 # that pre-activations are O(1..10) rather than O(50); above 1 for the heads.
@@ -48,6 +63,10 @@ _GAINS = {
     "decoder.loc.2.weight": 4.0,
     "stream_loc.4.weight": 2.0,
     "dense_predictor.2.weight": 4.0,
+    # consistency module (prefixed: its names overlap the model's)
+    CONSISTENCY_PREFIX + "pos_embed.0.weight": 0.1,
+    CONSISTENCY_PREFIX + "loc.4.weight": 3.0,
+    CONSISTENCY_PREFIX + "pi.4.weight": 4.0,
 }
 
 
@@ -111,6 +130,10 @@ def _draw(rng: np.random.Generator, key: str, kind: str, shape) -> np.ndarray:
         v = (1.0 if key.endswith("mln.gamma.bias") else 0.0) + 0.1 * n
         if key == "decoder.loc.2.bias":
             v = v + _forward_motion(shape[0] // 2)
+        elif key == CONSISTENCY_PREFIX + "loc.4.bias":
+            drive = _forward_motion(shape[0] // 2)
+            drive[-2:] = 0.0          # last point near the origin: the standing test goes both ways
+            v = v + drive
     elif kind == "running_mean":
         v = 0.1 * n
     elif kind == "embedding":
@@ -122,19 +145,52 @@ def _draw(rng: np.random.Generator, key: str, kind: str, shape) -> np.ndarray:
     return np.asarray(v).astype(np.float32)
 
 
+def _draw_module(rng: np.random.Generator, module: nn.Module, prefix: str = "") -> "OrderedDict[str, np.ndarray]":
+    """Every state-dict tensor of `module` in its order; `prefix` selects the gain/bias rules."""
+    kinds = _kinds(module)
+    return OrderedDict((key, _draw(rng, prefix + key, kinds[key], tuple(t.shape)))
+                       for key, t in module.state_dict().items())
+
+
+def _as_torch(arrays, shapes) -> "OrderedDict[str, torch.Tensor]":
+    return OrderedDict((k, torch.from_numpy(np.ascontiguousarray(a)).reshape(shapes[k])) for k, a in arrays.items())
+
+
 def random_state_dict(seed: int, biased_interaction: bool = True,
                       config: SharpConfig = AV2) -> "OrderedDict[str, torch.Tensor]":
     """Model state dict (keys without 'model.') in official order."""
-    model = SharpReference(config.with_(biased_interaction=True))
+    return _random_state_dicts(seed, biased_interaction, config, multi_agent=False)[0]
+
+
+def _random_state_dicts(seed: int, biased_interaction: bool, config: SharpConfig, multi_agent: bool):
+    """(model state dict, consistency state dict or None), both without prefixes, official order."""
+    model = SharpReference(config.with_(biased_interaction=True, multi_agent=multi_agent))
     template = model.state_dict()
-    kinds = _kinds(model)
+    shapes = {k: tuple(t.shape) for k, t in template.items()}
     rng = np.random.default_rng(seed)
-    out = OrderedDict()
-    for key, t in template.items():
-        arr = _draw(rng, key, kinds[key], tuple(t.shape))
-        if not biased_interaction and key.endswith("id_bias_logit"):
-            continue
-        out[key] = torch.from_numpy(np.ascontiguousarray(arr)).reshape(t.shape)
+    # The single-agent tensors first, in the single-agent order: the same values as the SA checkpoint.
+    sa_keys = [k for k in template if k != NEW_MODE_KEY]
+    kinds = _kinds(model)
+    drawn = {k: _draw(rng, k, kinds[k], shapes[k]) for k in sa_keys}
+    consistency = None
+    if multi_agent:
+        drawn[NEW_MODE_KEY] = _draw(rng, NEW_MODE_KEY, kinds[NEW_MODE_KEY], shapes[NEW_MODE_KEY])
+        cm = ConsistencyModule(config)
+        cm_shapes = {k: tuple(t.shape) for k, t in cm.state_dict().items()}
+        consistency = _as_torch(_draw_module(rng, cm, CONSISTENCY_PREFIX), cm_shapes)
+    ordered = OrderedDict((k, drawn[k]) for k in template
+                          if biased_interaction or not k.endswith("id_bias_logit"))
+    return _as_torch(ordered, shapes), consistency
+
+
+def random_ma_state_dict(seed: int, biased_interaction: bool = True,
+                         config: SharpConfig = AV2) -> "OrderedDict[str, torch.Tensor]":
+    """Multi-agent Lightning state dict: 'model.' keys (with decoder.new_mode_embed), then
+    'consitency_module.' keys, the official order. Its model tensors other than
+    new_mode_embed equal random_state_dict(seed, biased_interaction)."""
+    model_sd, cm_sd = _random_state_dicts(seed, biased_interaction, config, multi_agent=True)
+    out = OrderedDict((MODEL_PREFIX + k, v) for k, v in model_sd.items())
+    out.update((CONSISTENCY_PREFIX + k, v) for k, v in cm_sd.items())
     return out
 
 
@@ -146,8 +202,9 @@ def state_dict_sha256(state_dict) -> str:
     return h.hexdigest()
 
 
-def hyper_parameters(seed: int, biased_interaction: bool, config: SharpConfig = AV2) -> dict:
-    return {
+def hyper_parameters(seed: int, biased_interaction: bool, config: SharpConfig = AV2,
+                     multi_agent: bool = False) -> dict:
+    hp = {
         "model": {
             "_target_": "src.model.sharp.Sharp",
             "embed_dim": config.embed_dim, "future_steps": config.future_steps,
@@ -159,6 +216,13 @@ def hyper_parameters(seed: int, biased_interaction: bool, config: SharpConfig = 
         "random_checkpoint": {"seed": seed, "generator": "sharp_codegen.random_checkpoint",
                               "generator_version": GENERATOR_VERSION},
     }
+    if multi_agent:
+        hp["model"]["ma"] = True
+        hp["ma"] = True
+        hp["consitency_module"] = {"_target_": "src.model.ma_consistency_module.GlobalConsistencyModule",
+                                   "future_steps": config.future_steps}
+        hp["random_checkpoint"]["multi_agent"] = True
+    return hp
 
 
 def random_checkpoint(seed: int, biased_interaction: bool = True) -> dict:
@@ -172,8 +236,19 @@ def random_checkpoint(seed: int, biased_interaction: bool = True) -> dict:
     }
 
 
-def write_random_checkpoint(path: str, seed: int, biased_interaction: bool = True) -> str:
+def random_ma_checkpoint(seed: int, biased_interaction: bool = True) -> dict:
+    return {
+        "state_dict": random_ma_state_dict(seed, biased_interaction),
+        "epoch": 0,
+        "global_step": 0,
+        "pytorch-lightning_version": "2.4.0",
+        "hyper_parameters": hyper_parameters(seed, biased_interaction, multi_agent=True),
+    }
+
+
+def write_random_checkpoint(path: str, seed: int, biased_interaction: bool = True,
+                            multi_agent: bool = False) -> str:
     """Write the checkpoint; returns the sha256 of its weights (state_dict_sha256)."""
-    ckpt = random_checkpoint(seed, biased_interaction)
+    ckpt = (random_ma_checkpoint if multi_agent else random_checkpoint)(seed, biased_interaction)
     torch.save(ckpt, path)
     return state_dict_sha256(ckpt["state_dict"])

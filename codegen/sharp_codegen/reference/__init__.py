@@ -1,10 +1,14 @@
 """PyTorch reference of SHARP (Prutsch et al., CVPR 2026), eval mode, written
 from the official implementation's behaviour (not its code), with the official
 state-dict layout so official checkpoints load strictly. Everything the C++
-engine computes is checked against this package, block by block."""
+engine computes is checked against this package, block by block.
+Single-agent: `SharpReference`; multi-agent: `MultiAgentReference` + `ma_step`."""
 from .checkpoint import load_reference_checkpoint, model_state_dict
-from .config import AV2, SharpConfig
+from .config import AV2, AV2_MA, SharpConfig
+from .consistency import ConsistencyModule
 from .model import BATCH_KEYS, MEMORY_KEYS, SharpReference
+from .multi_agent import MultiAgentReference, load_ma_checkpoint, ma_step, run_ma_stream
 
-__all__ = ["AV2", "SharpConfig", "SharpReference", "load_reference_checkpoint", "model_state_dict",
-           "MEMORY_KEYS", "BATCH_KEYS"]
+__all__ = ["AV2", "AV2_MA", "SharpConfig", "SharpReference", "load_reference_checkpoint", "model_state_dict",
+           "MEMORY_KEYS", "BATCH_KEYS", "ConsistencyModule", "MultiAgentReference", "load_ma_checkpoint",
+           "ma_step", "run_ma_stream"]

@@ -32,6 +32,7 @@ class SharpConfig:
     max_target_distance: float = 30.0
     max_id_bias: float = 5.0        # attention bias = same_instance * sigmoid(logit) * max_id_bias
     biased_interaction: bool = True
+    multi_agent: bool = False       # MA model: decoder.new_mode_embed and the consistency module
     layer_norm_eps: float = 1e-5
     batch_norm_eps: float = 1e-5
 
@@ -54,3 +55,6 @@ class SharpConfig:
 
 AV2 = SharpConfig()
 """Argoverse 2 single-agent preset (conf/model/Sharp_av2.yaml)."""
+
+AV2_MA = AV2.with_(multi_agent=True)
+"""Argoverse 2 multi-agent preset (conf/model/Sharp_ma.yaml = Sharp_av2.yaml + ma)."""

@@ -39,6 +39,16 @@ BATCH_KEYS = ("x_positions_diff", "x_velocity_diff", "x_valid_mask", "x_key_vali
 """Batch keys the model reads (official collate_fn names)."""
 
 
+def not_first_in_scene(bs_indices) -> torch.Tensor:
+    """[R] bool: True for every row that is not the first row of its scene (official bs_indices.index(b))."""
+    idx = [int(b) for b in bs_indices]
+    seen, out = set(), []
+    for b in idx:
+        out.append(b in seen)
+        seen.add(b)
+    return torch.tensor(out, dtype=torch.bool)
+
+
 def _mlp(d_in: int, d_hidden: int, d_out: int, act: nn.Module) -> nn.Sequential:
     return nn.Sequential(nn.Linear(d_in, d_hidden), act, nn.Linear(d_hidden, d_out))
 
@@ -57,7 +67,8 @@ class SharpReference(nn.Module):
         self.pos_embed = _mlp(4, D, D, nn.GELU())
         self.blocks = nn.ModuleList(SelfAttentionBlock(D, H, F) for _ in range(c.encoder_depth))
         self.norm = nn.LayerNorm(D, eps=c.layer_norm_eps)
-        self.decoder = MultimodalDecoder(D, H, F, c.decoder_depth, c.num_modes, c.future_steps)
+        self.decoder = MultimodalDecoder(D, H, F, c.decoder_depth, c.num_modes, c.future_steps,
+                                         multi_agent=c.multi_agent)
         self.dense_predictor = _mlp(D, 256, 2 * c.future_steps, nn.ReLU())
         self.scene_interact = InteractionModule(D, H, F, c.interaction_blocks, c.pose_dim, c.nerf_frequencies,
                                                 with_id_bias=c.biased_interaction, max_id_bias=c.max_id_bias)
@@ -73,8 +84,13 @@ class SharpReference(nn.Module):
 
     # ------------------------------------------------------------------ step
     def forward(self, batch: Dict[str, torch.Tensor], memory: Optional[Dict[str, torch.Tensor]] = None,
-                intermediates: bool = False) -> Dict[str, object]:
+                intermediates: bool = False, new_modes: Optional[torch.Tensor] = None) -> Dict[str, object]:
         """One streaming step.
+
+        Multi-agent model (config.multi_agent): `new_modes` [B] bool says which rows
+        start the decoder from `new_mode_embed` (every row but the first of its
+        scene). When it is None it follows the official rule from
+        `batch["bs_indices"]` (scene index per row; required, as officially).
 
         Returns y_hat [B,K,T_f,4] (x, y, 0, 0), pi [B,K] logits, y_hat_others
         [B,N-1,T_f,2] and memory (the official memory_dict keys, MEMORY_KEYS).
@@ -166,8 +182,13 @@ class SharpReference(nn.Module):
         inter["scene_encoder_blocks"], inter["scene_encoded"] = blocks_out, x
 
         # Decoder and auxiliary predictor ------------------------------------
+        if new_modes is not None and not c.multi_agent:
+            raise ValueError("new_modes given to a single-agent model (no new_mode_embed)")
+        if c.multi_agent and new_modes is None:
+            new_modes = not_first_in_scene(batch["bs_indices"]).to(dev)
         y_hat, pi, modes, rounds = self.decoder(
-            x, ~valid, None if target is None else target.features, None if target is None else target.outside)
+            x, ~valid, None if target is None else target.features, None if target is None else target.outside,
+            new_modes=new_modes if c.multi_agent else None)
         inter["decoder_rounds"], inter["mode_features"] = rounds, modes
         inter["y_hat_decoder"], inter["pi_decoder"] = y_hat, pi
         y_hat_others = self.dense_predictor(x[:, 1:N]).view(B, N - 1, c.future_steps, 2)
