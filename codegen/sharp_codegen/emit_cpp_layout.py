@@ -14,7 +14,8 @@ _SYMBOL_ENUM = {
     "ONE": "kOne", "D": "kEmbedDim", "K": "kNumModes", "TF": "kFutureSteps",
     "HID": "kMlpHidden", "ACT": "kActorTypes", "HIN": "kHistFeatures", "POSE": "kPoseFeatures",
 }
-_FEATURE_ENUM = {L.FEATURE_ALWAYS: "kAlways", L.FEATURE_BIASED_INTERACTION: "kBiasedInteraction"}
+_FEATURE_ENUM = {L.FEATURE_ALWAYS: "kAlways", L.FEATURE_BIASED_INTERACTION: "kBiasedInteraction",
+                 L.FEATURE_MULTI_AGENT: "kMultiAgent"}
 _TYPE_ENUM = {L.TYPE_INT: "kInt", L.TYPE_FLOAT: "kFloat", L.TYPE_STRING: "kString"}
 
 
@@ -55,6 +56,9 @@ def render(arch: L.Architecture = L.SINGLE_AGENT) -> str:
     w(f"inline constexpr int kArchDecoderDepth = {arch.decoder_depth};")
     w(f"inline constexpr int kArchTargetDepth = {arch.target_depth};")
     w(f"inline constexpr int kArchInteractionDepth = {arch.interaction_depth};")
+    w("// Multi-agent consistency module: blocks1 and blocks2.")
+    w(f"inline constexpr int kArchConsistencyDepth1 = {arch.consistency_depth1};")
+    w(f"inline constexpr int kArchConsistencyDepth2 = {arch.consistency_depth2};")
     w("")
     w("enum class ConfigType : uint32_t { kInt = 1, kFloat = 2, kString = 3 };")
     w("")
@@ -82,7 +86,7 @@ def render(arch: L.Architecture = L.SINGLE_AGENT) -> str:
     w("};")
     w("")
     w("// Which configuration switch a tensor needs to exist.")
-    w("enum class Feature : uint8_t { kAlways, kBiasedInteraction };")
+    w("enum class Feature : uint8_t { " + ", ".join(_FEATURE_ENUM[f] for f in sorted(L.FEATURES)) + " };")
     w("")
     w("struct TensorSpec {")
     w("  const char* name;")

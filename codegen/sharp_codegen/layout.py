@@ -12,6 +12,13 @@ Shapes are symbolic so that one table serves every preset: a dimension is a
 512. Tensor names are the official state-dict keys (without the `model.`
 prefix); BatchNorm layers of the lane encoder are folded into the 1x1
 convolution before them, so their tensors do not appear.
+
+One table serves the single-agent (SA) and the multi-agent (MA) model: the
+MA tensors (`decoder.new_mode_embed.weight` and the global consistency
+module, whose names keep their official `consitency_module.` prefix, sic)
+carry FEATURE_MULTI_AGENT and exist only when `multi_agent` is 1. Tensors
+switched off are not part of a blob or of its layout signature, so SA blobs
+are byte for byte what they were before the MA tensors were added.
 """
 from __future__ import annotations
 
@@ -89,7 +96,13 @@ CONFIG_KEYS: List[ConfigKey] = [
 # Feature flags that switch tensors on or off.
 FEATURE_ALWAYS = 0
 FEATURE_BIASED_INTERACTION = 1
-FEATURES = {FEATURE_ALWAYS: "always", FEATURE_BIASED_INTERACTION: "biased_interaction"}
+FEATURE_MULTI_AGENT = 2
+FEATURES = {FEATURE_ALWAYS: "always", FEATURE_BIASED_INTERACTION: "biased_interaction",
+            FEATURE_MULTI_AGENT: "multi_agent"}
+
+# Checkpoint prefix of the MA consistency module (official spelling), kept in
+# the blob's tensor names so that they cannot collide with Sharp's own keys.
+CONSISTENCY_PREFIX = "consitency_module."
 
 
 @dataclasses.dataclass(frozen=True)
@@ -188,16 +201,38 @@ class Architecture:
     decoder_depth: int = 3
     target_depth: int = 2
     interaction_depth: int = 2
-    name: str = "sharp_single_agent"
+    consistency_depth1: int = 3  # GlobalConsistencyModule.blocks1 (all tokens of a scene)
+    consistency_depth2: int = 3  # GlobalConsistencyModule.blocks2 (per world, across agents)
+    name: str = "sharp"
 
 
-SINGLE_AGENT = Architecture()
+SINGLE_AGENT = Architecture()  # the official depths; the MA tensors are feature-gated in it
+
+
+def _ma(specs: List[TensorSpec]) -> List[TensorSpec]:
+    return [dataclasses.replace(s, feature=FEATURE_MULTI_AGENT) for s in specs]
+
+
+def _consistency_module(prefix: str, arch: Architecture) -> List[TensorSpec]:
+    """GlobalConsistencyModule (ma_consistency_module.py), official key order."""
+    t = [TensorSpec(prefix + "actor_type_embed", (_lit(3), D))]  # reference / moving / standing
+    t += _embed_mlp(prefix + "pos_embed", _lit(4))
+    for i in range(arch.consistency_depth1):
+        t += _block(f"{prefix}blocks1.{i}")
+    for i in range(arch.consistency_depth2):
+        t += _block(f"{prefix}blocks2.{i}")
+    t += _norm(prefix + "norm")
+    t += (_linear(prefix + "loc.0", _lit(256), D) + _linear(prefix + "loc.2", D, _lit(256))
+          + _linear(prefix + "loc.4", _sym("TF", 2), D))
+    t += (_linear(prefix + "pi.0", _lit(256), D) + _linear(prefix + "pi.2", D, _lit(256))
+          + _linear(prefix + "pi.4", _lit(1), D))
+    return _ma(t)
 
 
 def tensor_table(arch: Architecture = SINGLE_AGENT) -> List[TensorSpec]:
-    """Every tensor of the single-agent model, in blob order (paper order:
-    encoders, embeddings, streamer, scene encoder, target-centric encoder,
-    decoder, auxiliary head, relay)."""
+    """Every tensor of the model, in blob order (paper order: encoders,
+    embeddings, streamer, scene encoder, target-centric encoder, decoder,
+    auxiliary head, relay; then the MA consistency module)."""
     t: List[TensorSpec] = []
     t += _linear("h_proj", D, _sym("HIN"))
     for i in range(arch.encoder_depth):
@@ -215,7 +250,9 @@ def tensor_table(arch: Architecture = SINGLE_AGENT) -> List[TensorSpec]:
         t += _block(f"target_blocks.{i}")
     t += _norm("target_norm")
     t += _embed_mlp("target_center_embed", _lit(2))
-    t += [TensorSpec("decoder.mode_embed.weight", (_sym("K"), D))]
+    t += [TensorSpec("decoder.mode_embed.weight", (_sym("K"), D)),
+          # MA: the queries of every row but a scene's first (reference) one.
+          TensorSpec("decoder.new_mode_embed.weight", (_sym("K"), D), FEATURE_MULTI_AGENT)]
     for i in range(arch.decoder_depth):
         t += _block(f"decoder.lane_blks.{i}", cross=True)
     for i in range(arch.decoder_depth):
@@ -227,6 +264,7 @@ def tensor_table(arch: Architecture = SINGLE_AGENT) -> List[TensorSpec]:
     t += _embed_mlp("traj_embed", _sym("TF", 2))
     t += (_linear("stream_loc.0", _lit(256), D) + _linear("stream_loc.2", D, _lit(256))
           + _linear("stream_loc.4", _sym("TF", 2), D))
+    t += _consistency_module(CONSISTENCY_PREFIX, arch)
     names = [s.name for s in t]
     assert len(names) == len(set(names)), "duplicate tensor names in layout"
     assert all(len(n) < TENSOR_NAME_CAPACITY for n in names)
@@ -254,6 +292,8 @@ def resolve_dims(dims: Sequence[Dim], config: Dict[str, object]) -> Tuple[int, .
 def enabled(spec: TensorSpec, config: Dict[str, object]) -> bool:
     if spec.feature == FEATURE_BIASED_INTERACTION:
         return bool(config["biased_interaction"])
+    if spec.feature == FEATURE_MULTI_AGENT:
+        return bool(config["multi_agent"])
     return True
 
 
@@ -270,7 +310,10 @@ AV2 = {
     "target_depth": 2, "interaction_depth": 2, "target_offset": 59, "biased_interaction": 1,
     "multi_agent": 0, "frame_rate": 0.1, "radius": 150.0,
 }
-PRESETS = {"av2": AV2}
+# The official AV2 multi-agent model (conf/model/Sharp_ma.yaml): the AV2 Sharp
+# plus new_mode_embed and the consistency module.
+AV2_MA = dict(AV2, multi_agent=1)
+PRESETS = {"av2": AV2, "av2_ma": AV2_MA}
 
 
 def fnv1a64(data: bytes) -> int:

@@ -41,4 +41,13 @@ inline constexpr ModelConfig kAv2ModelConfig = {
 inline constexpr ModelConfig kAv2UnbiasedModelConfig = {
     "av2", 128, 8, 512, 6, 100, 10, 4, 5, 48, 20, 4, 3, 2, 2, 59, 0, 0, 0.1, 150.0};
 
+// The official AV2 multi-agent model (conf/model/Sharp_ma.yaml): the AV2
+// network plus decoder.new_mode_embed and the global consistency module.
+inline constexpr ModelConfig kAv2MaModelConfig = {
+    "av2", 128, 8, 512, 6, 100, 10, 4, 5, 48, 20, 4, 3, 2, 2, 59, 1, 1, 0.1, 150.0};
+
+// The multi-agent network without the learned same-instance bias.
+inline constexpr ModelConfig kAv2MaUnbiasedModelConfig = {
+    "av2", 128, 8, 512, 6, 100, 10, 4, 5, 48, 20, 4, 3, 2, 2, 59, 0, 1, 0.1, 150.0};
+
 }  // namespace sharp

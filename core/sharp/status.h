@@ -32,6 +32,7 @@ enum class Status : int32_t {
   kBlobTensorShapeMismatch = 115,
   kBlobTensorMissing = 116,
   kBlobLayoutMismatch = 117,    // layout hash differs although every entry matched
+  kBlobVariantMismatch = 118,   // single-agent blob for a multi-agent engine or vice versa
 
   // Model step (SharpModel::Step, sharp/model/sharp_model.h). A step that
   // returns any of these changed nothing: outputs and stream state untouched.
@@ -47,6 +48,7 @@ enum class Status : int32_t {
   kStepTimestampNotIncreasing = 209,  // timestamp not after the stream's previous step
   kStepTimestampGapTooLarge = 210,    // previous step too old: relay index past the horizon
                                       // (ResetStream, then step again)
+  kStepBadRowCount = 211,             // multi-agent step: num_rows outside [1, kMaxRows]
 
   // Scene input and preprocessing (sharp/scene/preprocess.h).
   kSceneTooManyTracks = 300,      // num_tracks outside 0..kMaxTracks

@@ -66,6 +66,13 @@ std::string Name(Status s) { return StatusName(s); }
 #define EXPECT_STATUS(expr, status) EXPECT_EQ(Name(expr), Name(status))
 #define ASSERT_STATUS(expr, status) ASSERT_EQ(Name(expr), Name(status))
 
+// Tensors of the generated table that `config` switches on.
+size_t EnabledTensorCount(const ModelConfig& config) {
+  size_t n = 0;
+  for (size_t i = 0; i < kTensorCount; ++i) n += sharp::testing::TensorEnabled(i, config) ? 1 : 0;
+  return n;
+}
+
 bool IsEmpty(const WeightBlob& w) {
   if (w.loaded() || w.data() != nullptr || w.file_size() != 0 || w.tensor_count() != 0) return false;
   for (size_t i = 0; i < kTensorCount; ++i) {
@@ -228,7 +235,10 @@ TEST(BlobLoader, LoadsAv2Blob) {
   WeightBlob w;
   ASSERT_STATUS(Load(Av2Blob(), sharp::kAv2ModelConfig, &w), Status::kOk);
   ExpectMatchesSpec(w, Av2Blob(), Av2Spec(), sharp::kAv2ModelConfig);
-  EXPECT_EQ(w.tensor_count(), kTensorCount);
+  EXPECT_EQ(w.tensor_count(), EnabledTensorCount(sharp::kAv2ModelConfig));
+  EXPECT_EQ(w.tensor_count(), 329u);  // the official 339 keys less 2 x 5 BatchNorm entries
+  EXPECT_EQ(w.tensor(TensorId::decoder_new_mode_embed_weight), nullptr);
+  EXPECT_EQ(w.tensor(TensorId::consitency_module_norm_weight), nullptr);
   EXPECT_NE(w.tensor(TensorId::scene_interact_inter_blocks_0_id_bias_logit), nullptr);
   EXPECT_EQ(w.numel(TensorId::scene_interact_inter_blocks_0_id_bias_logit), 1u);
   const sharp::TensorShape s = w.shape(TensorId::decoder_loc_2_weight);
@@ -241,7 +251,7 @@ TEST(BlobLoader, LoadsAv2UnbiasedBlob) {
   WeightBlob w;
   ASSERT_STATUS(Load(Av2UnbiasedBlob(), sharp::kAv2UnbiasedModelConfig, &w), Status::kOk);
   ExpectMatchesSpec(w, Av2UnbiasedBlob(), Av2UnbiasedSpec(), sharp::kAv2UnbiasedModelConfig);
-  EXPECT_EQ(w.tensor_count(), kTensorCount - 2);
+  EXPECT_EQ(w.tensor_count(), EnabledTensorCount(sharp::kAv2ModelConfig) - 2);
   EXPECT_EQ(w.tensor(TensorId::scene_interact_inter_blocks_0_id_bias_logit), nullptr);
   EXPECT_EQ(w.tensor(TensorId::scene_interact_inter_blocks_1_id_bias_logit), nullptr);
 }
@@ -316,6 +326,10 @@ TEST(BlobLoader, LoadsFromStaticConstArrayFlashStyle) {
   EXPECT_EQ(w.file_size(), kSize);
   for (size_t i = 0; i < kTensorCount; ++i) {
     const float* p = w.tensor(static_cast<TensorId>(i));
+    if (!sharp::testing::TensorEnabled(i, kTinyConfig)) {
+      EXPECT_EQ(p, nullptr) << kTensorTable[i].name;
+      continue;
+    }
     ASSERT_NE(p, nullptr) << kTensorTable[i].name;
     const auto* bytes = reinterpret_cast<const uint8_t*>(p);
     EXPECT_GT(bytes, kFlash.bytes);
@@ -592,8 +606,10 @@ TEST(BlobLoaderStatus, ConfigMismatch) {
   };
   const Edit edits[] = {
       {"wrong int value", [](BlobSpec* s) { s->config[1] = ConfigEntrySpec::Int("embed_dim", 16); }},
-      {"wrong int value, last key",
-       [](BlobSpec* s) { s->config[17] = ConfigEntrySpec::Int("multi_agent", 1); }},
+      {"wrong int value, last int key before multi_agent",
+       [](BlobSpec* s) { s->config[16] = ConfigEntrySpec::Int("biased_interaction", 0); }},
+      {"multi_agent 1 given as float (the variant check needs an int)",
+       [](BlobSpec* s) { s->config[17] = ConfigEntrySpec::Float("multi_agent", 1.0); }},
       {"wrong float value (float32 rounding of 0.1)",
        [](BlobSpec* s) { s->config[18] = ConfigEntrySpec::Float("frame_rate", double{0.1f}); }},
       {"radius with its sign flipped",
@@ -652,7 +668,7 @@ TEST(BlobLoaderStatus, ConfigMismatch) {
       case 14: continue;
       case 15: c.target_offset = 0; break;
       case 16: c.biased_interaction = 0; break;
-      case 17: c.multi_agent = 1; break;
+      case 17: continue;  // the variant: kBlobVariantMismatch (BlobLoaderVariant)
       case 18: c.frame_rate = 0.2; break;
       case 19: c.radius = 150.5; break;
     }
@@ -1037,7 +1053,10 @@ TEST(BlobLoader, LayoutSignatureText) {
   const std::string tail = "\nstream_loc.4.bias:f32:200\n";
   ASSERT_GT(sig.size(), tail.size());
   EXPECT_EQ(sig.substr(sig.size() - tail.size()), tail);
-  EXPECT_EQ(static_cast<size_t>(std::count(sig.begin(), sig.end(), '\n')), kTensorCount);
+  EXPECT_EQ(static_cast<size_t>(std::count(sig.begin(), sig.end(), '\n')),
+            EnabledTensorCount(sharp::kAv2ModelConfig));
+  EXPECT_EQ(sig.find("new_mode_embed"), std::string::npos);
+  EXPECT_EQ(sig.find("consitency_module"), std::string::npos);
   const std::string unbiased = sharp::testing::LayoutSignature(sharp::kAv2UnbiasedModelConfig);
   EXPECT_EQ(unbiased.find("id_bias_logit"), std::string::npos);
   // The valid blobs load, so the loader's incremental hash equals this one's.
@@ -1192,6 +1211,7 @@ TEST(BlobLoader, RandomStructuralDamageWithChecksumsRedone) {
       ++ok;
       for (size_t i = 0; i < kTensorCount; ++i) {
         const auto* p = reinterpret_cast<const uint8_t*>(w.tensor(static_cast<TensorId>(i)));
+        if (!sharp::testing::TensorEnabled(i, kTinyConfig)) continue;
         ASSERT_NE(p, nullptr);
         ASSERT_GE(p, b.data() + head);
         ASSERT_LE(p + 4 * w.numel(static_cast<TensorId>(i)), b.data() + n - 4);

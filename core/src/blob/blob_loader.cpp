@@ -72,7 +72,7 @@ static_assert(sizeof(blob::kConfigKeys) / sizeof(blob::kConfigKeys[0]) == blob::
               "kConfigKeys / kConfigKeyCount");
 static_assert(sizeof(blob::kTensorTable) / sizeof(blob::kTensorTable[0]) == blob::kTensorCount,
               "kTensorTable / kTensorCount");
-static_assert(static_cast<size_t>(blob::TensorId::stream_loc_4_bias) + 1 == blob::kTensorCount,
+static_assert(static_cast<size_t>(blob::TensorId::consitency_module_pi_4_bias) + 1 == blob::kTensorCount,
               "TensorId / kTensorCount");
 static_assert(blob::kMaxTensors <= 0xFFFFu, "tensor indices fit 16 bits");
 
@@ -200,6 +200,8 @@ bool FeatureEnabled(Feature feature, const ModelConfig& config) {
       return true;
     case Feature::kBiasedInteraction:
       return config.biased_interaction != 0;
+    case Feature::kMultiAgent:
+      return config.multi_agent != 0;
   }
   return false;  // an enumerator this loader does not know: treat as off
 }
@@ -399,8 +401,24 @@ bool ConfigValueMatches(const uint8_t* e, const ConfigField& field, const ModelC
   return false;
 }
 
+// The variant (single- or multi-agent) is compared before everything else in
+// the configuration: an engine of the other variant is a deployment mistake
+// worth its own status, not "some key differs". The first integer
+// `multi_agent` entry decides; a missing or mistyped one is left to the full
+// comparison (kBlobConfigMismatch).
+bool VariantDiffers(const uint8_t* b, const BlobHeaderInfo& info, const ModelConfig& config) {
+  for (uint32_t i = 0; i < info.config_count; ++i) {
+    const uint8_t* e = b + blob::kHeaderSize + size_t{blob::kConfigEntrySize} * i;
+    if (!FieldEquals(e + cfg::kKey, blob::kConfigKeyCapacity, "multi_agent")) continue;
+    if (LoadU32(e + cfg::kType) != static_cast<uint32_t>(ConfigType::kInt)) continue;
+    return (LoadI64(e + cfg::kValue) != 0) != (config.multi_agent != 0);
+  }
+  return false;
+}
+
 Status CheckConfigAgainstCompiled(const uint8_t* b, const BlobHeaderInfo& info,
                                   const ModelConfig& config) {
+  if (VariantDiffers(b, info, config)) return Status::kBlobVariantMismatch;
   bool seen[blob::kConfigKeyCount] = {};
   for (uint32_t i = 0; i < info.config_count; ++i) {
     const uint8_t* e = b + blob::kHeaderSize + size_t{blob::kConfigEntrySize} * i;

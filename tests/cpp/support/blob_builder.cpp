@@ -161,6 +161,7 @@ bool TensorEnabled(size_t table_index, const sharp::ModelConfig& config) {
   switch (kTensorTable[table_index].feature) {
     case sharp::blob::Feature::kAlways: return true;
     case sharp::blob::Feature::kBiasedInteraction: return config.biased_interaction != 0;
+    case sharp::blob::Feature::kMultiAgent: return config.multi_agent != 0;
   }
   return false;
 }

@@ -115,7 +115,12 @@ constexpr uint64_t Dim(const TensorSpec& s, uint32_t k, const ModelConfig& c) {
   return static_cast<uint64_t>(Symbol(s.dims[k].symbol, c)) * s.dims[k].multiplier;
 }
 constexpr bool Enabled(const TensorSpec& s, const ModelConfig& c) {
-  return s.feature == sharp::blob::Feature::kAlways || c.biased_interaction != 0;
+  switch (s.feature) {
+    case sharp::blob::Feature::kAlways: return true;
+    case sharp::blob::Feature::kBiasedInteraction: return c.biased_interaction != 0;
+    case sharp::blob::Feature::kMultiAgent: return c.multi_agent != 0;
+  }
+  return false;
 }
 constexpr uint64_t Bytes(const TensorSpec& s, const ModelConfig& c) {
   uint64_t n = 4;
