@@ -341,6 +341,203 @@ TEST(BlobLoader, LoadsFromStaticConstArrayFlashStyle) {
             sharp::testing::LayoutHash(kTinyConfig));
 }
 
+// ---- The multi-agent variant ------------------------------------------------------
+// MA blobs add decoder.new_mode_embed and the consitency_module.* tensors
+// (Feature::kMultiAgent); an engine of the other variant refuses a blob with
+// kBlobVariantMismatch, before any other configuration difference.
+constexpr ModelConfig kTinyMaConfig = {"tiny", 8, 2, 16, 2, 2, 10, 3, 5, 6, 20,
+                                       4,      3, 2, 2,  1, 1, 1, 0.1, 150.0};
+
+const BlobSpec& Av2MaSpec() {
+  static const BlobSpec spec = sharp::testing::MakeValidSpec(sharp::kAv2MaModelConfig, 4);
+  return spec;
+}
+const AlignedBuffer& Av2MaBlob() {
+  static const AlignedBuffer blob = Serialize(Av2MaSpec());
+  return blob;
+}
+const BlobSpec& TinyMaSpec() {
+  static const BlobSpec spec = sharp::testing::MakeValidSpec(kTinyMaConfig, 5);
+  return spec;
+}
+const AlignedBuffer& TinyMaBlob() {
+  static const AlignedBuffer blob = Serialize(TinyMaSpec());
+  return blob;
+}
+
+bool IsMultiAgentTensor(size_t i) {
+  return kTensorTable[i].feature == sharp::blob::Feature::kMultiAgent;
+}
+
+TEST(BlobLoaderVariant, TableHasTheOfficialMultiAgentTensors) {
+  size_t ma = 0, consistency = 0;
+  for (size_t i = 0; i < kTensorCount; ++i) {
+    const std::string name = kTensorTable[i].name;
+    const bool prefixed = name.rfind("consitency_module.", 0) == 0;
+    EXPECT_EQ(IsMultiAgentTensor(i), prefixed || name == "decoder.new_mode_embed.weight") << name;
+    ma += IsMultiAgentTensor(i) ? 1 : 0;
+    consistency += prefixed ? 1 : 0;
+  }
+  // STATE_DICT_AV2_MA.txt: 431 = 339 SA keys + new_mode_embed + 91 consistency keys.
+  EXPECT_EQ(consistency, 91u);
+  EXPECT_EQ(ma, 92u);
+  EXPECT_EQ(sharp::blob::kArchConsistencyDepth1, 3);
+  EXPECT_EQ(sharp::blob::kArchConsistencyDepth2, 3);
+  EXPECT_EQ(EnabledTensorCount(sharp::kAv2MaModelConfig), 329u + 92u);
+  EXPECT_EQ(EnabledTensorCount(sharp::kAv2MaUnbiasedModelConfig), 327u + 92u);
+}
+
+TEST(BlobLoaderVariant, LoadsAv2MaBlob) {
+  WeightBlob w;
+  ASSERT_STATUS(Load(Av2MaBlob(), sharp::kAv2MaModelConfig, &w), Status::kOk);
+  ExpectMatchesSpec(w, Av2MaBlob(), Av2MaSpec(), sharp::kAv2MaModelConfig);
+  EXPECT_EQ(w.tensor_count(), 421u);
+  uint64_t consistency = 0;
+  for (size_t i = 0; i < kTensorCount; ++i) {
+    if (std::string(kTensorTable[i].name).rfind("consitency_module.", 0) == 0) {
+      consistency += w.numel(static_cast<TensorId>(i));
+    }
+  }
+  EXPECT_EQ(consistency, 1365193u);  // MODEL_NOTES_MA: the consistency module's parameters
+  const struct {
+    TensorId id;
+    uint32_t ndim, d0, d1;
+  } shapes[] = {
+      {TensorId::decoder_new_mode_embed_weight, 2, 6, 128},
+      {TensorId::consitency_module_actor_type_embed, 2, 3, 128},
+      {TensorId::consitency_module_pos_embed_0_weight, 2, 128, 4},
+      {TensorId::consitency_module_blocks1_2_mlp_fc1_weight, 2, 512, 128},
+      {TensorId::consitency_module_blocks2_0_attn_in_proj_weight, 2, 384, 128},
+      {TensorId::consitency_module_loc_4_weight, 2, 200, 128},
+      {TensorId::consitency_module_pi_4_weight, 2, 1, 128},
+      {TensorId::consitency_module_pi_4_bias, 1, 1, 0},
+  };
+  for (const auto& e : shapes) {
+    SCOPED_TRACE(kTensorTable[static_cast<size_t>(e.id)].name);
+    const sharp::TensorShape sh = w.shape(e.id);
+    EXPECT_EQ(sh.ndim, e.ndim);
+    EXPECT_EQ(sh.dims[0], e.d0);
+    EXPECT_EQ(sh.dims[1], e.d1);
+  }
+}
+
+TEST(BlobLoaderVariant, LoadsAv2MaUnbiasedAndTinyMaBlobs) {
+  ModelConfig unbiased = sharp::kAv2MaUnbiasedModelConfig;
+  const BlobSpec spec = sharp::testing::MakeValidSpec(unbiased, 6);
+  const AlignedBuffer b = Serialize(spec);
+  WeightBlob w;
+  ASSERT_STATUS(Load(b, unbiased, &w), Status::kOk);
+  ExpectMatchesSpec(w, b, spec, unbiased);
+  EXPECT_EQ(w.tensor(TensorId::scene_interact_inter_blocks_0_id_bias_logit), nullptr);
+  EXPECT_NE(w.tensor(TensorId::consitency_module_norm_bias), nullptr);
+  ASSERT_STATUS(Load(TinyMaBlob(), kTinyMaConfig, &w), Status::kOk);
+  ExpectMatchesSpec(w, TinyMaBlob(), TinyMaSpec(), kTinyMaConfig);
+}
+
+TEST(BlobLoaderVariant, EngineOfTheOtherVariantRefusesTheBlob) {
+  // Single-agent engines, multi-agent blobs.
+  EXPECT_STATUS(Load(Av2MaBlob(), sharp::kAv2ModelConfig), Status::kBlobVariantMismatch);
+  EXPECT_STATUS(Load(Av2MaBlob(), sharp::kAv2UnbiasedModelConfig), Status::kBlobVariantMismatch);
+  EXPECT_STATUS(Load(TinyMaBlob(), kTinyConfig), Status::kBlobVariantMismatch);
+  // Multi-agent engines, single-agent blobs.
+  EXPECT_STATUS(Load(Av2Blob(), sharp::kAv2MaModelConfig), Status::kBlobVariantMismatch);
+  EXPECT_STATUS(Load(Av2UnbiasedBlob(), sharp::kAv2MaUnbiasedModelConfig),
+                Status::kBlobVariantMismatch);
+  EXPECT_STATUS(Load(TinyBlob(), kTinyMaConfig), Status::kBlobVariantMismatch);
+  // Before every other config difference (preset, dims, biased_interaction).
+  EXPECT_STATUS(Load(TinyMaBlob(), sharp::kAv2ModelConfig), Status::kBlobVariantMismatch);
+  EXPECT_STATUS(Load(Av2UnbiasedBlob(), sharp::kAv2MaModelConfig), Status::kBlobVariantMismatch);
+  // Same variant, other config: still kBlobConfigMismatch.
+  EXPECT_STATUS(Load(Av2MaBlob(), sharp::kAv2MaUnbiasedModelConfig), Status::kBlobConfigMismatch);
+  EXPECT_STATUS(Load(TinyMaBlob(), sharp::kAv2MaModelConfig), Status::kBlobConfigMismatch);
+  // multi_agent is compared as a variant (zero / non-zero) first, then exactly.
+  BlobSpec two = TinyMaSpec();
+  two.config[two.FindConfig("multi_agent")] = ConfigEntrySpec::Int("multi_agent", 2);
+  EXPECT_STATUS(Load(Serialize(two), kTinyMaConfig), Status::kBlobConfigMismatch);
+  EXPECT_STATUS(Load(Serialize(two), kTinyConfig), Status::kBlobVariantMismatch);
+  // A first multi_agent entry decides; without a usable one the full comparison does.
+  BlobSpec as_float = TinyMaSpec();
+  as_float.config[as_float.FindConfig("multi_agent")] = ConfigEntrySpec::Float("multi_agent", 1.0);
+  EXPECT_STATUS(Load(Serialize(as_float), kTinyConfig), Status::kBlobConfigMismatch);
+  BlobSpec none = TinyMaSpec();
+  none.config.erase(none.config.begin() + none.FindConfig("multi_agent"));
+  EXPECT_STATUS(Load(Serialize(none), kTinyConfig), Status::kBlobConfigMismatch);
+  EXPECT_STATUS(Load(Serialize(none), kTinyMaConfig), Status::kBlobConfigMismatch);
+}
+
+TEST(BlobLoaderVariant, ContainerChecksComeFirst) {
+  AlignedBuffer b = TinyMaBlob();
+  b[b.size() - 100] ^= 1;
+  EXPECT_STATUS(Load(b, kTinyConfig), Status::kBlobCrcMismatch);
+  b = TinyMaBlob();
+  PutU32(&b, bo::kVersion, 2);
+  Reseal(&b);
+  EXPECT_STATUS(Load(b, kTinyConfig), Status::kBlobUnsupportedVersion);
+}
+
+TEST(BlobLoaderVariant, MultiAgentTensorMissing) {
+  for (const char* name : {"decoder.new_mode_embed.weight", "consitency_module.actor_type_embed",
+                           "consitency_module.blocks1.1.attn.out_proj.bias",
+                           "consitency_module.blocks2.2.mlp.fc2.weight", "consitency_module.norm.weight",
+                           "consitency_module.pi.4.bias"}) {
+    SCOPED_TRACE(name);
+    BlobSpec spec = TinyMaSpec();
+    const int i = spec.FindTensor(name);
+    ASSERT_GE(i, 0);
+    spec.tensors.erase(spec.tensors.begin() + i);
+    EXPECT_STATUS(Load(Serialize(spec), kTinyMaConfig), Status::kBlobTensorMissing);
+  }
+  {
+    SCOPED_TRACE("an SA blob relabelled as MA");
+    BlobSpec spec = TinySpec();
+    spec.config = sharp::testing::ConfigEntriesFor(kTinyMaConfig);
+    spec.layout_hash = sharp::testing::LayoutHash(kTinyMaConfig);
+    EXPECT_STATUS(Load(Serialize(spec), kTinyMaConfig), Status::kBlobTensorMissing);
+  }
+}
+
+TEST(BlobLoaderVariant, MultiAgentTensorInASingleAgentBlob) {
+  for (const char* name : {"decoder.new_mode_embed.weight", "consitency_module.loc.0.weight"}) {
+    SCOPED_TRACE(name);
+    BlobSpec spec = TinySpec();
+    spec.tensors.push_back(TinyMaSpec().tensors[TinyMaSpec().FindTensor(name)]);
+    EXPECT_STATUS(Load(Serialize(spec), kTinyConfig), Status::kBlobUnexpectedTensor);
+  }
+  {
+    SCOPED_TRACE("a consistency tensor without its prefix");
+    BlobSpec spec = TinyMaSpec();
+    spec.tensors[spec.FindTensor("consitency_module.blocks1.0.norm1.weight")].name =
+        "blocks1.0.norm1.weight";
+    EXPECT_STATUS(Load(Serialize(spec), kTinyMaConfig), Status::kBlobUnexpectedTensor);
+  }
+  {
+    SCOPED_TRACE("wrong shape");
+    BlobSpec spec = TinyMaSpec();
+    auto& t = spec.tensors[spec.FindTensor("consitency_module.actor_type_embed")];
+    t.dims[0] = 4;  // the SA model's 4 actor types
+    t.values.resize(4 * 8);
+    EXPECT_STATUS(Load(Serialize(spec), kTinyMaConfig), Status::kBlobTensorShapeMismatch);
+  }
+}
+
+TEST(BlobLoaderVariant, LayoutSignatureOfTheMultiAgentBlob) {
+  const std::string sig = sharp::testing::LayoutSignature(sharp::kAv2MaModelConfig);
+  EXPECT_NE(sig.find("\ndecoder.mode_embed.weight:f32:6x128\ndecoder.new_mode_embed.weight:f32:6x128\n"),
+            std::string::npos);
+  EXPECT_NE(sig.find("\nstream_loc.4.bias:f32:200\nconsitency_module.actor_type_embed:f32:3x128\n"),
+            std::string::npos);
+  const std::string tail = "\nconsitency_module.pi.4.weight:f32:1x128\nconsitency_module.pi.4.bias:f32:1\n";
+  ASSERT_GT(sig.size(), tail.size());
+  EXPECT_EQ(sig.substr(sig.size() - tail.size()), tail);
+  EXPECT_NE(sharp::testing::LayoutHash(sharp::kAv2MaModelConfig),
+            sharp::testing::LayoutHash(sharp::kAv2ModelConfig));
+  // A MA blob whose layout hash is the SA one (CRC redone): kBlobLayoutMismatch.
+  AlignedBuffer b = TinyMaBlob();
+  PutU64(&b, bo::kLayoutHash, sharp::testing::LayoutHash(kTinyConfig));
+  Reseal(&b);
+  EXPECT_STATUS(Load(b, kTinyMaConfig), Status::kBlobLayoutMismatch);
+}
+
 // ---- One test per documented status, in the doc's order -------------------------
 TEST(BlobLoaderStatus, InvalidArgument) {
   WeightBlob w;
