@@ -12,6 +12,18 @@
 // arrays' bytes (in that order). --dump-blocks also writes the engine's
 // per-block trace of every row to DIR/step_<i>/blocks/row_<b>/<name>.npy.
 //
+// --multi-agent (an MA blob): each STEP_DIR is ONE scene of R rows (row 0 the
+// reference agent), the official MA batch keys with a leading R axis plus
+// bs_indices.npy (all 0). Row r uses stream r unless the step directory has
+// row_streams.npy (int64 [R]: the stream of each row, distinct); streams listed
+// in reset_streams.npy (int64 [n], optional) are reset before the step (an
+// agent that left, or one that joins as a new row). Outputs per step:
+// y_hat.npy (R,K,T_f,4) and pi.npy (R,K): the rows' single-agent outputs;
+// world_y_hat.npy (K,R,T_f,2), world_pi.npy (K,) logits and world_x_mode.npy
+// (K,R,D): the consistency module's; the printed hash covers y_hat, pi,
+// world_y_hat and world_pi. --dump-blocks writes the consistency module's
+// per-block trace to DIR/step_<i>/blocks/consistency/<name>.npy.
+//
 // The engine configuration (biased or unbiased interaction) is read from the
 // blob. Exit status: 0 success, 1 bad input or engine failure (with a
 // message), 2 bad usage.
@@ -30,6 +42,7 @@
 #include "sharp/blob/blob_loader.h"
 #include "sharp/engine_config.h"
 #include "sharp/model/model_io.h"
+#include "sharp/model/multi_agent_model.h"
 #include "sharp/model/sharp_model.h"
 #include "sharp/model/step_trace.h"
 #include "sharp/status.h"
@@ -47,11 +60,15 @@ using namespace sharp::tools;
 constexpr int kReplayStreams = 8;
 template <bool Biased>
 using ReplayConfig = sharp::Av2EngineConfig<64, 256, Biased, kReplayStreams>;
+// Multi-agent: 8 rows per scene, 16 streams (rows may join and leave).
+template <bool Biased>
+using MaReplayConfig = sharp::Av2MaEngineConfig<64, 256, 8, Biased, 16>;
 
 struct Options {
   std::string weights;
   std::string out;
   bool dump_blocks = false;
+  bool multi_agent = false;
   bool help = false;
   std::vector<std::string> steps;
 };
@@ -59,9 +76,11 @@ struct Options {
 int Usage(const char* why) {
   if (why) std::fprintf(stderr, "sharp_tensor_replay: %s\n", why);
   std::fprintf(stderr,
-               "usage: sharp_tensor_replay --weights BLOB --out DIR [--dump-blocks] STEP_DIR...\n"
+               "usage: sharp_tensor_replay [--multi-agent] --weights BLOB --out DIR [--dump-blocks] STEP_DIR...\n"
                "  Runs each batch row as its own stream over the step directories (official batch\n"
-               "  tensors as .npy files) and writes DIR/step_<i>/{y_hat,pi,y_hat_others}.npy.\n");
+               "  tensors as .npy files) and writes DIR/step_<i>/{y_hat,pi,y_hat_others}.npy.\n"
+               "  --multi-agent: each step is one scene of rows (MA blob); writes\n"
+               "  DIR/step_<i>/{y_hat,pi,world_y_hat,world_pi,world_x_mode}.npy.\n");
   return 2;
 }
 
@@ -81,6 +100,8 @@ bool ParseArgs(int argc, char** argv, Options* o, const char** why) {
       (a == "--weights" ? o->weights : o->out) = argv[++i];
     } else if (a == "--dump-blocks") {
       o->dump_blocks = true;
+    } else if (a == "--multi-agent") {
+      o->multi_agent = true;
     } else if (a == "-h" || a == "--help") {
       o->help = true;
       return true;
@@ -195,6 +216,175 @@ int Replay(const Options& opt, const sharp::platform::AlignedFile& blob_file) {
   return 0;
 }
 
+
+// Optional int64 vector file; false (with *error) when present but malformed.
+bool ReadOptionalInts(const std::string& path, std::vector<int64_t>* out, std::string* error) {
+  out->clear();
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) return true;
+  NpyArray a;
+  if (!ReadNpy(path, &a, error)) return false;
+  if (a.rank() != 1) {
+    *error = path + ": expected a 1-D integer array, got shape " + a.ShapeString();
+    return false;
+  }
+  return ToInt64(a, out, error);
+}
+
+// [K][kR][inner] rows [0, R) -> dense [K][R][inner].
+template <int kR>
+std::vector<float> WorldRows(const float* p, int K, int R, int inner) {
+  std::vector<float> v(static_cast<size_t>(K) * R * inner);
+  for (int k = 0; k < K; ++k) {
+    std::memcpy(&v[static_cast<size_t>(k) * R * inner], p + static_cast<size_t>(k) * kR * inner,
+                sizeof(float) * R * inner);
+  }
+  return v;
+}
+
+template <class Cfg>
+bool DumpConsistencyTrace(const sharp::ConsistencyTrace<Cfg>& t, const std::string& dir, std::string* error) {
+  constexpr int D = Cfg::kEmbedDim, K = Cfg::kNumModes, Tf = Cfg::kFutureSteps, kR = Cfg::kMaxRows;
+  const int R = t.num_rows;
+  auto put = [&](const char* name, const NpyArray& a) { return WriteNpy(dir + "/" + name + ".npy", a, error); };
+  NpyArray types;
+  types.dtype = NpyDtype::kInt64;
+  types.shape = {R};
+  types.data.resize(sizeof(int64_t) * R);
+  NpyArray standing;
+  standing.dtype = NpyDtype::kBool;
+  standing.shape = {R};
+  standing.data.resize(R);
+  for (int r = 0; r < R; ++r) {
+    const int64_t v = t.type_index[r];
+    std::memcpy(types.data.data() + sizeof(int64_t) * r, &v, sizeof v);
+    standing.data[r] = t.standing[r] ? 1 : 0;
+  }
+  NpyArray count;
+  count.dtype = NpyDtype::kInt64;
+  count.shape = {};
+  const int64_t c = t.pooled_count;
+  count.data.resize(sizeof c);
+  std::memcpy(count.data.data(), &c, sizeof c);
+  bool ok = put("pos_embed", MakeFloat32Array({R, D}, &t.pos_embed[0][0])) && put("type_index", types) &&
+            put("tokens", MakeFloat32Array({R, K, D}, &t.tokens[0][0][0]));
+  for (int i = 0; ok && i < sharp::ConsistencyTrace<Cfg>::kBlocks; ++i) {
+    const std::string b1 = "blocks1_" + std::to_string(i), b2 = "blocks2_" + std::to_string(i);
+    ok = put(b1.c_str(), MakeFloat32Array({R, K, D}, &t.blocks1[i][0][0][0])) &&
+         put(b2.c_str(), MakeFloat32Array({K, R, D}, WorldRows<kR>(&t.blocks2[i][0][0][0], K, R, D).data()));
+  }
+  return ok && put("x_mode", MakeFloat32Array({K, R, D}, WorldRows<kR>(&t.x_mode[0][0][0], K, R, D).data())) &&
+         put("y_hat", MakeFloat32Array({K, R, Tf, 2}, WorldRows<kR>(&t.y_hat[0][0][0][0], K, R, Tf * 2).data())) &&
+         put("standing", standing) && put("pooled_count", count) &&
+         put("pooled", MakeFloat32Array({K, D}, &t.pooled[0][0])) && put("pi", MakeFloat32Array({K}, t.pi));
+}
+
+template <class Cfg>
+int ReplayMultiAgent(const Options& opt, const sharp::platform::AlignedFile& blob_file) {
+  using Engine = sharp::MultiAgentModel<Cfg>;
+  constexpr int K = Cfg::kNumModes, Tf = Cfg::kFutureSteps, D = Cfg::kEmbedDim, kR = Cfg::kMaxRows;
+  static Engine engine;
+  static sharp::ModelInput<Cfg> inputs[kR];
+  static sharp::MultiAgentOutput<Cfg> output;
+  static sharp::ConsistencyTrace<Cfg> trace;
+  static sharp::WeightBlob blob;
+
+  Status st = sharp::LoadWeightBlob(blob_file.data(), blob_file.size(), Cfg::kModel, &blob);
+  if (!sharp::Ok(st)) return Fail(opt.weights + ": weight blob rejected: " + StatusName(st));
+  st = engine.Init(blob);
+  if (!sharp::Ok(st)) return Fail(std::string("engine Init failed: ") + StatusName(st));
+
+  // Read and validate every step before running any.
+  const size_t n = opt.steps.size();
+  std::vector<StepBatch> steps(n);
+  std::vector<std::vector<int64_t>> row_streams(n), resets(n);
+  for (size_t i = 0; i < n; ++i) {
+    std::string error;
+    const std::string& dir = opt.steps[i];
+    if (!ReadStepBatch(dir, LimitsOf<Cfg>(), &steps[i], &error)) return Fail(error);
+    const int R = steps[i].B;
+    if (R > kR) {
+      return Fail(dir + ": " + std::to_string(R) + " rows exceed the engine's " + std::to_string(kR));
+    }
+    std::vector<int64_t> scenes;
+    if (!ReadOptionalInts(dir + "/bs_indices.npy", &scenes, &error)) return Fail(error);
+    for (int64_t b : scenes) {
+      if (b != 0) return Fail(dir + "/bs_indices.npy: more than one scene (the engine runs one scene per step)");
+    }
+    if (!scenes.empty() && static_cast<int>(scenes.size()) != R) return Fail(dir + "/bs_indices.npy: not one per row");
+    if (!ReadOptionalInts(dir + "/row_streams.npy", &row_streams[i], &error)) return Fail(error);
+    if (row_streams[i].empty()) {
+      for (int r = 0; r < R; ++r) row_streams[i].push_back(r);
+    }
+    if (static_cast<int>(row_streams[i].size()) != R) return Fail(dir + "/row_streams.npy: not one per row");
+    if (!ReadOptionalInts(dir + "/reset_streams.npy", &resets[i], &error)) return Fail(error);
+    for (int64_t q : row_streams[i]) {
+      if (q < 0 || q >= Cfg::kMaxStreams) return Fail(dir + "/row_streams.npy: stream out of range");
+    }
+  }
+  std::string error;
+  if (!sharp::tools::MakeDir(opt.out, &error)) return Fail(error);
+  for (int q = 0; q < Cfg::kMaxStreams; ++q) engine.ResetStream(q);
+  for (size_t i = 0; i < n; ++i) {
+    const StepBatch& s = steps[i];
+    const int R = s.B;
+    const std::string step_dir = opt.out + "/step_" + std::to_string(i);
+    if (!sharp::tools::MakeDir(step_dir, &error)) return Fail(error);
+    for (int64_t q : resets[i]) engine.ResetStream(static_cast<int>(q));
+    int streams[kR];
+    const sharp::ModelInput<Cfg>* rows[kR];
+    for (int r = 0; r < R; ++r) {
+      FillModelInput<Cfg>(s, r, &inputs[r]);
+      streams[r] = static_cast<int>(row_streams[i][r]);
+      rows[r] = &inputs[r];
+    }
+    const uint64_t t0 = sharp::platform::MonotonicNanos();
+    st = engine.Step(streams, rows, R, &output, &trace);
+    const uint64_t nanos = sharp::platform::MonotonicNanos() - t0;
+    if (!sharp::Ok(st)) {
+      return Fail(opt.steps[i] + ": step refused: " + StatusName(st) + " (row " + std::to_string(engine.bad_row()) +
+                  ")");
+    }
+    std::vector<float> y_hat(static_cast<size_t>(R) * K * Tf * 4, 0.0f), pi(static_cast<size_t>(R) * K);
+    for (int r = 0; r < R; ++r) {
+      for (int k = 0; k < K; ++k) {
+        for (int t = 0; t < Tf; ++t) {
+          float* o = &y_hat[((static_cast<size_t>(r) * K + k) * Tf + t) * 4];
+          o[0] = output.y_hat[r][k][t][0];
+          o[1] = output.y_hat[r][k][t][1];
+        }
+        pi[static_cast<size_t>(r) * K + k] = output.pi[r][k];
+      }
+    }
+    const NpyArray a_y = MakeFloat32Array({R, K, Tf, 4}, y_hat.data());
+    const NpyArray a_pi = MakeFloat32Array({R, K}, pi.data());
+    const NpyArray a_wy = MakeFloat32Array({K, R, Tf, 2}, WorldRows<kR>(&output.world_y_hat[0][0][0][0], K, R, Tf * 2).data());
+    const NpyArray a_wp = MakeFloat32Array({K}, output.world_pi);
+    const NpyArray a_wx = MakeFloat32Array({K, R, D}, WorldRows<kR>(&trace.x_mode[0][0][0], K, R, D).data());
+    if (!WriteNpy(step_dir + "/y_hat.npy", a_y, &error) || !WriteNpy(step_dir + "/pi.npy", a_pi, &error) ||
+        !WriteNpy(step_dir + "/world_y_hat.npy", a_wy, &error) ||
+        !WriteNpy(step_dir + "/world_pi.npy", a_wp, &error) ||
+        !WriteNpy(step_dir + "/world_x_mode.npy", a_wx, &error)) {
+      return Fail(error);
+    }
+    if (opt.dump_blocks) {
+      const std::string block_dir = step_dir + "/blocks/consistency";
+      if (!sharp::tools::MakeDir(block_dir, &error) || !DumpConsistencyTrace<Cfg>(trace, block_dir, &error)) {
+        return Fail(error);
+      }
+    }
+    uint64_t h = Fnv1a64(a_y.data.data(), a_y.data.size());
+    h = Fnv1a64(a_pi.data.data(), a_pi.data.size(), h);
+    h = Fnv1a64(a_wy.data.data(), a_wy.data.size(), h);
+    h = Fnv1a64(a_wp.data.data(), a_wp.data.size(), h);
+    std::string st_list;
+    for (int r = 0; r < R; ++r) st_list += (r ? "," : "") + std::to_string(streams[r]);
+    std::printf("step %zu: %s R=%d N=%d M=%d streams %s status kOk fnv1a64 %016" PRIx64 " time %.3f ms\n", i,
+                opt.steps[i].c_str(), R, s.N, s.M, st_list.c_str(), h, static_cast<double>(nanos) * 1e-6);
+    std::fflush(stdout);
+  }
+  return 0;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -218,6 +408,10 @@ int main(int argc, char** argv) {
   const bool biased = flags.biased_interaction;
   for (const std::string& d : opt.steps) {
     if (!std::filesystem::is_directory(d, ec)) return Fail(d + ": not a directory");
+  }
+  if (opt.multi_agent) {
+    return biased ? ReplayMultiAgent<MaReplayConfig<true>>(opt, blob_file)
+                  : ReplayMultiAgent<MaReplayConfig<false>>(opt, blob_file);
   }
   return biased ? Replay<ReplayConfig<true>>(opt, blob_file) : Replay<ReplayConfig<false>>(opt, blob_file);
 }
