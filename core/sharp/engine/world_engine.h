@@ -22,7 +22,8 @@
 // AV2 clock (time_s = step * 0.1 for the window ending at frame step - 1) that
 // is time time_s + 0.1 * i.
 //
-// Streams, one per target, in slots keyed by track id:
+// Streams, one per target, in slots keyed by track id (the table is
+// sharp/engine/stream_slots.h, shared with the multi-agent engine):
 //   * a track id without a slot gets a fresh stream (the model's "no previous
 //     step" state: its first prediction uses the current scene as memory);
 //   * a slot's memory is used while it is at most `slot_retention_s` old
@@ -86,6 +87,7 @@
 #include <limits>
 
 #include "sharp/blob/blob_loader.h"
+#include "sharp/engine/stream_slots.h"
 #include "sharp/engine/world_frame.h"
 #include "sharp/model/model_io.h"
 #include "sharp/model/sharp_model.h"
@@ -101,14 +103,6 @@ struct WorldEngineOptions {
   // are freed. Range [0, T_f * 0.1 s = 10 s]: the model cannot relay a
   // prediction older than its horizon (kStepTimestampGapTooLarge).
   double slot_retention_s = 3.0;
-};
-
-// One stream slot (plain data without padding bytes, so tests can memcmp it).
-struct WorldSlot {
-  int64_t track_id;    // the target it belongs to (0 when free)
-  double last_step_s;  // time_s of its last successful step (0 when free)
-  int32_t stream;      // the model stream holding its memory
-  int32_t used;        // 1 = held by track_id, 0 = free
 };
 
 // The result of one target.
@@ -207,8 +201,7 @@ class WorldEngine {
   // Forgets every stream, every slot and the previous step's time.
   void Reset() {
     for (int i = 0; i < kModelStreams; ++i) model_.ResetStream(i);
-    for (int i = 0; i < kSlots; ++i) slots_[i] = WorldSlot{0, 0.0, i, 0};
-    spare_ = kSlots;
+    slots_.Reset();
     has_time_ = 0;
     last_time_s_ = 0.0;
     last_time_f_ = 0.0f;
@@ -233,30 +226,22 @@ class WorldEngine {
     has_time_ = 1;
     last_time_s_ = scene.time_s;
     last_time_f_ = prepared_.timestamp;
-    for (int i = 0; i < kSlots; ++i) {
-      protected_[i] = false;
-      if (slots_[i].used && scene.time_s - slots_[i].last_step_s > options_.slot_retention_s) FreeSlot(i);
-    }
+    slots_.FreeStale(scene.time_s, options_.slot_retention_s, ResetFn{&model_});
     for (int t = 0; t < scene.num_targets; ++t) {
       const int slot = FindSlot(scene.target_ids[t]);
-      if (slot >= 0) protected_[slot] = true;
+      if (slot >= 0) slots_.Protect(slot);
     }
     for (int t = 0; t < scene.num_targets; ++t) RunTarget(scene.target_ids[t], scene.time_s, &result->targets[t]);
     return Status::kOk;
   }
 
   // Introspection (tests, tools).
-  const WorldSlot& slot(int i) const { return slots_[i]; }
-  int FindSlot(int64_t track_id) const {
-    for (int i = 0; i < kSlots; ++i) {
-      if (slots_[i].used && slots_[i].track_id == track_id) return i;
-    }
-    return -1;
-  }
+  const WorldSlot& slot(int i) const { return slots_.slot(i); }
+  int FindSlot(int64_t track_id) const { return slots_.Find(track_id); }
   const State* slot_state(int i) const {
-    return i >= 0 && i < kSlots ? model_.stream_state(slots_[i].stream) : nullptr;
+    return i >= 0 && i < kSlots ? model_.stream_state(slots_.slot(i).stream) : nullptr;
   }
-  int spare_stream() const { return spare_; }
+  int spare_stream() const { return slots_.spare(0); }
   const Model& model() const { return model_; }
   bool has_previous_step() const { return has_time_ != 0; }
   double previous_time_s() const { return last_time_s_; }
@@ -279,26 +264,10 @@ class WorldEngine {
     return Status::kOk;
   }
 
-  void FreeSlot(int i) {
-    model_.ResetStream(slots_[i].stream);
-    slots_[i].used = 0;
-    slots_[i].track_id = 0;
-    slots_[i].last_step_s = 0.0;
-  }
-
-  // A slot for a new track: the lowest free one, else the least recently
-  // stepped slot not protected this step; -1 if none.
-  int ChooseSlot() const {
-    for (int i = 0; i < kSlots; ++i) {
-      if (!slots_[i].used) return i;
-    }
-    int best = -1;
-    for (int i = 0; i < kSlots; ++i) {
-      if (protected_[i]) continue;
-      if (best < 0 || slots_[i].last_step_s < slots_[best].last_step_s) best = i;
-    }
-    return best;
-  }
+  struct ResetFn {
+    Model* model;
+    void operator()(int stream) const { model->ResetStream(stream); }
+  };
 
   static void Poison(TargetResult* r) {
     const double nan = std::numeric_limits<double>::quiet_NaN();
@@ -327,33 +296,29 @@ class WorldEngine {
     r->truncated = info_.truncated;
     int slot = r->slot;
     if (slot >= 0) {
-      s = model_.Step(slots_[slot].stream, input_, &output_);
+      s = model_.Step(slots_.slot(slot).stream, input_, &output_);
       if (s != Status::kOk) {
         r->status = s;
         return;
       }
-      slots_[slot].last_step_s = time_s;
+      slots_.Touch(slot, time_s);
     } else {
-      slot = ChooseSlot();
+      slot = slots_.Choose();
       if (slot < 0) {
         r->status = Status::kEngineSlotsFull;
         return;
       }
       // The spare stream is always reset: a fresh stream. Commit only on success.
-      s = model_.Step(spare_, input_, &output_);
+      s = model_.Step(slots_.spare(0), input_, &output_);
       if (s != Status::kOk) {
         r->status = s;
         return;
       }
-      if (slots_[slot].used) {
+      if (slots_.slot(slot).used) {
         r->evicted = true;
-        r->evicted_track_id = slots_[slot].track_id;
+        r->evicted_track_id = slots_.slot(slot).track_id;
       }
-      const int old_stream = slots_[slot].stream;
-      slots_[slot] = WorldSlot{id, time_s, spare_, 1};
-      spare_ = old_stream;
-      model_.ResetStream(spare_);
-      protected_[slot] = true;
+      model_.ResetStream(slots_.Adopt(slot, id, time_s, 0));
       r->slot = slot;
       r->new_stream = true;
     }
@@ -383,9 +348,7 @@ class WorldEngine {
   ModelInput<ModelCfg> input_;
   scene::PreprocessInfo<ModelCfg> info_;
   ModelOutput<ModelCfg> output_;
-  WorldSlot slots_[kSlots];
-  bool protected_[kSlots] = {};
-  int32_t spare_ = kSlots;
+  StreamSlots<kSlots, 1> slots_;
   int32_t has_time_ = 0;
   double last_time_s_ = 0.0;
   float last_time_f_ = 0.0f;
