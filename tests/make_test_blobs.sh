@@ -2,17 +2,22 @@
 # Test fixture: random official-format checkpoints, their blobs, and the
 # tensor values the blobs must hold (computed independently of the converter).
 # Usage: tests/make_test_blobs.sh OUT_DIR   (run from the repository root)
+# rt_seed1 (AV2), rt_seed2_unbiased (AV2 without the same-instance bias) and
+# rt_ma_seed4 (AV2 multi-agent). The C++ source of a blob (--emit-cpp, ~5x the
+# blob) is written for the single-agent ones only: one variant exercises it.
 set -euo pipefail
 out=${1:?usage: make_test_blobs.sh OUT_DIR}
 py=${SHARP_PYTHON:-/usr/bin/python3}
 mkdir -p "$out"
-for spec in "1 rt_seed1" "2 rt_seed2_unbiased --no-biased-interaction"; do
+for spec in "1 rt_seed1 cpp" "2 rt_seed2_unbiased cpp --no-biased-interaction" "4 rt_ma_seed4 - --multi-agent"; do
   set -- $spec
-  seed=$1 name=$2; shift 2
+  seed=$1 name=$2 cpp=$3; shift 3
   if [[ ! -f "$out/$name.ckpt" ]]; then
     "$py" codegen/sharp-random-checkpoint --seed "$seed" "$@" "$out/$name.ckpt"
   fi
-  "$py" codegen/sharp-convert "$out/$name.ckpt" "$out/$name.bin" --emit-cpp "$out/$name.cpp"
+  emit=()
+  [[ $cpp == cpp ]] && emit=(--emit-cpp "$out/$name.cpp")
+  "$py" codegen/sharp-convert "$out/$name.ckpt" "$out/$name.bin" "${emit[@]}"
   PYTHONPATH=codegen "$py" tests/python/expected_tensors.py "$out/$name.ckpt" "$out/$name.expected"
 done
 echo "test blobs ready in $out"

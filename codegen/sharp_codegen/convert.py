@@ -4,6 +4,13 @@ Reads a PyTorch Lightning checkpoint (`{'state_dict': {'model.' + key: ...}}`),
 checks its keys strictly against the layout, infers the configuration from
 the tensor shapes, folds the lane encoder's BatchNorms into their
 convolutions and writes the blob.
+
+Multi-agent (MA) checkpoints (`StreamLightningModule(ma=True)`) also hold
+`model.decoder.new_mode_embed.weight` and the consistency module under
+`consitency_module.` (sic). The variant is inferred from the keys: any MA
+key makes it an MA checkpoint, which must then hold every MA key (431
+entries, 429 without the biased interaction); the blob records
+`multi_agent = 1`.
 """
 from __future__ import annotations
 
@@ -60,14 +67,29 @@ def _torch_load_tolerant(path: str):
 
 
 def load_checkpoint_state(path: str) -> Dict[str, np.ndarray]:
-    """`model.*` tensors of a checkpoint, as numpy, prefix removed."""
+    """The network tensors of a checkpoint, as numpy, keyed by blob name:
+    `model.*` without the prefix, `consitency_module.*` as they are. Other
+    entries of the state dict (none in official checkpoints) are ignored."""
     ckpt = _torch_load_tolerant(path)
     if not isinstance(ckpt, dict) or "state_dict" not in ckpt:
         raise ConvertError(f"{path}: not a Lightning checkpoint (no 'state_dict')")
-    sd = ckpt["state_dict"]
-    if any(k.startswith("consitency_module.") for k in sd) or "model.decoder.new_mode_embed.weight" in sd:
-        raise ConvertError(f"{path}: multi-agent checkpoint; blob format v1 covers the single-agent model only")
-    return {k[len("model."):]: v.detach().cpu().numpy() for k, v in sd.items() if k.startswith("model.")}
+    out: Dict[str, np.ndarray] = {}
+    for k, v in ckpt["state_dict"].items():
+        if k.startswith("model."):
+            out[k[len("model."):]] = v.detach().cpu().numpy()
+        elif k.startswith(L.CONSISTENCY_PREFIX):
+            out[k] = v.detach().cpu().numpy()
+    return out
+
+
+def is_multi_agent(state: Dict[str, np.ndarray]) -> bool:
+    """Any multi-agent key makes the checkpoint multi-agent (the strict key
+    check then asks for all of them)."""
+    return "decoder.new_mode_embed.weight" in state or any(k.startswith(L.CONSISTENCY_PREFIX) for k in state)
+
+
+def variant_name(config: Dict[str, object]) -> str:
+    return "multi-agent" if config["multi_agent"] else "single-agent"
 
 
 def infer_config(state: Dict[str, np.ndarray]) -> Dict[str, object]:
@@ -88,7 +110,8 @@ def infer_config(state: Dict[str, np.ndarray]) -> Dict[str, object]:
         raise ConvertError(f"no preset for h_proj input {hin} / {actors} actor types (only av2 is supported)")
     preset.update(embed_dim=d, hist_features=hin, actor_types=actors, num_modes=k, future_steps=tf,
                   mlp_hidden=hid, pose_features=pose,
-                  biased_interaction=int("scene_interact.inter_blocks.0.id_bias_logit" in state))
+                  biased_interaction=int("scene_interact.inter_blocks.0.id_bias_logit" in state),
+                  multi_agent=int(is_multi_agent(state)))
     return preset
 
 
@@ -118,7 +141,8 @@ def convert_state(state: Dict[str, np.ndarray]):
     missing = sorted(set(expected) - set(state))
     unexpected = sorted(set(state) - set(expected))
     if missing or unexpected:
-        raise ConvertError(f"checkpoint keys differ from the model: missing {missing[:8]}, unexpected {unexpected[:8]}")
+        raise ConvertError(f"checkpoint keys differ from the {variant_name(config)} model: "
+                           f"missing {missing[:8]}, unexpected {unexpected[:8]}")
     for k, shape in expected.items():
         if tuple(state[k].shape) != tuple(shape):
             raise ConvertError(f"{k}: shape {tuple(state[k].shape)} != expected {shape}")

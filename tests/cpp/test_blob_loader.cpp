@@ -1567,7 +1567,8 @@ TEST(BlobInspect, ValidatesTheContainerOnly) {
 //                  docs/blob_format.md), little-endian, row-major,
 //                  concatenated with no padding and no header; its size is
 //                  4 x the sum of the tensors' numel.
-//   rt_seed1 is for kAv2ModelConfig, rt_seed2_unbiased for kAv2UnbiasedModelConfig.
+//   rt_seed1 is for kAv2ModelConfig, rt_seed2_unbiased for kAv2UnbiasedModelConfig,
+//   rt_ma_seed4 (a multi-agent checkpoint) for kAv2MaModelConfig.
 bool ReadFile(const std::string& path, std::vector<uint8_t>* out) {
   std::ifstream f(path, std::ios::binary);
   if (!f) return false;
@@ -1616,6 +1617,19 @@ TEST(BlobRoundTrip, PythonWriterBlobsHoldTheExpectedTensors) {
   ASSERT_NE(dir, nullptr) << "SHARP_TESTDATA is not set: run through ctest (make_test_blobs fixture)";
   ExpectRoundTrip(dir, "rt_seed1", sharp::kAv2ModelConfig);
   ExpectRoundTrip(dir, "rt_seed2_unbiased", sharp::kAv2UnbiasedModelConfig);
+  ExpectRoundTrip(dir, "rt_ma_seed4", sharp::kAv2MaModelConfig);
+}
+
+TEST(BlobRoundTrip, ConvertedBlobsRefuseTheOtherVariant) {
+  const char* dir = std::getenv("SHARP_TESTDATA");
+  ASSERT_NE(dir, nullptr) << "SHARP_TESTDATA is not set: run through ctest (make_test_blobs fixture)";
+  for (const auto& c : {std::make_pair("rt_seed1", sharp::kAv2MaModelConfig),
+                        std::make_pair("rt_ma_seed4", sharp::kAv2ModelConfig)}) {
+    SCOPED_TRACE(c.first);
+    std::vector<uint8_t> bin;
+    ASSERT_TRUE(ReadFile(std::string(dir) + "/" + c.first + ".bin", &bin));
+    EXPECT_STATUS(Load(AlignedBuffer(bin.data(), bin.size()), c.second), Status::kBlobVariantMismatch);
+  }
 }
 
 // The comparison above, on files this test writes itself, so that it is

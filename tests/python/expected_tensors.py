@@ -6,6 +6,8 @@ OUT is the float32 little-endian concatenation, in layout order, of every
 tensor of the blob, computed here from the checkpoint without the converter's
 code: tensors copied as they are, the lane encoder's BatchNorm folded by its
 formula. The C++ round-trip test compares the loaded blob byte for byte.
+A multi-agent checkpoint (it has `consitency_module.*` keys) gives the MA
+layout; its consistency tensors keep their prefix in the blob.
 """
 import sys
 
@@ -16,8 +18,10 @@ from sharp_codegen import layout as L
 
 
 def expected_tensors(ckpt_path):
-    sd = {k[len("model."):]: v.numpy() for k, v in torch.load(ckpt_path, map_location="cpu")["state_dict"].items()}
-    config = dict(L.AV2)
+    raw = torch.load(ckpt_path, map_location="cpu")["state_dict"]
+    sd = {(k[len("model."):] if k.startswith("model.") else k): v.numpy() for k, v in raw.items()}
+    multi_agent = any(k.startswith("consitency_module.") for k in raw)
+    config = dict(L.AV2_MA if multi_agent else L.AV2)
     config["biased_interaction"] = int("scene_interact.inter_blocks.0.id_bias_logit" in sd)
     out = {}
     for name, _shape in L.resolved_table(config):
