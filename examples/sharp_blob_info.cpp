@@ -36,6 +36,18 @@ void PrintConfig(const sharp::BlobView& view) {
   }
 }
 
+// "multi-agent" / "single-agent" from the blob's `multi_agent` key (what the
+// loader's variant check reads), or a note when the key is absent or mistyped.
+const char* Variant(const sharp::BlobView& view) {
+  for (uint32_t i = 0; i < view.header().config_count; ++i) {
+    sharp::BlobConfigEntryInfo e;
+    if (view.config_entry(i, &e) != sharp::Status::kOk || std::strcmp(e.key, "multi_agent") != 0) continue;
+    if (e.type != static_cast<uint32_t>(sharp::blob::ConfigType::kInt)) return "unknown (multi_agent not an int)";
+    return e.int_value != 0 ? "multi-agent" : "single-agent";
+  }
+  return "unknown (no multi_agent key)";
+}
+
 // Prints the first and last few tensors and returns the element count.
 uint64_t PrintTensors(const sharp::BlobView& view) {
   const uint32_t n = view.header().tensor_count;
@@ -83,6 +95,7 @@ int main(int argc, char** argv) {
   const sharp::BlobHeaderInfo& h = view.header();
   std::printf("%s: SHARP weight blob v%u, %" PRIu64 " bytes, producer \"%s\", CRC-32 %08x ok\n", argv[1],
               h.version, h.file_size, h.producer, h.crc32);
+  std::printf("variant: %s\n", Variant(view));
   PrintConfig(view);
   const uint64_t elements = PrintTensors(view);
   std::printf("%" PRIu64 " float32 elements (%.1f MiB of weights)\n", elements,
@@ -92,8 +105,11 @@ int main(int argc, char** argv) {
     const char* name;
     const sharp::ModelConfig* config;
   };
-  const Candidate candidates[] = {{"AV2 single-agent, biased interaction", &sharp::kAv2ModelConfig},
-                                  {"AV2 single-agent, unbiased interaction", &sharp::kAv2UnbiasedModelConfig}};
+  const Candidate candidates[] = {
+      {"AV2 single-agent, biased interaction", &sharp::kAv2ModelConfig},
+      {"AV2 single-agent, unbiased interaction", &sharp::kAv2UnbiasedModelConfig},
+      {"AV2 multi-agent, biased interaction", &sharp::kAv2MaModelConfig},
+      {"AV2 multi-agent, unbiased interaction", &sharp::kAv2MaUnbiasedModelConfig}};
   int matched = 0;
   for (const Candidate& c : candidates) {
     static sharp::WeightBlob weights;  // fixed size; static like an engine would hold it

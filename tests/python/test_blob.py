@@ -252,6 +252,30 @@ class StrictMultiAgentConversion(unittest.TestCase):
             self.assertEqual(f.read(), converted(ckpt)[0])
 
 
+class BlobInfoTool(unittest.TestCase):
+    """examples/sharp_blob_info names the variant and matches the right compiled config."""
+
+    def test_variant_and_matching_config(self):
+        tool = os.path.join(os.environ.get("SHARP_BUILD_DIR", os.path.join(ROOT, "build")), "examples",
+                            "sharp_blob_info")
+        if not os.path.exists(tool):
+            self.skipTest(f"{tool} is not built")
+        d = tempfile.mkdtemp()
+        for name, seed, flags, variant, ok in (
+                ("rt_seed1", 1, (), "single-agent", "AV2 single-agent, biased interaction"),
+                ("rt_ma_seed4", 4, ("--multi-agent",), "multi-agent", "AV2 multi-agent, biased interaction")):
+            path = os.path.join(d, name + ".bin")
+            with open(path, "wb") as f:
+                f.write(converted(fixture_checkpoint(name, seed, *flags))[0])
+            r = subprocess.run([tool, path], capture_output=True, text=True)
+            self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+            self.assertIn(f"variant: {variant}\n", r.stdout)
+            self.assertIn(f'against compiled config "{ok}": kOk', r.stdout)
+            other = "AV2 single-agent" if variant == "multi-agent" else "AV2 multi-agent"
+            self.assertIn(f'against compiled config "{other}, biased interaction": kBlobVariantMismatch',
+                          r.stdout)
+
+
 class BatchNormFolding(unittest.TestCase):
     def test_folded_conv_equals_conv_then_batchnorm(self):
         torch.manual_seed(0)
