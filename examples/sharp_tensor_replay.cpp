@@ -23,11 +23,17 @@
 // (K,R,D): the consistency module's; the printed hash covers y_hat, pi,
 // world_y_hat and world_pi. --dump-blocks writes the consistency module's
 // per-block trace to DIR/step_<i>/blocks/consistency/<name>.npy.
+// Timing (MA only): --threads N runs the rows on a worker pool of N (1 or 2)
+// threads; --repeat N replays the whole stream N times (every stream reset at
+// the start of each pass; outputs of the first pass) and prints each step's
+// median time over the passes.
 //
 // The engine configuration (biased or unbiased interaction) is read from the
 // blob. Exit status: 0 success, 1 bad input or engine failure (with a
 // message), 2 bad usage.
+#include <algorithm>
 #include <cinttypes>
+#include <cstdlib>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -48,6 +54,7 @@
 #include "sharp/status.h"
 #include "sharp_platform/clock.h"
 #include "sharp_platform/file.h"
+#include "sharp_platform/worker_pool.h"
 
 
 namespace {
@@ -69,6 +76,8 @@ struct Options {
   std::string out;
   bool dump_blocks = false;
   bool multi_agent = false;
+  int threads = 1;
+  int repeat = 1;
   bool help = false;
   std::vector<std::string> steps;
 };
@@ -80,7 +89,8 @@ int Usage(const char* why) {
                "  Runs each batch row as its own stream over the step directories (official batch\n"
                "  tensors as .npy files) and writes DIR/step_<i>/{y_hat,pi,y_hat_others}.npy.\n"
                "  --multi-agent: each step is one scene of rows (MA blob); writes\n"
-               "  DIR/step_<i>/{y_hat,pi,world_y_hat,world_pi,world_x_mode}.npy.\n");
+               "  DIR/step_<i>/{y_hat,pi,world_y_hat,world_pi,world_x_mode}.npy.\n"
+               "  --threads N (1|2), --repeat N: MA timing (median per step over N passes).\n");
   return 2;
 }
 
@@ -102,6 +112,17 @@ bool ParseArgs(int argc, char** argv, Options* o, const char** why) {
       o->dump_blocks = true;
     } else if (a == "--multi-agent") {
       o->multi_agent = true;
+    } else if (a == "--threads" || a == "--repeat") {
+      if (i + 1 >= argc) {
+        *why = "--threads/--repeat need a number";
+        return false;
+      }
+      const int v = std::atoi(argv[++i]);
+      if (v < 1 || (a == "--threads" && v > 2) || v > 1000) {
+        *why = "--threads must be 1 or 2, --repeat 1..1000";
+        return false;
+      }
+      (a == "--threads" ? o->threads : o->repeat) = v;
     } else if (a == "-h" || a == "--help") {
       o->help = true;
       return true;
@@ -324,12 +345,17 @@ int ReplayMultiAgent(const Options& opt, const sharp::platform::AlignedFile& blo
   }
   std::string error;
   if (!sharp::tools::MakeDir(opt.out, &error)) return Fail(error);
-  for (int q = 0; q < Cfg::kMaxStreams; ++q) engine.ResetStream(q);
-  for (size_t i = 0; i < n; ++i) {
+  static sharp::platform::WorkerPool pool;
+  static sharp::TaskRunnerFor<sharp::platform::WorkerPool> runner(&pool);
+  if (opt.threads > 1) {
+    if (!pool.Init(opt.threads)) return Fail("cannot start the worker threads");
+    engine.SetTaskRunner(&runner);
+  }
+  // Timing passes (every pass from reset streams); the outputs come from the first.
+  std::vector<std::vector<double>> times(n);
+  auto run_step = [&](size_t i, bool traced) {
     const StepBatch& s = steps[i];
     const int R = s.B;
-    const std::string step_dir = opt.out + "/step_" + std::to_string(i);
-    if (!sharp::tools::MakeDir(step_dir, &error)) return Fail(error);
     for (int64_t q : resets[i]) engine.ResetStream(static_cast<int>(q));
     int streams[kR];
     const sharp::ModelInput<Cfg>* rows[kR];
@@ -339,12 +365,32 @@ int ReplayMultiAgent(const Options& opt, const sharp::platform::AlignedFile& blo
       rows[r] = &inputs[r];
     }
     const uint64_t t0 = sharp::platform::MonotonicNanos();
-    st = engine.Step(streams, rows, R, &output, &trace);
-    const uint64_t nanos = sharp::platform::MonotonicNanos() - t0;
+    const Status status = engine.Step(streams, rows, R, &output, traced ? &trace : nullptr);
+    times[i].push_back(static_cast<double>(sharp::platform::MonotonicNanos() - t0) * 1e-6);
+    return status;
+  };
+  for (int pass = 1; pass < opt.repeat; ++pass) {
+    for (int q = 0; q < Cfg::kMaxStreams; ++q) engine.ResetStream(q);
+    for (size_t i = 0; i < n; ++i) {
+      if (!sharp::Ok(run_step(i, false))) break;  // reported by the pass below
+    }
+  }
+  for (int q = 0; q < Cfg::kMaxStreams; ++q) engine.ResetStream(q);
+  for (size_t i = 0; i < n; ++i) {
+    const StepBatch& s = steps[i];
+    const int R = s.B;
+    const std::string step_dir = opt.out + "/step_" + std::to_string(i);
+    if (!sharp::tools::MakeDir(step_dir, &error)) return Fail(error);
+    st = run_step(i, true);
     if (!sharp::Ok(st)) {
       return Fail(opt.steps[i] + ": step refused: " + StatusName(st) + " (row " + std::to_string(engine.bad_row()) +
                   ")");
     }
+    int streams[kR];
+    for (int r = 0; r < R; ++r) streams[r] = static_cast<int>(row_streams[i][r]);
+    std::vector<double> sorted = times[i];
+    std::sort(sorted.begin(), sorted.end());
+    const double median_ms = sorted[sorted.size() / 2];
     std::vector<float> y_hat(static_cast<size_t>(R) * K * Tf * 4, 0.0f), pi(static_cast<size_t>(R) * K);
     for (int r = 0; r < R; ++r) {
       for (int k = 0; k < K; ++k) {
@@ -379,8 +425,10 @@ int ReplayMultiAgent(const Options& opt, const sharp::platform::AlignedFile& blo
     h = Fnv1a64(a_wp.data.data(), a_wp.data.size(), h);
     std::string st_list;
     for (int r = 0; r < R; ++r) st_list += (r ? "," : "") + std::to_string(streams[r]);
-    std::printf("step %zu: %s R=%d N=%d M=%d streams %s status kOk fnv1a64 %016" PRIx64 " time %.3f ms\n", i,
-                opt.steps[i].c_str(), R, s.N, s.M, st_list.c_str(), h, static_cast<double>(nanos) * 1e-6);
+    std::printf("step %zu: %s R=%d N=%d M=%d streams %s status kOk fnv1a64 %016" PRIx64
+                " time %.3f ms (median of %d, %d thread%s)\n",
+                i, opt.steps[i].c_str(), R, s.N, s.M, st_list.c_str(), h, median_ms, opt.repeat, opt.threads,
+                opt.threads > 1 ? "s" : "");
     std::fflush(stdout);
   }
   return 0;

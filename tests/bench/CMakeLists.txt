@@ -10,6 +10,15 @@ target_compile_definitions(sharp_bench_step PRIVATE
   SHARP_PYTHON="${SHARP_PYTHON}"
   SHARP_DEFAULT_TESTDATA="${CMAKE_BINARY_DIR}/testdata")
 
+# sharp_bench_ma_step: the multi-agent step (8 rows at 64/256), first and streaming, 1 and 2 threads.
+add_executable(sharp_bench_ma_step bench_ma_step.cpp)
+target_link_libraries(sharp_bench_ma_step PRIVATE sharp::sharp sharp::platform benchmark::benchmark)
+target_compile_options(sharp_bench_ma_step PRIVATE -Wall -Wextra)
+target_compile_definitions(sharp_bench_ma_step PRIVATE
+  SHARP_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  SHARP_PYTHON="${SHARP_PYTHON}"
+  SHARP_DEFAULT_TESTDATA="${CMAKE_BINARY_DIR}/testdata")
+
 # ---- measurement side (tests/bench, docs/performance.md): blocks, timing tool, checks ----
 # sharp_bench_blocks      Google Benchmark: per block and per step for B = 1..64 targets,
 #                         FLOP-model counters (flop_model.h)
