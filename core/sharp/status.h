@@ -33,6 +33,7 @@ enum class Status : int32_t {
   kBlobTensorMissing = 116,
   kBlobLayoutMismatch = 117,    // layout hash differs although every entry matched
   kBlobVariantMismatch = 118,   // single-agent blob for a multi-agent engine or vice versa
+  kBlobTrailingBytes = 119,     // more bytes than file_size says (pass the blob's exact size)
 
   // Model step (SharpModel::Step, sharp/model/sharp_model.h). A step that
   // returns any of these changed nothing: outputs and stream state untouched.
