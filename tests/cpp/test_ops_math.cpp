@@ -3,9 +3,11 @@
 // last place of the float result (ulp) or absolute where the result is near 0.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <initializer_list>
 #include <limits>
 #include <random>
 #include <vector>
@@ -21,6 +23,8 @@
 
 namespace sharp::ops {
 namespace {
+
+uint32_t FloatBits(float f) { return detail::FloatToBits(f); }
 
 // Distance in ulps of float `got` from the exact value `ref`.
 double UlpError(float got, double ref) {
@@ -105,6 +109,90 @@ TEST(OpsMathTest, SinCosWithinOneUlp) {
   }
   EXPECT_EQ(SinF(0.0f), 0.0f);
   EXPECT_EQ(CosF(0.0f), 1.0f);
+}
+
+// SinCosF is defined for every float: |x| beyond the two-part reduction
+// (1.6e6) is reduced exactly in integer arithmetic, so no value overflows a
+// conversion (clang's UBSan float-cast-overflow checks that in .ci/sanitize.sh)
+// and sin, cos stay in [-1, 1] and within 1 ulp of libm's double sin/cos
+// (glibc reduces every double exactly).
+TEST(OpsMathTest, SinCosDefinedForEveryFloat) {
+  std::mt19937 rng(14);
+  std::vector<float> xs;
+  for (uint32_t biased = 0; biased < 255; ++biased) {  // every exponent, subnormals included
+    for (int i = 0; i < 2000; ++i) {
+      const uint32_t u = (biased << 23) | (rng() & 0x007fffffu) | ((rng() & 1u) << 31);
+      float x;
+      std::memcpy(&x, &u, sizeof x);
+      xs.push_back(x);
+    }
+  }
+  const float fmax = std::numeric_limits<float>::max();
+  for (float x : {fmax, -fmax, 1e17f, -1e17f, 1.45e19f, 9.2233715e18f, 9.223373e18f, -9.223373e18f, 1e30f,
+                  1e38f, 1.6e6f, std::nextafter(1.6e6f, 0.0f), -1.6e6f, std::nextafter(-1.6e6f, 0.0f),
+                  16777216.0f, 8388608.5f, std::numeric_limits<float>::denorm_min()}) {
+    xs.push_back(x);
+  }
+  double worst_ulp = 0.0, worst_norm = 0.0;
+  for (float x : xs) {
+    float s, c;
+    SinCosF(x, &s, &c);
+    ASSERT_TRUE(std::fabs(s) <= 1.0f && std::fabs(c) <= 1.0f) << x << " " << s << " " << c;
+    worst_norm = std::max(worst_norm, std::fabs(double{s} * s + double{c} * c - 1.0));
+    worst_ulp = std::max(worst_ulp, UlpError(s, std::sin(double{x})));
+    worst_ulp = std::max(worst_ulp, UlpError(c, std::cos(double{x})));
+    ASSERT_EQ(FloatBits(s), FloatBits(SinF(x))) << x;
+    ASSERT_EQ(FloatBits(c), FloatBits(CosF(x))) << x;
+  }
+  EXPECT_LE(worst_ulp, 1.0);
+  EXPECT_LE(worst_norm, 2.5e-7);
+  // Exact multiples of pi/2 do not exist in float; the reduction sees the sign.
+  float s1, c1, s2, c2;
+  SinCosF(3.0e30f, &s1, &c1);
+  SinCosF(-3.0e30f, &s2, &c2);
+  EXPECT_EQ(s1, -s2);
+  EXPECT_EQ(c1, c2);
+}
+
+TEST(OpsMathTest, SinCosOfNonFiniteIsNaN) {
+  const float inf = std::numeric_limits<float>::infinity();
+  for (float x : {inf, -inf, std::numeric_limits<float>::quiet_NaN(), -std::numeric_limits<float>::quiet_NaN()}) {
+    float s = 0.0f, c = 0.0f;
+    SinCosF(x, &s, &c);
+    EXPECT_TRUE(std::isnan(s)) << x;
+    EXPECT_TRUE(std::isnan(c)) << x;
+    EXPECT_TRUE(std::isnan(SinF(x)));
+    EXPECT_TRUE(std::isnan(CosF(x)));
+  }
+}
+
+// The model's golden bits depend on SinCosF for |x| < 1.6e6: a hash of its
+// bits over every 997th float of that range, both signs (2,482,522 inputs),
+// as the implementation before the large-argument reduction computed them.
+TEST(OpsMathTest, SinCosBitsPinnedBelowTheLargeReduction) {
+  uint64_t h = 1469598103934665603ull;  // FNV-1a over the bytes of s, c
+  auto mix = [&h](float f) {
+    const uint32_t u = FloatBits(f);
+    for (int i = 0; i < 4; ++i) {
+      h ^= (u >> (8 * i)) & 0xffu;
+      h *= 1099511628211ull;
+    }
+  };
+  const uint32_t limit = FloatBits(1.6e6f);
+  int64_t n = 0;
+  for (uint32_t u = 0; u < limit; u += 997) {
+    for (uint32_t sign : {0u, 0x80000000u}) {
+      const uint32_t v = u | sign;
+      float x, s, c;
+      std::memcpy(&x, &v, sizeof x);
+      SinCosF(x, &s, &c);
+      mix(s);
+      mix(c);
+      ++n;
+    }
+  }
+  EXPECT_EQ(n, 2482522);
+  EXPECT_EQ(h, 0xd8771e4727b6ade3ull);
 }
 
 TEST(OpsMathTest, Atan2WithinOneUlp) {

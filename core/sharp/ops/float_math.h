@@ -12,7 +12,7 @@
 //   ExpF  <= 2 ulp on [-87.3, 88.7] (subnormal results: <= 2^-149 absolute)
 //   ErfF  <= 2 ulp, absolute <= 1.2e-7
 //   GeluF absolute <= 2e-7 * max(1, |x|)
-//   SinF, CosF, Atan2F <= 1 ulp for |x| <= 1e6 (SinF/CosF)
+//   SinF, CosF, Atan2F <= 1 ulp (SinF/CosF for every finite float; NaN, Inf give NaN)
 #pragma once
 
 #include <cstdint>
