@@ -1,7 +1,11 @@
 // sharp_replay: replays a sharp-scenario file through the world-frame step API.
 //
 //   sharp_replay SCENARIO_FILE --weights BLOB [--svg DIR] [--dump DIR]
-//                [--golden FILE] [--last-time T]
+//                [--golden FILE] [--last-time T] [--multi-agent]
+//
+// --multi-agent (with a multi-agent blob) replays through the multi-agent
+// engine instead: see sharp_replay_ma.cpp. Without it, the single-agent
+// replay below (a multi-agent blob is refused, and vice versa).
 //
 // Prediction times t = 1, 2, ... s (at most 10, and only while the scenario
 // has a frame after the window): the window for time t covers frames
@@ -61,6 +65,7 @@
 #include <vector>
 
 #include "common/npy.h"
+#include "common/replay_common.h"
 #include "common/scenario_file.h"
 #include "common/tool_files.h"
 #include "sharp/blob/blob_loader.h"
@@ -86,21 +91,14 @@ using ReplayConfig = sharp::Av2EngineConfig<64, 256, Biased, kReplaySlots>;
 constexpr int kMaxTime = 10;        // prediction times 1 .. 10 s
 constexpr double kMissThreshold = 2.0;
 
-struct Options {
-  std::string scenario;
-  std::string weights;
-  std::string svg_dir;
-  std::string dump_dir;
-  std::string golden;
-  int last_time = kMaxTime;
-  bool help = false;
-};
+using Options = ReplayOptions;
+static_assert(kMaxTime == kReplayMaxTime, "one time range");
 
 int Usage(const char* why) {
   if (why) std::fprintf(stderr, "sharp_replay: %s\n", why);
   std::fprintf(stderr,
                "usage: sharp_replay SCENARIO_FILE --weights BLOB [--svg DIR] [--dump DIR] [--golden FILE]\n"
-               "                    [--last-time T]\n");
+               "                    [--last-time T] [--multi-agent]\n");
   return 2;
 }
 
@@ -117,6 +115,8 @@ bool ParseArgs(int argc, char** argv, Options* o, std::string* why) {
     };
     if (a == "--help" || a == "-h") {
       o->help = true;
+    } else if (a == "--multi-agent") {
+      o->multi_agent = true;
     } else if (a == "--weights") {
       if (!value(&o->weights)) return false;
     } else if (a == "--svg") {
@@ -135,6 +135,7 @@ bool ParseArgs(int argc, char** argv, Options* o, std::string* why) {
         return false;
       }
       o->last_time = static_cast<int>(t);
+      o->last_time_given = true;
     } else if (!a.empty() && a[0] == '-') {
       *why = "unknown option " + a;
       return false;
@@ -230,15 +231,6 @@ Metrics ComputeMetrics(const R& r, const std::vector<std::array<double, 2>>& gt)
 }
 
 // ------------------------------------------------------------------ hash
-struct Hasher {
-  uint64_t h = kFnvOffset;
-  template <class T>
-  void Add(const T& v) {
-    h = Fnv1a64(&v, sizeof v, h);
-  }
-  void Bytes(const void* p, size_t n) { h = Fnv1a64(p, n, h); }
-};
-
 template <class Result>
 void HashStep(const Result& res, Hasher* hs) {
   using R = typename std::remove_reference<decltype(res.targets[0])>::type;
@@ -259,27 +251,6 @@ void HashStep(const Result& res, Hasher* hs) {
     hs->Bytes(r.other_track_ids, sizeof(int64_t) * static_cast<size_t>(r.num_others));
     hs->Bytes(r.others, sizeof(double) * Tf * 2 * static_cast<size_t>(r.num_others));
   }
-}
-
-bool ReadGolden(const std::string& path, std::string* hex, std::string* error) {
-  std::ifstream f(path);
-  if (!f) {
-    *error = path + ": cannot open";
-    return false;
-  }
-  std::string line;
-  while (std::getline(f, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    const size_t end = line.find_first_of(" \t\r");
-    *hex = line.substr(0, end);
-    if (hex->size() != 16 || hex->find_first_not_of("0123456789abcdef") != std::string::npos) {
-      *error = path + ": first data line is not 16 lower-case hex digits";
-      return false;
-    }
-    return true;
-  }
-  *error = path + ": no hash line";
-  return false;
 }
 
 // ------------------------------------------------------------------ dump
@@ -322,47 +293,10 @@ bool DumpStep(const std::string& dir, const Result& res, std::string* error) {
 }
 
 // ------------------------------------------------------------------ SVG
-struct Box {
-  double minx = INFINITY, miny = INFINITY, maxx = -INFINITY, maxy = -INFINITY;
-  void Add(double x, double y) {
-    if (!std::isfinite(x) || !std::isfinite(y)) return;
-    minx = std::min(minx, x);
-    miny = std::min(miny, y);
-    maxx = std::max(maxx, x);
-    maxy = std::max(maxy, y);
-  }
-  bool empty() const { return !(minx <= maxx); }
-};
-
 struct TargetInfo {
   int64_t id;
   int track_index;  // into Scenario::tracks
   const char* role;  // "focal" / "scored"
-};
-
-const char* const kTargetColors[] = {"#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b"};
-
-class SvgCanvas {
- public:
-  SvgCanvas(const Box& box, double width_px) : box_(box) {
-    scale_ = width_px / (box.maxx - box.minx);
-    width_ = width_px;
-    height_ = (box.maxy - box.miny) * scale_;
-  }
-  double X(double x) const { return (x - box_.minx) * scale_; }
-  double Y(double y) const { return (box_.maxy - y) * scale_; }
-  double width() const { return width_; }
-  double height() const { return height_; }
-  double scale() const { return scale_; }
-  void Point(std::string* s, double x, double y) const {
-    char buf[48];
-    std::snprintf(buf, sizeof buf, "%s%.2f,%.2f", s->empty() ? "" : " ", X(x), Y(y));
-    *s += buf;
-  }
-
- private:
-  Box box_;
-  double scale_, width_, height_;
 };
 
 // The prediction itself: the most probable mode's world position 1, 3, 6 and
@@ -382,20 +316,6 @@ void PrintPrediction(const R& r) {
   std::printf(" | p:");
   for (int k = 0; k < R::kK; ++k) std::printf(" %.3f", r.probabilities[k]);
   std::printf("\n");
-}
-
-std::string Fmt(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
-std::string Fmt(const char* fmt, ...) {
-  va_list ap;
-  va_start(ap, fmt);
-  va_list ap2;
-  va_copy(ap2, ap);
-  const int n = std::vsnprintf(nullptr, 0, fmt, ap);
-  va_end(ap);
-  std::string out(n > 0 ? static_cast<size_t>(n) : 0, '\0');
-  if (n > 0) std::vsnprintf(&out[0], static_cast<size_t>(n) + 1, fmt, ap2);
-  va_end(ap2);
-  return out;
 }
 
 template <class Result>
@@ -421,47 +341,13 @@ bool WriteSvg(const std::string& path, const Scenario& sc, const sharp::scene::S
       }
     }
   }
-  if (box.empty()) {
-    for (const auto& lane : sc.lanes) {
-      for (const auto& p : lane.centerline) box.Add(p[0], p[1]);
-    }
-  }
-  if (box.empty()) box.Add(0.0, 0.0);
-  const double margin = 15.0;
-  box.minx -= margin;
-  box.miny -= margin;
-  box.maxx += margin;
-  box.maxy += margin;
-  // Square view (the longer side, at least 80 m), centred on the content.
-  const double side = std::max(80.0, std::max(box.maxx - box.minx, box.maxy - box.miny));
-  for (int axis = 0; axis < 2; ++axis) {
-    double& lo = axis == 0 ? box.minx : box.miny;
-    double& hi = axis == 0 ? box.maxx : box.maxy;
-    const double c = 0.5 * (lo + hi);
-    lo = c - 0.5 * side;
-    hi = c + 0.5 * side;
-  }
-  const SvgCanvas cv(box, 960.0);
+  const SvgCanvas cv = MakeCanvas(box, sc);
 
   std::string o;
-  o += "<?xml version=\"1.0\" encoding=\"UTF-8\" standalone=\"no\"?>\n";
-  o += "<!DOCTYPE svg PUBLIC \"-//W3C//DTD SVG 1.1//EN\" \"http://www.w3.org/Graphics/SVG/1.1/DTD/svg11.dtd\">\n";
-  o += Fmt("<svg xmlns=\"http://www.w3.org/2000/svg\" version=\"1.1\" width=\"%.0f\" height=\"%.0f\" "
-           "viewBox=\"0 0 %.2f %.2f\">\n",
-           cv.width(), cv.height() + 70.0, cv.width(), cv.height() + 70.0);
-  o += Fmt("<title>SHARP replay: scenario %s, t = %d s (observed frames %d-%d)</title>\n", sc.scenario_id.c_str(),
-           end_step / 10, end_step - T, end_step - 1);
-  o += Fmt("<rect id=\"background\" x=\"0\" y=\"0\" width=\"%.2f\" height=\"%.2f\" fill=\"#fbfbf8\"/>\n", cv.width(),
-           cv.height() + 70.0);
-
-  o += "<g id=\"lanes\" fill=\"none\" stroke=\"#c9c9c9\" stroke-width=\"2\" stroke-linecap=\"round\">\n";
-  for (const auto& lane : sc.lanes) {
-    std::string pts;
-    for (const auto& p : lane.centerline) cv.Point(&pts, p[0], p[1]);
-    o += Fmt("<polyline points=\"%s\"><title>lane %" PRId64 " (%s)</title></polyline>\n", pts.c_str(), lane.lane_id,
-             lane.lane_type.c_str());
-  }
-  o += "</g>\n";
+  SvgOpen(&o, cv, 70.0,
+          Fmt("SHARP replay: scenario %s, t = %d s (observed frames %d-%d)", sc.scenario_id.c_str(), end_step / 10,
+              end_step - T, end_step - 1));
+  SvgLanes(&o, cv, sc);
 
   // The focal target's auxiliary predictions of the other agents.
   o += "<g id=\"others\" fill=\"none\" stroke=\"#9467bd\" stroke-width=\"1\" stroke-opacity=\"0.45\">\n";
@@ -518,31 +404,9 @@ bool WriteSvg(const std::string& path, const Scenario& sc, const sharp::scene::S
   }
   o += "</g>\n";
 
-  o += "<g id=\"histories\" fill=\"none\" stroke-linecap=\"round\">\n";
-  for (int i = 0; i < scene.num_tracks; ++i) {
-    const auto& tr = scene.tracks[i];
-    const char* color = "#8a8a8a";
-    for (size_t t = 0; t < targets.size(); ++t) {
-      if (targets[t].id == tr.id) color = kTargetColors[t % 6];
-    }
-    std::string pts;
-    int n = 0;
-    for (int f = 0; f < T; ++f) {
-      if (!tr.frames[f].valid) continue;
-      cv.Point(&pts, tr.frames[f].x, tr.frames[f].y);
-      ++n;
-    }
-    if (n >= 2) o += Fmt("<polyline points=\"%s\" stroke=\"%s\" stroke-width=\"2.5\"/>\n", pts.c_str(), color);
-    const auto& last = tr.frames[T - 1];
-    if (last.valid) {
-      const bool is_target = std::strcmp(color, "#8a8a8a") != 0;
-      o += Fmt("<circle cx=\"%.2f\" cy=\"%.2f\" r=\"%s\" fill=\"%s\" stroke=\"%s\" stroke-width=\"1.5\">"
-               "<title>track %" PRId64 " (%s)</title></circle>\n",
-               cv.X(last.x), cv.Y(last.y), is_target ? "6" : "3.5", color, is_target ? "#ffffff" : "none", tr.id,
-               ObjectTypeName(static_cast<int>(tr.type)));
-    }
-  }
-  o += "</g>\n";
+  std::vector<std::pair<int64_t, const char*>> highlight;
+  for (size_t t = 0; t < targets.size(); ++t) highlight.push_back({targets[t].id, kTargetColors[t % 6]});
+  SvgHistories(&o, cv, scene, highlight);
 
   // Caption, legend, scale bar.
   const double y0 = cv.height();
@@ -562,19 +426,9 @@ bool WriteSvg(const std::string& path, const Scenario& sc, const sharp::scene::S
   o += Fmt("<text x=\"10\" y=\"%.2f\" fill=\"#b00000\">weights from the blob given (random unless converted from the "
            "official checkpoint): random weights make the predictions meaningless</text>\n",
            y0 + 54);
-  const double bar = 20.0 * cv.scale();
-  o += Fmt("<line x1=\"%.2f\" y1=\"%.2f\" x2=\"%.2f\" y2=\"%.2f\" stroke=\"#222222\" stroke-width=\"3\"/>\n"
-           "<text x=\"%.2f\" y=\"%.2f\">20 m</text>\n",
-           cv.width() - 20 - bar, y0 - 12, cv.width() - 20, y0 - 12, cv.width() - 20 - bar, y0 - 18);
+  SvgScaleBar(&o, cv, y0);
   o += "</g>\n</svg>\n";
-
-  std::ofstream f(path, std::ios::binary);
-  f << o;
-  if (!f) {
-    *error = path + ": write error";
-    return false;
-  }
-  return true;
+  return WriteTextFile(path, o, error);
 }
 
 // ------------------------------------------------------------------ replay
@@ -695,20 +549,8 @@ int Replay(const Options& opt, const Scenario& sc, const sharp::platform::Aligne
   if (!opt.svg_dir.empty()) std::printf("svg: %zu files in %s\n", step_ms.size(), opt.svg_dir.c_str());
   int rc = any_rejected ? 1 : 0;
   if (!opt.golden.empty()) {
-    std::string want;
-    if (!ReadGolden(opt.golden, &want, &error)) {
-      std::fprintf(stderr, "sharp_replay: %s\n", error.c_str());
-      rc = 1;
-    } else {
-      char got[17];
-      std::snprintf(got, sizeof got, "%016" PRIx64, hash.h);
-      if (want == got) {
-        std::printf("golden: hash matches %s\n", opt.golden.c_str());
-      } else {
-        std::printf("golden: MISMATCH: %s holds %s\n", opt.golden.c_str(), want.c_str());
-        rc = 3;
-      }
-    }
+    const int g = CheckGolden(opt.golden, hash.h, "sharp_replay");
+    if (g != 0) rc = g;
   }
   std::printf("hash: %016" PRIx64 "\n", hash.h);
   return rc;
@@ -742,11 +584,18 @@ int main(int argc, char** argv) {
   const bool biased = flags.biased_interaction;
   std::printf("scenario %s (%s): %zu tracks, %zu lanes, %d timesteps of %g s\n", sc.scenario_id.c_str(),
               sc.city.c_str(), sc.tracks.size(), sc.lanes.size(), sc.num_timesteps, sc.timestep_s);
-  std::printf("weights %s (producer \"%s\", biased_interaction %d)\n", opt.weights.c_str(), flags.producer.c_str(),
-              biased ? 1 : 0);
+  std::printf("weights %s (producer \"%s\", biased_interaction %d, multi_agent %d)\n", opt.weights.c_str(),
+              flags.producer.c_str(), biased ? 1 : 0, flags.multi_agent ? 1 : 0);
   std::printf("NOTE: this project ships no trained weights. Unless this blob was converted from the official SHARP "
               "checkpoint (docs/converting_checkpoints.md), its weights are RANDOM: the predictions and metrics "
               "below are meaningless; the pipeline (import, preprocessing, model, streams, world frame) is the "
               "real one.\n");
+  if (opt.multi_agent != flags.multi_agent) {
+    std::fprintf(stderr, "sharp_replay: %s is a %s blob; %s\n", opt.weights.c_str(),
+                 flags.multi_agent ? "multi-agent" : "single-agent",
+                 flags.multi_agent ? "replay it with --multi-agent" : "--multi-agent needs a multi-agent blob");
+    return 1;
+  }
+  if (opt.multi_agent) return ReplayMultiAgent(opt, sc, blob_file, biased);
   return biased ? Replay<ReplayConfig<true>>(opt, sc, blob_file) : Replay<ReplayConfig<false>>(opt, sc, blob_file);
 }

@@ -18,14 +18,19 @@ bool ReadBlobFlags(const sharp::platform::AlignedFile& file, BlobFlags* flags, s
     return false;
   }
   flags->producer = view.header().producer;
+  bool have_biased = false;
+  flags->multi_agent = false;  // blobs written before the variant key are single-agent
   for (uint32_t i = 0; i < view.header().config_count; ++i) {
     sharp::BlobConfigEntryInfo e;
     if (!sharp::Ok(view.config_entry(i, &e))) continue;
     if (std::strcmp(e.key, "biased_interaction") == 0) {
       flags->biased_interaction = e.int_value != 0;
-      return true;
+      have_biased = true;
+    } else if (std::strcmp(e.key, "multi_agent") == 0) {
+      flags->multi_agent = e.int_value != 0;
     }
   }
+  if (have_biased) return true;
   *error = "weight blob has no biased_interaction config entry";
   return false;
 }

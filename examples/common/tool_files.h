@@ -11,6 +11,7 @@ namespace sharp::tools {
 // configuration: read after the container checks (InspectWeightBlob).
 struct BlobFlags {
   bool biased_interaction = true;
+  bool multi_agent = false;  // config key multi_agent (absent: single-agent)
   std::string producer;
 };
 
