@@ -426,7 +426,7 @@ TEST(MultiAgentDeterminismTest, GoldenBits) {
   REQUIRE_MA_BLOB(ma);
   constexpr uint32_t kBlobCrc = 0x811ae766u;  // rt_ma_seed4.bin the hashes were recorded with
   constexpr uint64_t kGoldenPortable = 0xff6e7b52d12a805eull;  // multiply then add (SSE2 default build)
-  constexpr uint64_t kGoldenFma = 0u;       // fused multiply-add (native AVX2+FMA / AVX-512)
+  constexpr uint64_t kGoldenFma = 0xa17e141f351893c0ull;       // fused multiply-add (native AVX2+FMA / AVX-512)
   constexpr uint64_t kGolden = ops::kGemmFusedMultiplyAdd ? kGoldenFma : kGoldenPortable;
   Harness<SmallCfg> h;
   ASSERT_STATUS(h.model->Init(*ma), Status::kOk);
