@@ -106,6 +106,8 @@ def read_blob(blob: bytes) -> Tuple[Dict[str, object], Dict[str, np.ndarray], Di
         raise BlobError(f"unsupported version {version}")
     if len(blob) < file_size:
         raise BlobError("truncated")
+    if len(blob) > file_size:
+        raise BlobError(f"{len(blob) - file_size} trailing byte(s) after file_size {file_size}")
     crc = struct.unpack_from("<I", blob, file_size - 4)[0]
     if zlib.crc32(blob[:file_size - 4]) & 0xFFFFFFFF != crc:
         raise BlobError("CRC mismatch")

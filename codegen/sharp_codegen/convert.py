@@ -11,6 +11,11 @@ Multi-agent (MA) checkpoints (`StreamLightningModule(ma=True)`) also hold
 key makes it an MA checkpoint, which must then hold every MA key (431
 entries, 429 without the biased interaction); the blob records
 `multi_agent = 1`.
+
+Anything that cannot be converted exactly is a ConvertError naming the key:
+missing or extra keys, wrong shapes or dtypes, non-tensor values, NaN or
+infinity in any float tensor read (BatchNorm statistics included) or in the
+folded convolutions, and files that are not Lightning checkpoints.
 """
 from __future__ import annotations
 
@@ -53,15 +58,26 @@ _tolerant_pickle.__dict__.update({k: v for k, v in pickle.__dict__.items() if no
 _tolerant_pickle.Unpickler = _TolerantUnpickler
 
 
+def _one_line(text: object) -> str:
+    return " ".join(str(text).split())
+
+
 def _torch_load_tolerant(path: str):
     import torch
     import torch.serialization as ts
+    # A path that cannot be read is the caller's OSError; anything torch or
+    # pickle raise on the contents means "not a checkpoint".
+    with open(path, "rb"):
+        pass
     # torch 1.13 ignores `pickle_module` unless weights_only is set (it
     # reassigns it to its global `pickle`), so swap that global for the call.
     saved = ts.pickle
     ts.pickle = _tolerant_pickle
     try:
         return torch.load(path, map_location="cpu", pickle_module=_tolerant_pickle)
+    except Exception as e:  # torch/pickle raise many types for foreign files
+        raise ConvertError(f"{path}: not a PyTorch checkpoint ({type(e).__name__}: "
+                           f"{_one_line(e)[:200]})") from None
     finally:
         ts.pickle = saved
 
@@ -70,15 +86,26 @@ def load_checkpoint_state(path: str) -> Dict[str, np.ndarray]:
     """The network tensors of a checkpoint, as numpy, keyed by blob name:
     `model.*` without the prefix, `consitency_module.*` as they are. Other
     entries of the state dict (none in official checkpoints) are ignored."""
+    import torch
     ckpt = _torch_load_tolerant(path)
-    if not isinstance(ckpt, dict) or "state_dict" not in ckpt:
-        raise ConvertError(f"{path}: not a Lightning checkpoint (no 'state_dict')")
+    if not isinstance(ckpt, dict) or not isinstance(ckpt.get("state_dict"), dict):
+        raise ConvertError(f"{path}: not a Lightning checkpoint (no 'state_dict' dict)")
     out: Dict[str, np.ndarray] = {}
     for k, v in ckpt["state_dict"].items():
+        if not isinstance(k, str):
+            continue
         if k.startswith("model."):
-            out[k[len("model."):]] = v.detach().cpu().numpy()
+            name = k[len("model."):]
         elif k.startswith(L.CONSISTENCY_PREFIX):
-            out[k] = v.detach().cpu().numpy()
+            name = k
+        else:
+            continue
+        if not isinstance(v, torch.Tensor):
+            raise ConvertError(f"{name}: a {type(v).__name__}, not a tensor")
+        try:
+            out[name] = v.detach().cpu().numpy()
+        except (TypeError, RuntimeError):  # bfloat16, sparse, quantised...: no numpy view
+            raise ConvertError(f"{name}: dtype {v.dtype} ({v.layout}), expected torch.float32") from None
     return out
 
 
@@ -104,6 +131,10 @@ def infer_config(state: Dict[str, np.ndarray]) -> Dict[str, object]:
         pose = state["scene_interact.mln.reduce.0.weight"].shape[1]
     except KeyError as e:
         raise ConvertError(f"checkpoint lacks {e}") from None
+    except IndexError:
+        raise ConvertError("cannot infer the configuration: a tensor of h_proj, actor_type_embed, "
+                           "decoder.mode_embed, decoder.loc.2, blocks.0.mlp.fc1 or "
+                           "scene_interact.mln.reduce.0 has too few dimensions") from None
     if hin == 5 and actors == 4:
         preset = dict(L.AV2)
     else:
@@ -127,11 +158,23 @@ def expected_state_keys(config: Dict[str, object]) -> Dict[str, Tuple[int, ...]]
 
 
 def fold_batchnorm(w, b, gamma, beta, mean, var, eps=L.BATCHNORM_EPS):
-    """Conv1d(k=1) followed by eval-mode BatchNorm1d -> one Conv1d. In float64, rounded once."""
-    scale = gamma.astype(np.float64) / np.sqrt(var.astype(np.float64) + eps)
-    w2 = w.astype(np.float64) * scale.reshape((-1,) + (1,) * (w.ndim - 1))
-    b2 = (b.astype(np.float64) - mean.astype(np.float64)) * scale + beta.astype(np.float64)
-    return w2.astype(np.float32), b2.astype(np.float32)
+    """Conv1d(k=1) followed by eval-mode BatchNorm1d -> one Conv1d. In float64, rounded once.
+    A non-positive var + eps or a float32 overflow gives non-finite values
+    (without numpy warnings): the caller checks."""
+    with np.errstate(all="ignore"):
+        scale = gamma.astype(np.float64) / np.sqrt(var.astype(np.float64) + eps)
+        w2 = w.astype(np.float64) * scale.reshape((-1,) + (1,) * (w.ndim - 1))
+        b2 = (b.astype(np.float64) - mean.astype(np.float64)) * scale + beta.astype(np.float64)
+        return w2.astype(np.float32), b2.astype(np.float32)
+
+
+def _first_non_finite(a: np.ndarray) -> str:
+    """'' when every value is finite, else where the first bad one is."""
+    bad = ~np.isfinite(a)
+    if not bad.any():
+        return ""
+    idx = np.unravel_index(int(np.argmax(bad)), a.shape) if a.ndim else ()
+    return f"{int(bad.sum())} non-finite value(s), the first {a[idx]} at index {tuple(int(i) for i in idx)}"
 
 
 def convert_state(state: Dict[str, np.ndarray]):
@@ -147,14 +190,25 @@ def convert_state(state: Dict[str, np.ndarray]):
         if tuple(state[k].shape) != tuple(shape):
             raise ConvertError(f"{k}: shape {tuple(state[k].shape)} != expected {shape}")
         if k.endswith("num_batches_tracked"):
-            continue
+            continue  # an int64 counter eval mode never reads
         if state[k].dtype != np.float32:
             raise ConvertError(f"{k}: dtype {state[k].dtype}, expected float32")
+        # Every float the model reads, BatchNorm statistics included: a NaN
+        # would reach the outputs of every step (and the engine's step checks
+        # only its inputs).
+        where = _first_non_finite(state[k])
+        if where:
+            raise ConvertError(f"{k}: {where}")
     tensors = {n: state[n] for n, _ in L.resolved_table(config)}
     for bn, conv in L.FOLDED_BATCHNORMS.items():
         tensors[conv + ".weight"], tensors[conv + ".bias"] = fold_batchnorm(
             state[conv + ".weight"], state[conv + ".bias"], state[bn + ".weight"], state[bn + ".bias"],
             state[bn + ".running_mean"], state[bn + ".running_var"])
+        for p in (".weight", ".bias"):
+            where = _first_non_finite(tensors[conv + p])
+            if where:
+                raise ConvertError(f"{conv}{p} folded with {bn}: {where} (running_var + eps <= 0, "
+                                   "or beyond float32)")
     return config, tensors
 
 
