@@ -69,7 +69,10 @@
 //   kStepTimestampGapTooLarge).
 // Atomic: the step is planned on a copy of the slot table (stale slots freed,
 // new rows on spare streams, which are always fresh: one spare per row) and
-// the copy is committed only after the model accepted every row.
+// the copy is committed only after the model accepted every row. The price is
+// kMaxRows extra stream states (a StreamState is about 170 KiB at 64 agents /
+// 256 lanes; the 8-row engine with 8 slots is about 36 MiB in all, mostly the
+// packed weights and step scratch of the model).
 //
 // No heap, no exceptions, no locks; not thread-safe per object. Timestamps:
 // as WorldEngine (keep the stream clock small: float32 timestamps).
