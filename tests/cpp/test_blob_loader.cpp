@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstddef>
 #include <cstdlib>
 #include <cstring>
 #include <cstdio>
@@ -25,6 +26,7 @@
 #include "sharp/blob/layout.generated.h"
 #include "sharp/model_config.h"
 #include "sharp/status.h"
+#include "sharp_platform/file.h"
 #include "support/alloc_counter.h"
 #include "support/blob_builder.h"
 #include "support/constexpr_blob.h"
@@ -268,15 +270,106 @@ TEST(BlobLoader, BiasedAndUnbiasedBlobsAreNotInterchangeable) {
   EXPECT_STATUS(Load(TinyBlob(), sharp::kAv2ModelConfig), Status::kBlobConfigMismatch);
 }
 
-TEST(BlobLoader, LongerBufferThanFileSizeLoads) {
-  // A flash region is usually larger than the blob in it.
-  AlignedBuffer b = TinyBlob();
-  const size_t file_size = b.size();
-  b.Resize(file_size + 4096);
-  for (size_t i = file_size; i < b.size(); ++i) b[i] = 0xA5;
+// The buffer must be exactly file_size bytes: bytes after the CRC trailer
+// are checked by nothing, so a blob with something appended (two files glued
+// together, the size of the flash region instead of the blob's) is refused.
+TEST(BlobLoaderStatus, TrailingBytes) {
+  const AlignedBuffer& valid = TinyBlob();
+  const size_t file_size = valid.size();
+  ASSERT_EQ(GetU64(valid, bo::kFileSize), file_size);
+  for (size_t extra : {size_t{1}, size_t{3}, size_t{4}, size_t{63}, size_t{64}, size_t{65},
+                       size_t{4096}, size_t{1} << 20}) {
+    for (uint8_t fill : {uint8_t{0x00}, uint8_t{0xA5}}) {
+      SCOPED_TRACE(::testing::Message() << extra << " bytes of 0x" << std::hex << int{fill});
+      AlignedBuffer b = valid;
+      b.Resize(file_size + extra);
+      for (size_t i = file_size; i < b.size(); ++i) b[i] = fill;
+      WeightBlob w;
+      EXPECT_STATUS(Load(b, kTinyConfig, &w), Status::kBlobTrailingBytes);
+      BlobView view;
+      EXPECT_STATUS(InspectWeightBlob(b.data(), b.size(), &view), Status::kBlobTrailingBytes);
+      EXPECT_FALSE(view.valid());
+      // The same bytes with the exact length still load.
+      ASSERT_STATUS(Load(b.data(), file_size, kTinyConfig, &w), Status::kOk);
+      EXPECT_EQ(w.file_size(), file_size);
+    }
+  }
+  // A blob followed by a second copy of itself (a valid blob as the "trailer").
+  AlignedBuffer twice = valid;
+  twice.Resize(2 * file_size);
+  std::memcpy(twice.data() + file_size, valid.data(), file_size);
+  EXPECT_STATUS(Load(twice, kTinyConfig), Status::kBlobTrailingBytes);
+  // An AV2 blob (tens of MB) with one byte more.
+  AlignedBuffer av2 = Av2Blob();
+  av2.Resize(av2.size() + 1);
+  EXPECT_STATUS(Load(av2, sharp::kAv2ModelConfig), Status::kBlobTrailingBytes);
+  EXPECT_STATUS(Load(Av2Blob(), sharp::kAv2ModelConfig), Status::kOk);
+}
+
+// The tools and tests read blob files with platform::ReadFileAligned and pass
+// its size(): that must be the file's length, not the 64-byte-rounded
+// allocation (a blob's length is 4 more than a multiple of 64).
+TEST(BlobLoader, FileReadGivesTheExactLength) {
+  const AlignedBuffer& valid = TinyBlob();
+  ASSERT_NE(valid.size() % 64, 0u);
+  char path[] = "/tmp/sharp_blob_exact_XXXXXX";
+  const int fd = mkstemp(path);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(write(fd, valid.data(), valid.size()), static_cast<ssize_t>(valid.size()));
+  close(fd);
+  sharp::platform::AlignedFile file;
+  ASSERT_TRUE(sharp::platform::ReadFileAligned(path, &file));
+  EXPECT_EQ(file.size(), valid.size());
   WeightBlob w;
-  ASSERT_STATUS(Load(b, kTinyConfig, &w), Status::kOk);
-  EXPECT_EQ(w.file_size(), file_size);
+  EXPECT_STATUS(Load(file.data(), file.size(), kTinyConfig, &w), Status::kOk);
+  // One byte appended to the file: refused through the same path.
+  std::FILE* f = std::fopen(path, "ab");
+  ASSERT_NE(f, nullptr);
+  std::fputc(0, f);
+  std::fclose(f);
+  ASSERT_TRUE(sharp::platform::ReadFileAligned(path, &file));
+  EXPECT_EQ(file.size(), valid.size() + 1);
+  EXPECT_STATUS(Load(file.data(), file.size(), kTinyConfig, &w), Status::kBlobTrailingBytes);
+  std::remove(path);
+}
+
+TEST(BlobLoaderStatus, TrailingBytesComeAfterIdentityAndHeaderBeforeCrc) {
+  // Identity and header consistency are checked first (a longer buffer of
+  // another kind is named as such); the size before the CRC (a damaged blob
+  // with bytes appended is named by its size).
+  const AlignedBuffer& valid = TinyBlob();
+  const size_t n = valid.size();
+  auto longer = [n](AlignedBuffer b) {
+    b.Resize(n + 64);
+    return b;
+  };
+  AlignedBuffer b = valid;
+  b[bo::kMagic] ^= 0x20;
+  EXPECT_STATUS(Load(longer(b), kTinyConfig), Status::kBlobBadMagic);
+  b = valid;
+  PutU32(&b, bo::kEndianMarker, 0x0D0C0B0Au);
+  EXPECT_STATUS(Load(longer(b), kTinyConfig), Status::kBlobWrongEndianness);
+  b = valid;
+  PutU32(&b, bo::kVersion, 2);
+  EXPECT_STATUS(Load(longer(b), kTinyConfig), Status::kBlobUnsupportedVersion);
+  b = valid;
+  PutU64(&b, bo::kFileSize, GetU64(valid, bo::kFileSize) + 64);  // data_size not grown with it
+  EXPECT_STATUS(Load(longer(b), kTinyConfig), Status::kBlobBadHeader);
+  b = valid;
+  b[n - 100] ^= 1;
+  EXPECT_STATUS(Load(longer(b), kTinyConfig), Status::kBlobTrailingBytes);
+  EXPECT_STATUS(Load(b, kTinyConfig), Status::kBlobCrcMismatch);
+  // The size that counts is the declared one: the same 64 appended bytes
+  // declared in the header (file_size and data_size grown, CRC redone over
+  // them) make a blob of that size, which loads; cut to the old size it is
+  // short.
+  b = longer(valid);
+  PutU64(&b, bo::kFileSize, GetU64(valid, bo::kFileSize) + 64);
+  PutU64(&b, bo::kDataSize, GetU64(valid, bo::kDataSize) + 64);
+  Reseal(&b);
+  EXPECT_STATUS(Load(b, kTinyConfig), Status::kOk);
+  WeightBlob w;
+  EXPECT_STATUS(Load(b.data(), n, kTinyConfig, &w), Status::kBlobTruncated);
 }
 
 TEST(BlobLoader, ReorderedTableLoadsByName) {
@@ -339,6 +432,29 @@ TEST(BlobLoader, LoadsFromStaticConstArrayFlashStyle) {
   // Computed at compile time independently of the run-time builder: same layout hash.
   EXPECT_EQ(GetU64(AlignedBuffer(kFlash.bytes, kSize), bo::kLayoutHash),
             sharp::testing::LayoutHash(kTinyConfig));
+}
+
+// A flash region larger than the blob in it: the integrator passes the
+// blob's size (NAME_size of --emit-cpp), not the region's.
+struct FlashRegion {
+  sharp::testing::ConstexprBlob<sharp::testing::ConstexprBlobSize(kTinyConfig)> blob;
+  uint8_t tail[64];
+};
+alignas(64) const FlashRegion kFlashRegion = {
+    sharp::testing::MakeConstexprBlob<sharp::testing::ConstexprBlobSize(kTinyConfig)>(kTinyConfig),
+    {0xFF}};
+
+TEST(BlobLoader, StaticConstArrayLoadsOnlyWithItsExactSize) {
+  constexpr size_t kSize = sharp::testing::ConstexprBlobSize(kTinyConfig);
+  static_assert(sizeof(FlashRegion) >= kSize + 64, "blob, its alignment padding, the tail");
+  static_assert(offsetof(FlashRegion, blob) == 0, "blob at the region's start");
+  WeightBlob w;
+  ASSERT_STATUS(Load(kFlashRegion.blob.bytes, kSize, kTinyConfig, &w), Status::kOk);
+  EXPECT_EQ(w.file_size(), kSize);
+  const auto* region = reinterpret_cast<const uint8_t*>(&kFlashRegion);
+  EXPECT_STATUS(Load(region, sizeof(FlashRegion), kTinyConfig, &w), Status::kBlobTrailingBytes);
+  EXPECT_STATUS(Load(region, kSize + 1, kTinyConfig, &w), Status::kBlobTrailingBytes);
+  EXPECT_STATUS(Load(region, kSize - 1, kTinyConfig, &w), Status::kBlobTruncated);
 }
 
 // ---- The multi-agent variant ------------------------------------------------------

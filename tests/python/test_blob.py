@@ -132,6 +132,15 @@ class RoundTrip(unittest.TestCase):
             with self.assertRaises(B.BlobError, msg=f"byte {i}"):
                 B.read_blob(bytes(bad))
 
+    def test_trailing_bytes_rejected(self):
+        # As the C++ loader (kBlobTrailingBytes): the blob is exactly file_size bytes.
+        data, _ = converted(fixture_checkpoint("rt_seed1", 1))
+        for extra in (b"\0", b"\0" * 63, b"\xa5" * 64, data):
+            with self.assertRaisesRegex(B.BlobError, f"{len(extra)} trailing byte"):
+                B.read_blob(data + extra)
+        with self.assertRaisesRegex(B.BlobError, "truncated"):
+            B.read_blob(data[:-1])
+
     def test_emit_cpp_array_holds_the_blob(self):
         data, _ = converted(fixture_checkpoint("rt_seed1", 1))
         src = B.emit_cpp_array(data, "w", "x.bin")

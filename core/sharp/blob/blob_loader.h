@@ -37,7 +37,7 @@ struct BlobHeaderInfo {
   uint64_t table_offset;
   uint64_t data_offset;
   uint64_t data_size;
-  uint64_t file_size;  // bytes of the blob; the caller's buffer may be longer
+  uint64_t file_size;  // bytes of the blob, = the size the caller passed
   uint64_t config_hash;
   uint64_t layout_hash;
   uint32_t crc32;                               // the trailer
@@ -134,8 +134,10 @@ class WeightBlob {
 };
 
 // Validates the blob at [data, data + size) against `config` in the order of
-// docs/blob_format.md and returns the first failure's status. `size` may
-// exceed the blob's file_size (e.g. a flash region); bytes past it are ignored.
+// docs/blob_format.md and returns the first failure's status. `size` must be
+// the blob's exact length (its header's file_size; `NAME_size` of an
+// --emit-cpp array): fewer bytes are kBlobTruncated, more kBlobTrailingBytes
+// (pass the blob's own size, not that of the flash region holding it).
 //
 // Argument checks come first (kInvalidArgument): null `data` or `out`, and a
 // `config` the generated table cannot describe (null preset, depths other than
@@ -146,7 +148,7 @@ class WeightBlob {
 Status LoadWeightBlob(const void* data, size_t size, const ModelConfig& config, WeightBlob* out);
 
 // The container checks of LoadWeightBlob, without a ModelConfig: null,
-// alignment, truncation, magic, endianness, header, version, CRC, config hash
+// alignment, exact size, magic, endianness, header, version, CRC, config hash
 // and config-entry structure (the same statuses). On success `*out` lets a
 // tool read the header, the config entries and the tensor table.
 Status InspectWeightBlob(const void* data, size_t size, BlobView* out);

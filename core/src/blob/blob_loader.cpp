@@ -348,7 +348,11 @@ Status ValidateContainer(const void* data, size_t size, BlobHeaderInfo* info) {
   }
   if (!AllZero(b + hdr::kReserved, hdr::kReservedSize)) return Status::kBlobBadHeader;
   if (static_cast<uint64_t>(size) < file_size) return Status::kBlobTruncated;
-  // From here on file_size <= size: every offset below file_size is addressable.
+  // Exactly file_size: bytes after the trailer are covered by no CRC, so a
+  // blob glued to something else (or a size taken from the wrong symbol or
+  // region) is refused instead of loading as if nothing were wrong.
+  if (static_cast<uint64_t>(size) > file_size) return Status::kBlobTrailingBytes;
+  // From here on file_size == size: every offset below file_size is addressable.
 
   const size_t crc_offset = static_cast<size_t>(file_size - 4);
   const uint32_t stored_crc = LoadU32(b + crc_offset);
