@@ -82,14 +82,7 @@ using sharp::Status;
 using sharp::StatusName;
 using namespace sharp::tools;
 
-// Stream slots of the replay's engine: the focal and scored tracks of an AV2
-// scenario (1 + a few) fit with room to spare.
-constexpr int kReplaySlots = 8;
-template <bool Biased>
-using ReplayConfig = sharp::Av2EngineConfig<64, 256, Biased, kReplaySlots>;
-
 constexpr int kMaxTime = 10;        // prediction times 1 .. 10 s
-constexpr double kMissThreshold = 2.0;
 
 using Options = ReplayOptions;
 static_assert(kMaxTime == kReplayMaxTime, "one time range");
@@ -159,16 +152,11 @@ bool ParseArgs(int argc, char** argv, Options* o, std::string* why) {
 }
 
 // ------------------------------------------------------------------ metrics
-struct Metrics {
-  int horizon = 0;  // 0: no ground truth, metrics undefined
-  double ade1 = 0, fde1 = 0, ade6 = 0, fde6 = 0, brier6 = 0;
-  int mr1 = 0, mr6 = 0;
-};
-
+// (targets, metrics and hash: common/replay_common.h, shared with sharp_eval)
 struct Sums {
   int n = 0;
   double ade1 = 0, fde1 = 0, ade6 = 0, fde6 = 0, brier6 = 0, mr1 = 0, mr6 = 0;
-  void Add(const Metrics& m) {
+  void Add(const TargetMetrics& m) {
     ++n;
     ade1 += m.ade1;
     fde1 += m.fde1;
@@ -179,79 +167,6 @@ struct Sums {
     mr6 += m.mr6;
   }
 };
-
-// Ground truth of `track` from frame end_step on: consecutive states, at most tf.
-std::vector<std::array<double, 2>> GroundTruth(const ScenarioTrack& track, int end_step, int tf) {
-  std::vector<std::array<double, 2>> gt;
-  for (int i = 0; i < tf; ++i) {
-    const ScenarioState* s = track.At(end_step + i);
-    if (s == nullptr) break;
-    gt.push_back({s->x, s->y});
-  }
-  return gt;
-}
-
-template <class R>
-Metrics ComputeMetrics(const R& r, const std::vector<std::array<double, 2>>& gt) {
-  constexpr int K = R::kK;
-  Metrics m;
-  const int h = static_cast<int>(gt.size());
-  m.horizon = h;
-  if (h == 0) return m;
-  double ade[K], fde[K];
-  for (int k = 0; k < K; ++k) {
-    double sum = 0.0;
-    for (int i = 0; i < h; ++i) {
-      sum += std::hypot(r.trajectories[k][i][0] - gt[static_cast<size_t>(i)][0],
-                        r.trajectories[k][i][1] - gt[static_cast<size_t>(i)][1]);
-    }
-    ade[k] = sum / h;
-    fde[k] = std::hypot(r.trajectories[k][h - 1][0] - gt[static_cast<size_t>(h - 1)][0],
-                        r.trajectories[k][h - 1][1] - gt[static_cast<size_t>(h - 1)][1]);
-  }
-  int order[K];
-  for (int k = 0; k < K; ++k) order[k] = k;
-  std::stable_sort(order, order + K, [&](int a, int b) { return r.probabilities[a] > r.probabilities[b]; });
-  m.ade1 = ade[order[0]];
-  m.fde1 = fde[order[0]];
-  m.mr1 = fde[order[0]] > kMissThreshold;
-  int best = order[0];
-  m.ade6 = ade[order[0]];
-  m.mr6 = 1;
-  for (int j = 0; j < K && j < 6; ++j) {
-    const int k = order[j];
-    m.ade6 = std::min(m.ade6, ade[k]);
-    if (fde[k] < fde[best]) best = k;
-    if (!(fde[k] > kMissThreshold)) m.mr6 = 0;
-  }
-  m.fde6 = fde[best];
-  const double p = static_cast<double>(r.probabilities[best]);
-  m.brier6 = fde[best] + (1.0 - p) * (1.0 - p);
-  return m;
-}
-
-// ------------------------------------------------------------------ hash
-template <class Result>
-void HashStep(const Result& res, Hasher* hs) {
-  using R = typename std::remove_reference<decltype(res.targets[0])>::type;
-  constexpr int K = R::kK, Tf = R::kTf;
-  hs->Add(res.time_s);
-  hs->Add(static_cast<int32_t>(res.status));
-  hs->Add(static_cast<int32_t>(res.num_targets));
-  for (int t = 0; t < res.num_targets; ++t) {
-    const R& r = res.targets[t];
-    hs->Add(r.track_id);
-    hs->Add(static_cast<int32_t>(r.status));
-    if (r.status != Status::kOk) continue;
-    hs->Add(static_cast<uint8_t>(r.new_stream));
-    hs->Add(static_cast<uint8_t>(r.truncated));
-    hs->Bytes(r.trajectories, sizeof(double) * K * Tf * 2);
-    hs->Bytes(r.probabilities, sizeof(float) * K);
-    hs->Add(static_cast<int32_t>(r.num_others));
-    hs->Bytes(r.other_track_ids, sizeof(int64_t) * static_cast<size_t>(r.num_others));
-    hs->Bytes(r.others, sizeof(double) * Tf * 2 * static_cast<size_t>(r.num_others));
-  }
-}
 
 // ------------------------------------------------------------------ dump
 NpyArray MakeArray(NpyDtype dtype, const std::vector<int64_t>& shape, const void* values) {
@@ -293,12 +208,6 @@ bool DumpStep(const std::string& dir, const Result& res, std::string* error) {
 }
 
 // ------------------------------------------------------------------ SVG
-struct TargetInfo {
-  int64_t id;
-  int track_index;  // into Scenario::tracks
-  const char* role;  // "focal" / "scored"
-};
-
 // The prediction itself: the most probable mode's world position 1, 3, 6 and
 // 10 s ahead, and all K probabilities (a line after the target's status line).
 template <class R>
@@ -449,14 +358,7 @@ int Replay(const Options& opt, const Scenario& sc, const sharp::platform::Aligne
     return 1;
   }
 
-  std::vector<TargetInfo> targets;
-  targets.push_back({sc.tracks[static_cast<size_t>(sc.FindTrack(sc.focal_track_id))].int_id,
-                     sc.FindTrack(sc.focal_track_id), "focal"});
-  for (const auto& s : sc.scored_track_ids) {
-    const int i = sc.FindTrack(s);
-    targets.push_back({sc.tracks[static_cast<size_t>(i)].int_id, i, "scored"});
-  }
-  if (targets.size() > static_cast<size_t>(sharp::scene::kMaxTargets)) targets.resize(sharp::scene::kMaxTargets);
+  const std::vector<TargetInfo> targets = ReplayTargets(sc);
   std::printf("targets:");
   for (const auto& t : targets) std::printf(" %s %" PRId64, t.role, t.id);
   std::printf(" (%zu, %d stream slots)\n", targets.size(), Engine::kSlots);
@@ -504,7 +406,7 @@ int Replay(const Options& opt, const Scenario& sc, const sharp::platform::Aligne
         continue;
       }
       std::printf(" slot %d %s%s", r.slot, r.new_stream ? "new " : "cont", r.truncated ? " truncated" : "");
-      const Metrics m = ComputeMetrics(r, GroundTruth(tr, end_step, tf));
+      const TargetMetrics m = ComputeTargetMetrics(r, GroundTruth(tr, end_step, tf));
       if (m.horizon == 0) {
         std::printf(" | no ground truth\n");
         PrintPrediction(r);

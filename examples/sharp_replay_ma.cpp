@@ -73,69 +73,10 @@
 namespace sharp::tools {
 namespace {
 
-constexpr int kMaRows = 8;
-constexpr int kMaDefaultLastTime = 5;  // official split points 10 .. 50
-template <bool Biased>
-using MaReplayConfig = sharp::Av2MaEngineConfig<64, 256, kMaRows, Biased, kMaRows>;
-
 const char* const kWorldColors[] = {"#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b",
                                     "#e377c2", "#17becf"};
 
-struct Row {
-  int64_t id;
-  int track_index;
-  const char* role;  // "focal" / "scored"
-};
-
-// The official rows: focal, then scored tracks by track-id string.
-std::vector<Row> OfficialRows(const Scenario& sc) {
-  std::vector<Row> rows;
-  const int f = sc.FindTrack(sc.focal_track_id);
-  rows.push_back({sc.tracks[static_cast<size_t>(f)].int_id, f, "focal"});
-  std::vector<std::string> scored = sc.scored_track_ids;
-  std::sort(scored.begin(), scored.end());
-  for (const auto& s : scored) {
-    const int i = sc.FindTrack(s);
-    rows.push_back({sc.tracks[static_cast<size_t>(i)].int_id, i, "scored"});
-  }
-  return rows;
-}
-
-// World-frame official target of a row: H points (see the top of this file).
-void RowTarget(const ScenarioTrack& tr, int end_step, int h, const double origin[2], double* out) {
-  const bool scored_type = sharp::scene::CombinedType(static_cast<sharp::scene::ObjectType>(tr.object_type)) != 3;
-  for (int i = 0; i < h; ++i) {
-    const ScenarioState* s = scored_type ? tr.At(end_step + i) : nullptr;
-    out[2 * i] = s ? s->x : origin[0];
-    out[2 * i + 1] = s ? s->y : origin[1];
-  }
-}
-
-template <class Result>
-void HashStep(const Result& res, Hasher* hs) {
-  constexpr int K = Result::kK, Tf = Result::kTf;
-  hs->Add(res.time_s);
-  hs->Add(static_cast<int32_t>(res.status));
-  hs->Add(static_cast<int32_t>(res.num_rows));
-  hs->Add(static_cast<int32_t>(res.bad_row));
-  const bool ok = res.status == Status::kOk;
-  for (int r = 0; r < res.num_rows; ++r) {
-    const auto& row = res.rows[r];
-    hs->Add(row.track_id);
-    hs->Add(static_cast<int32_t>(row.status));
-    if (!ok) continue;
-    hs->Add(static_cast<uint8_t>(row.new_stream));
-    hs->Add(static_cast<uint8_t>(row.truncated));
-    hs->Bytes(row.trajectories, sizeof(double) * K * Tf * 2);
-    hs->Bytes(row.probabilities, sizeof(float) * K);
-  }
-  if (!ok) return;
-  for (int k = 0; k < K; ++k) {
-    hs->Add(res.worlds[k].probability);
-    hs->Add(res.worlds[k].logit);
-    hs->Bytes(res.worlds[k].trajectories, sizeof(double) * Tf * 2 * static_cast<size_t>(res.num_rows));
-  }
-}
+using Row = TargetInfo;  // rows and their order: common/replay_common.h
 
 NpyArray Array(NpyDtype dtype, const std::vector<int64_t>& shape, const void* values) {
   NpyArray a;
@@ -283,7 +224,7 @@ template <class Cfg>
 int Run(const ReplayOptions& opt, const Scenario& sc, const platform::AlignedFile& blob_file) {
   using Engine = sharp::engine::MultiAgentWorldEngine<Cfg>;
   using Result = sharp::engine::MultiAgentStepResult<Cfg>;
-  constexpr int K = Engine::kK, Tf = Engine::kTf;
+  constexpr int K = Engine::kK;
   static sharp::WeightBlob blob;
   static Engine engine;
   static sharp::scene::SceneInput scene;
@@ -341,7 +282,7 @@ int Run(const ReplayOptions& opt, const Scenario& sc, const platform::AlignedFil
     const uint64_t t1 = sharp::platform::MonotonicNanos();
     const double ms = static_cast<double>(t1 - t0) * 1e-6;
     step_ms.push_back(ms);
-    HashStep(result, &hash);
+    HashMaStep(result, &hash);
     std::printf("step t=%d s (frames %d-%d, %d tracks, %d lanes): %s, %d rows, %.1f ms\n", t, end_step - 10,
                 end_step - 1, scene.num_tracks, scene.num_lanes, StatusName(s), result.num_rows, ms);
     for (int r = 0; r < result.num_rows; ++r) {
@@ -357,31 +298,9 @@ int Run(const ReplayOptions& opt, const Scenario& sc, const platform::AlignedFil
       std::printf("  refused (bad row %d): nothing predicted\n", result.bad_row);
       any_rejected = true;
     } else {
-      const int n = result.num_rows;
-      const int h = std::min(Tf, sc.num_timesteps - end_step);
-      std::vector<double> y(static_cast<size_t>(K) * n * Tf * 2), target(static_cast<size_t>(n) * h * 2);
-      float pi[K];
-      for (int k = 0; k < K; ++k) {
-        pi[k] = result.worlds[k].logit;
-        for (int r = 0; r < n; ++r) {
-          std::copy(&result.worlds[k].trajectories[r][0][0], &result.worlds[k].trajectories[r][0][0] + Tf * 2,
-                    y.begin() + (static_cast<long>(k) * n + r) * Tf * 2);
-        }
-      }
-      for (int r = 0; r < n; ++r) {
-        RowTarget(sc.tracks[static_cast<size_t>(rows[static_cast<size_t>(r)].track_index)], end_step, h,
-                  result.rows[r].origin, &target[static_cast<size_t>(r) * h * 2]);
-      }
-      sharp::metrics::MaSceneView view;
-      view.num_worlds = K;
-      view.num_rows = n;
-      view.pred_steps = Tf;
-      view.horizon = h;
-      view.y_hat = y.data();
-      view.pi = pi;
-      view.target = target.data();
       sharp::metrics::MaSceneMetrics m;
-      if (h > 0 && sharp::metrics::ComputeMaSceneMetrics(view, &m) == Status::kOk) {
+      int h = 0;
+      if (ComputeMaStepMetrics(result, sc, rows, end_step, &m, &h)) {
         sums.Add(m);
         last = m;
         last_t = t;

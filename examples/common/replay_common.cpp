@@ -181,4 +181,48 @@ bool WriteTextFile(const std::string& path, const std::string& text, std::string
   return true;
 }
 
+std::vector<TargetInfo> ReplayTargets(const Scenario& sc) {
+  std::vector<TargetInfo> targets;
+  const int f = sc.FindTrack(sc.focal_track_id);
+  targets.push_back({sc.tracks[static_cast<size_t>(f)].int_id, f, "focal"});
+  for (const auto& s : sc.scored_track_ids) {
+    const int i = sc.FindTrack(s);
+    targets.push_back({sc.tracks[static_cast<size_t>(i)].int_id, i, "scored"});
+  }
+  if (targets.size() > static_cast<size_t>(scene::kMaxTargets)) targets.resize(scene::kMaxTargets);
+  return targets;
+}
+
+std::vector<TargetInfo> OfficialRows(const Scenario& sc) {
+  std::vector<TargetInfo> rows;
+  const int f = sc.FindTrack(sc.focal_track_id);
+  rows.push_back({sc.tracks[static_cast<size_t>(f)].int_id, f, "focal"});
+  std::vector<std::string> scored = sc.scored_track_ids;
+  std::sort(scored.begin(), scored.end());
+  for (const auto& s : scored) {
+    const int i = sc.FindTrack(s);
+    rows.push_back({sc.tracks[static_cast<size_t>(i)].int_id, i, "scored"});
+  }
+  return rows;
+}
+
+std::vector<std::array<double, 2>> GroundTruth(const ScenarioTrack& track, int end_step, int tf) {
+  std::vector<std::array<double, 2>> gt;
+  for (int i = 0; i < tf; ++i) {
+    const ScenarioState* s = track.At(end_step + i);
+    if (s == nullptr) break;
+    gt.push_back({s->x, s->y});
+  }
+  return gt;
+}
+
+void RowTarget(const ScenarioTrack& tr, int end_step, int h, const double origin[2], double* out) {
+  const bool scored_type = scene::CombinedType(static_cast<scene::ObjectType>(tr.object_type)) != 3;
+  for (int i = 0; i < h; ++i) {
+    const ScenarioState* s = scored_type ? tr.At(end_step + i) : nullptr;
+    out[2 * i] = s ? s->x : origin[0];
+    out[2 * i + 1] = s ? s->y : origin[1];
+  }
+}
+
 }  // namespace sharp::tools
