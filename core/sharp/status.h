@@ -50,6 +50,9 @@ enum class Status : int32_t {
   kStepTimestampGapTooLarge = 210,    // previous step too old: relay index past the horizon
                                       // (ResetStream, then step again)
   kStepBadRowCount = 211,             // multi-agent step: num_rows outside [1, kMaxRows]
+  kStepNonFiniteOutput = 212,         // the network overflowed (NaN/Inf in an output or the new
+                                      // memory): nothing returned, the memory not written
+                                      // (multi-agent: the rows' streams are reset)
 
   // Scene input and preprocessing (sharp/scene/preprocess.h).
   kSceneTooManyTracks = 300,      // num_tracks outside 0..kMaxTracks
@@ -64,6 +67,10 @@ enum class Status : int32_t {
   kSceneTargetNotObserved = 309,  // target not valid in the window's last frame
   kSceneHeadingOutOfRange = 310,  // target heading |theta| >= 125 rad
   kSceneNotPrepared = 311,        // PreprocessTarget on a PreparedScene that PrepareScene did not fill
+  kSceneTimeOutOfRange = 312,     // |time_s| > scene::kMaxTimeS: the float32 clock no longer resolves a frame
+  kSceneBadTrack = 313,           // target-level: the target's track has a non-finite or implausible
+                                  // value in a valid frame (scene_input.h limits); it was dropped
+  kSceneLaneOutOfRange = 314,     // a lane point beyond scene::kMaxWorldCoordinateM
 
   // World-frame engine (sharp/engine/world_engine.h). Step-level codes reject
   // the whole step and change nothing; target-level codes (in a target's row of
@@ -73,6 +80,8 @@ enum class Status : int32_t {
                                    // holds a track that is a target of this step (none evicted)
   kEngineBadOptions = 402,         // Init: WorldEngineOptions out of range (retention not in [0, T_f * 0.1 s])
   kEngineResultTooSmall = 403,     // step-level: more targets than the WorldStepResult has rows
+  kEngineClockJump = 404,          // step-level: time_s more than max_time_jump_s after the previous
+                                   // accepted step (after a real discontinuity: Reset(), then step)
 };
 
 // Stable, human-readable name ("kBlobCrcMismatch"); never null.

@@ -41,6 +41,7 @@ const char* StatusName(Status status) {
     SHARP_STATUS_CASE(kStepTimestampNotIncreasing)
     SHARP_STATUS_CASE(kStepTimestampGapTooLarge)
     SHARP_STATUS_CASE(kStepBadRowCount)
+    SHARP_STATUS_CASE(kStepNonFiniteOutput)
     SHARP_STATUS_CASE(kSceneTooManyTracks)
     SHARP_STATUS_CASE(kSceneTooManyLanes)
     SHARP_STATUS_CASE(kSceneTooManyTargets)
@@ -53,10 +54,14 @@ const char* StatusName(Status status) {
     SHARP_STATUS_CASE(kSceneTargetNotObserved)
     SHARP_STATUS_CASE(kSceneHeadingOutOfRange)
     SHARP_STATUS_CASE(kSceneNotPrepared)
+    SHARP_STATUS_CASE(kSceneTimeOutOfRange)
+    SHARP_STATUS_CASE(kSceneBadTrack)
+    SHARP_STATUS_CASE(kSceneLaneOutOfRange)
     SHARP_STATUS_CASE(kEngineDuplicateTargetId)
     SHARP_STATUS_CASE(kEngineSlotsFull)
     SHARP_STATUS_CASE(kEngineBadOptions)
     SHARP_STATUS_CASE(kEngineResultTooSmall)
+    SHARP_STATUS_CASE(kEngineClockJump)
 #undef SHARP_STATUS_CASE
   }
   return "kUnknownStatus";
