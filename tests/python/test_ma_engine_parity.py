@@ -26,6 +26,11 @@ bias, so step 0's endpoints scale exactly) such that at the first step some
 rows are standing and some are not, by both tests (SA endpoints: type token 2;
 the module's own endpoints: left out of the score pool); the stream's
 standing_margin_m (distance of every tested norm from 1 m) must exceed 1e-3 m.
+
+`OfficialGoldenParityTest` runs the engine on the inputs of the official MA
+goldens (tests/data/official_golden_ma: the official validation_step on one
+4-row scene over 8 steps, seeds 4 biased / 11 unbiased) and compares with the
+official outputs and consistency-module hooks, with the same tolerances.
 """
 import json
 import os
@@ -265,6 +270,92 @@ class StandingRowsParityTest(_ParityBase, unittest.TestCase):
         own = self._load(0, "blocks/consistency/standing")
         self.assertTrue((types[1:] == 2).any() and (types[1:] == 1).any(), f"SA standing split: {types}")
         self.assertTrue(own[1:].any() and not own[1:].all(), f"own standing split: {own}")
+
+
+GOLDEN_MA = os.path.join(ROOT, "tests", "data", "official_golden_ma")
+
+
+class OfficialGoldenParityTest(unittest.TestCase):
+    """The engine against the official MA code's own outputs (tests/data/official_golden_ma:
+    validation_step on one 4-row scene over 8 steps, random MA checkpoints of seeds 4 and 11)."""
+
+    @classmethod
+    def setUpClass(cls):
+        if not os.path.exists(REPLAY):
+            raise unittest.SkipTest(f"{REPLAY} not built")
+        cls.tmp = tempfile.mkdtemp(prefix="sharp_ma_official_")
+
+    @classmethod
+    def tearDownClass(cls):
+        shutil.rmtree(cls.tmp, ignore_errors=True)
+
+    def _blob(self, seed, biased):
+        if seed == 4 and biased:
+            return _ma_checkpoint(self.tmp)[1]
+        ckpt, blob = os.path.join(self.tmp, f"ma{seed}.ckpt"), os.path.join(self.tmp, f"ma{seed}.bin")
+        flags = [] if biased else ["--no-biased-interaction"]
+        subprocess.run([sys.executable, os.path.join(ROOT, "codegen", "sharp-random-checkpoint"), "--multi-agent",
+                        "--seed", str(seed), *flags, ckpt], check=True, capture_output=True)
+        subprocess.run([sys.executable, os.path.join(ROOT, "codegen", "sharp-convert"), ckpt, blob, "--quiet"],
+                       check=True, capture_output=True)
+        return blob
+
+    def _check(self, name):
+        gdir = os.path.join(GOLDEN_MA, name)
+        with open(os.path.join(gdir, "meta.json")) as f:
+            meta = json.load(f)
+        blob = self._blob(meta["seed"], meta["biased_interaction"])
+        steps, dirs = [], []
+        for i in range(meta["num_steps"]):
+            z = dict(np.load(os.path.join(gdir, f"step_{i}.npz")))
+            d = os.path.join(self.tmp, name, f"in_{i}")
+            os.makedirs(d, exist_ok=True)
+            for k, v in z.items():
+                if k.startswith("in_"):
+                    np.save(os.path.join(d, k[3:] + ".npy"), v)
+            steps.append(z)
+            dirs.append(d)
+        out = os.path.join(self.tmp, name, "out")
+        r = subprocess.run([REPLAY, "--multi-agent", "--weights", blob, "--out", out, "--dump-blocks"] + dirs,
+                           capture_output=True, text=True)
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        worst = {}
+        for i, z in enumerate(steps):
+            got = lambda n: np.load(os.path.join(out, f"step_{i}", n + ".npy"))  # noqa: E731
+            blk = lambda n: np.load(os.path.join(out, f"step_{i}", "blocks", "consistency", n + ".npy"))  # noqa: E731
+            R = z["row_y_hat"].shape[0]
+            d = {
+                "world_y_hat_m": float(np.abs(got("world_y_hat") - z["world_y_hat"]).max()),
+                "world_prob": float(np.abs(_softmax(got("world_pi")) - _softmax(z["world_pi"])).max()),
+                "row_y_hat_m": float(np.abs(got("y_hat")[..., :2] - z["row_y_hat"][..., :2]).max()),
+                "row_prob": float(np.abs(_softmax(got("pi")) - _softmax(z["row_pi"])).max()),
+                "world_x_mode": _max_rel(got("world_x_mode"), z["world_x_mode"]),
+                "pos_embed": _max_rel(blk("pos_embed"), z["cm_pos_embed"]),
+                "tokens": _max_rel(blk("tokens").reshape(R * 6, -1), z["cm_tokens"]),
+            }
+            for b in range(3):
+                d[f"blocks1_{b}"] = _max_rel(blk(f"blocks1_{b}").reshape(R * 6, -1), z[f"cm_blocks1_{b}"])
+                d[f"blocks2_{b}"] = _max_rel(blk(f"blocks2_{b}"), z[f"cm_blocks2_{b}"])
+            with self.subTest(golden=name, step=i):
+                # meta standing_rows: by the module's own (world) endpoints, the score pool's test.
+                np.testing.assert_array_equal(blk("standing"), np.array(meta["standing_rows"][i]))
+                self.assertLessEqual(d["world_y_hat_m"], TOL_Y)
+                self.assertLessEqual(d["world_prob"], TOL_PROB)
+                self.assertLessEqual(d["row_y_hat_m"], TOL_Y)
+                self.assertLessEqual(d["row_prob"], TOL_PROB)
+                for k, v in d.items():
+                    if not k.endswith(("_m", "_prob")):
+                        self.assertLessEqual(v, TOL_BLOCK, f"{name} step {i} {k}")
+            for k, v in d.items():
+                worst[k] = max(worst.get(k, 0.0), v)
+        print(f"\nengine vs official MA ({name}, {len(steps)} steps): " +
+              ", ".join(f"{k} {v:.2g}" for k, v in worst.items()))
+
+    def test_seed4_biased(self):
+        self._check("seed4_biased")
+
+    def test_seed11_unbiased(self):
+        self._check("seed11_unbiased")
 
 
 if __name__ == "__main__":
