@@ -6,6 +6,12 @@ option(SHARP_BUILD_TESTS "Build the test suite" ${PROJECT_IS_TOP_LEVEL})
 option(SHARP_BUILD_EXAMPLES "Build the examples and tools" ${PROJECT_IS_TOP_LEVEL})
 option(SHARP_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ${PROJECT_IS_TOP_LEVEL})
 option(SHARP_NATIVE "Compile for the host's instruction set (-march=native); default is any x86-64" OFF)
+# libFuzzer targets (tests/fuzz/): clang only; instruments the whole build with
+# ASan + UBSan (float-cast-overflow included). Used by .ci/fuzz.sh in its own build dir.
+option(SHARP_FUZZ "Build the libFuzzer targets of tests/fuzz/ (clang; ASan+UBSan everywhere)" OFF)
+if(SHARP_FUZZ)
+  include(tests/fuzz/sanitizer_flags.cmake)
+endif()
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -33,4 +39,8 @@ endif()
 
 if(SHARP_BUILD_BENCHMARKS)
   add_subdirectory(tests/bench)
+endif()
+
+if(SHARP_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
