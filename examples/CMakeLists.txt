@@ -32,3 +32,12 @@ add_executable(sharp_replay sharp_replay.cpp sharp_replay_ma.cpp common/scenario
 target_link_libraries(sharp_replay PRIVATE sharp_tools_common)
 target_compile_options(sharp_replay PRIVATE -Wall -Wextra)
 # ---- end world-frame replay ----
+
+# ---- fleet replay (examples/sharp_eval.cpp, examples/common/eval_*; docs/fleet_replay.md) ----
+# sharp_eval: many scenarios -> per-scenario records (run, sharded), golden
+# manifest and metric tables (merge), comparison with a manifest (check).
+add_executable(sharp_eval sharp_eval.cpp common/eval_json.cpp common/eval_record.cpp common/eval_replay.cpp
+               common/eval_merge.cpp common/scenario_file.cpp common/replay_common.cpp)
+target_link_libraries(sharp_eval PRIVATE sharp_tools_common)
+target_compile_options(sharp_eval PRIVATE -Wall -Wextra)
+# ---- end fleet replay ----
