@@ -146,6 +146,47 @@ void BM_MaStreamingStep(benchmark::State& state) {
   }
 }
 
+// The consistency module alone over 8 rows (inputs: the rows' modes and
+// outputs of one real step), on 1 thread: the MA step's cost beyond 8 SA rows.
+sharp::model::MultiAgentWeights g_ma_weights;
+alignas(64) float g_packed[Model::kPackedConsistencyFloats];
+alignas(64) float g_arena[Model::kConsistencyArenaFloats];
+float g_x_modes[kRows][Cfg::kNumModes][Cfg::kEmbedDim];
+float g_origin[kRows][2], g_theta[kRows];
+float g_world_y[Cfg::kNumModes][kRows][Cfg::kFutureSteps][2];
+float g_world_x[Cfg::kNumModes][kRows][Cfg::kEmbedDim];
+float g_world_pi[Cfg::kNumModes];
+sharp::ops::GemmScratch g_gemm;
+
+void BM_ConsistencyModule(benchmark::State& state) {
+  if (sharp::model::ResolveMultiAgentWeights(g_blob, sharp::SharpModel<Cfg>::kDims, &g_ma_weights) !=
+      sharp::Status::kOk) {
+    state.SkipWithError("MA weights");
+    return;
+  }
+  sharp::model::PackConsistencyWeights(&g_ma_weights.consistency, g_packed, Model::kPackedConsistencyFloats);
+  g_model.SetTaskRunner(nullptr);
+  Reset(5.0f);
+  if (!StepOk(state, g_model.Step(g_streams, g_row_ptrs, kRows, &g_output))) return;
+  for (int r = 0; r < kRows; ++r) {
+    std::memcpy(g_x_modes[r], g_model.stream_state(r)->x_mode, sizeof g_x_modes[r]);
+    g_origin[r][0] = g_rows[r].origin[0];
+    g_origin[r][1] = g_rows[r].origin[1];
+    g_theta[r] = g_rows[r].theta;
+  }
+  sharp::model::Exec ex;
+  ex.gemm = &g_gemm;
+  for (auto _ : state) {
+    sharp::model::ConsistencyModule<Cfg>::Forward(g_ma_weights.consistency, kRows, &g_x_modes[0][0][0], g_origin,
+                                                  g_theta, &g_output.y_hat[0][0][0][0], &g_world_y[0][0][0][0],
+                                                  &g_world_x[0][0][0], g_world_pi,
+                                                  sharp::model::Scratch(g_arena, Model::kConsistencyArenaFloats), ex,
+                                                  nullptr);
+    benchmark::DoNotOptimize(g_world_pi[0]);
+  }
+}
+
+BENCHMARK(BM_ConsistencyModule)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_MaFirstStep)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_MaStreamingStep)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
