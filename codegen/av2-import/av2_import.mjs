@@ -1,4 +1,5 @@
 // av2-import SCENARIO_DIR OUT.scenario
+// av2-import --all SPLIT_DIR OUT_DIR      (every scenario directory of a split, one call)
 //
 // Converts one Argoverse 2 motion-forecasting scenario (scenario_<id>.parquet and
 // log_map_archive_<id>.json in SCENARIO_DIR) into the project's line-oriented
@@ -315,37 +316,105 @@ export function render(sc, lanes) {
   return out.join('\n') + '\n'
 }
 
+// Imports one scenario directory into outPath (written to a temporary file and renamed).
+async function importOne(dir, outPath) {
+  const inp = findInputs(dir)
+  const rows = await readRows(inp.parquet)
+  const sc = buildScenario(rows, inp.parquet, inp.id)
+  const lanes = readLanes(inp.map)
+  const text = render(sc, lanes)
+  const tmp = `${outPath}.tmp-${process.pid}`
+  try {
+    fs.writeFileSync(tmp, text)
+    fs.renameSync(tmp, outPath)
+  } catch (e) {
+    try { fs.unlinkSync(tmp) } catch { /* not there */ }
+    fail(`cannot write ${outPath}: ${e.message}`)
+  }
+  const states = sc.tracks.reduce((a, t) => a + t.states.length, 0)
+  return { id: sc.scenarioId, tracks: sc.tracks.length, states, lanes: lanes.length }
+}
+
+// --all SPLIT_DIR OUT_DIR: every subdirectory of SPLIT_DIR (sorted by name) that
+// holds a scenario_*.parquet becomes OUT_DIR/<scenario id>.scenario (SPLIT_DIR
+// itself when it is a scenario directory). A refused scenario is reported and
+// skipped; the others are still written. Exit 1 if any was refused.
+async function importAll(splitDir, outDir) {
+  const t0 = process.hrtime.bigint()
+  let subdirs
+  try {
+    if (!fs.statSync(splitDir).isDirectory()) fail(`${splitDir} is not a directory`)
+    fs.mkdirSync(outDir, { recursive: true })
+    const isScenarioDir = d => fs.readdirSync(d).some(n => /^scenario_.+\.parquet$/.test(n))
+    subdirs = isScenarioDir(splitDir)
+      ? [splitDir]
+      : fs.readdirSync(splitDir, { withFileTypes: true })
+        .filter(e => e.isDirectory()).map(e => e.name).sort()
+        .map(n => path.join(splitDir, n)).filter(isScenarioDir)
+  } catch (e) {
+    process.stderr.write(`av2-import: error: ${e instanceof ImportError ? e.message : `cannot read ${splitDir}: ${e.message}`}\n`)
+    return 1
+  }
+  const seen = new Map()
+  let written = 0
+  let refused = 0
+  let last = process.hrtime.bigint()
+  for (let i = 0; i < subdirs.length; i++) {
+    const dir = subdirs[i]
+    try {
+      const id = findInputs(dir).id
+      if (seen.has(id)) fail(`${dir}: scenario ${id} already imported from ${seen.get(id)}`)
+      seen.set(id, dir)
+      await importOne(dir, path.join(outDir, `${id}.scenario`))
+      written++
+    } catch (e) {
+      if (!(e instanceof ImportError)) throw e
+      refused++
+      process.stderr.write(`av2-import: error: ${e.message}\n`)
+    }
+    const now = process.hrtime.bigint()
+    if (now - last > 5_000_000_000n && i + 1 < subdirs.length) {
+      last = now
+      const s = Number(now - t0) / 1e9
+      process.stderr.write(`av2-import: ${i + 1}/${subdirs.length} scenarios, ${((i + 1) / s).toFixed(1)}/s, ` +
+        `${((subdirs.length - i - 1) * s / (i + 1)).toFixed(0)} s left\n`)
+    }
+  }
+  const ms = Number(process.hrtime.bigint() - t0) / 1e6
+  process.stderr.write(`av2-import: wrote ${written} scenarios to ${outDir}, refused ${refused} ` +
+    `(${subdirs.length} scenario directories in ${splitDir}, ${ms.toFixed(1)} ms)\n`)
+  return refused ? 1 : 0
+}
+
+const USAGE = 'usage: av2-import SCENARIO_DIR OUT.scenario\n' +
+  '       av2-import --all SPLIT_DIR OUT_DIR\n'
+
 async function main(argv) {
   if (argv.length === 1 && (argv[0] === '-h' || argv[0] === '--help')) {
-    process.stdout.write('usage: av2-import SCENARIO_DIR OUT.scenario\n' +
+    process.stdout.write(USAGE +
       'SCENARIO_DIR holds scenario_<id>.parquet and log_map_archive_<id>.json (Argoverse 2).\n' +
-      'Writes the sharp-scenario text format (docs/scenario_format.md).\n')
+      'Writes the sharp-scenario text format (docs/scenario_format.md).\n' +
+      '--all: every scenario directory in SPLIT_DIR (e.g. an AV2 val/ split) -> OUT_DIR/<id>.scenario.\n')
     return 0
   }
+  if (argv[0] === '--all') {
+    if (argv.length !== 3) {
+      process.stderr.write(USAGE)
+      return 2
+    }
+    return importAll(argv[1], argv[2])
+  }
   if (argv.length !== 2) {
-    process.stderr.write('usage: av2-import SCENARIO_DIR OUT.scenario\n')
+    process.stderr.write(USAGE)
     return 2
   }
   const [dir, outPath] = argv
   const t0 = process.hrtime.bigint()
   try {
-    const inp = findInputs(dir)
-    const rows = await readRows(inp.parquet)
-    const sc = buildScenario(rows, inp.parquet, inp.id)
-    const lanes = readLanes(inp.map)
-    const text = render(sc, lanes)
-    const tmp = `${outPath}.tmp-${process.pid}`
-    try {
-      fs.writeFileSync(tmp, text)
-      fs.renameSync(tmp, outPath)
-    } catch (e) {
-      try { fs.unlinkSync(tmp) } catch { /* not there */ }
-      fail(`cannot write ${outPath}: ${e.message}`)
-    }
+    const r = await importOne(dir, outPath)
     const ms = Number(process.hrtime.bigint() - t0) / 1e6
-    const states = sc.tracks.reduce((a, t) => a + t.states.length, 0)
-    process.stderr.write(`av2-import: wrote ${outPath}: ${sc.tracks.length} tracks, ${states} states, ` +
-      `${lanes.length} lanes (${ms.toFixed(1)} ms)\n`)
+    process.stderr.write(`av2-import: wrote ${outPath}: ${r.tracks} tracks, ${r.states} states, ` +
+      `${r.lanes} lanes (${ms.toFixed(1)} ms)\n`)
     return 0
   } catch (e) {
     if (e instanceof ImportError) {
