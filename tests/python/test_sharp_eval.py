@@ -31,6 +31,7 @@ import replay_fixtures as fx  # noqa: E402
 
 EVAL = os.path.join(fx.BUILD, "examples", "sharp_eval")
 SYNTH = os.path.join(fx.ROOT, "codegen", "sharp-synth-scenarios")
+LOCAL = os.path.join(fx.ROOT, "tools", "eval_local.sh")
 COUNT = 200
 # Cheap scenarios: 2.1-2.5 s (prediction times 1 and 2 s), 1-3 other tracks, 0-1 scored, small maps.
 SYNTH_ARGS = ["--count", str(COUNT), "--seed", "13", "--timesteps", "21:25", "--tracks", "1:3", "--scored",
@@ -64,6 +65,7 @@ class SharpEval(unittest.TestCase):
         subprocess.run([sys.executable, SYNTH, "--map", cls.map, *SYNTH_ARGS, "--quiet", cls.scen], check=True)
         cls.files = sorted(glob.glob(os.path.join(cls.scen, "*.scenario")))
         t1 = time.perf_counter()
+        cls.script_merges = []
         # Run 1: one process; run 2: again; then 2 and 3 shards side by side.
         cls.runs = {"1": cls.run_shards(1, "r1"), "1b": cls.run_shards(1, "r1b"),
                     "2": cls.run_shards(2, "r2", tool="xargs"), "3": cls.run_shards(3, "r3", tool="parallel")}
@@ -85,22 +87,25 @@ class SharpEval(unittest.TestCase):
 
     @classmethod
     def run_shards(cls, n, name, tool="xargs"):
-        """n shard processes (at most 2 at a time: the CI machine has 2 cores) into name_<i>/."""
-        dirs = [os.path.join(cls.tmp, f"{name}_{i}") for i in range(n)]
+        """n shards: one process into name/, or tools/eval_local.sh (GNU parallel / xargs -P, at most 2 at a
+        time: the CI machine has 2 cores) into name/records/shard_<i>/."""
         if n == 1:
-            subprocess.run(cls.eval_cmd(dirs[0], "0/1", [cls.scen]), check=True, capture_output=True, timeout=900)
-            return dirs
+            d = os.path.join(cls.tmp, name)
+            subprocess.run(cls.eval_cmd(d, "0/1", [cls.scen]), check=True, capture_output=True, timeout=900)
+            return [d]
         if tool == "parallel" and shutil.which("parallel") is None:
+            log("GNU parallel not installed: xargs -P instead")
             tool = "xargs"
-        cmd = " ".join(cls.eval_cmd(os.path.join(cls.tmp, name + "_{}"), "{}/" + str(n), [cls.scen]))
-        if tool == "parallel":
-            sh = f"parallel --will-cite --halt now,fail=1 -j 2 {cmd} ::: {' '.join(map(str, range(n)))}"
-        else:
-            sh = f"printf '%s\\n' {' '.join(map(str, range(n)))} | xargs -P 2 -I{{}} {cmd}"
-        r = subprocess.run(["bash", "-c", sh], capture_output=True, text=True, timeout=900)
+        out = os.path.join(cls.tmp, name)
+        r = subprocess.run([LOCAL, "--out", out, "--shards", str(n), "-j", "2", "--eval", EVAL, "--tool", tool, "--",
+                            "--weights", cls.sa, "--weights", cls.ma, "--quiet", cls.scen],
+                           capture_output=True, text=True, timeout=900)
         if r.returncode != 0:
-            raise AssertionError(f"{tool} shards failed ({r.returncode}):\n{r.stdout}\n{r.stderr}")
-        return dirs
+            raise AssertionError(f"eval_local.sh ({tool}) failed ({r.returncode}):\n{r.stdout}\n{r.stderr}")
+        for f in IDENTITY:  # the script's own merge
+            assert os.path.exists(os.path.join(out, "merged", f)), f
+        cls.script_merges.append(os.path.join(out, "merged"))
+        return [os.path.join(out, "records", f"shard_{i}") for i in range(n)]
 
     @classmethod
     def merge(cls, name, dirs):
@@ -127,7 +132,9 @@ class SharpEval(unittest.TestCase):
             self.assertRegex(l[1], r"^[0-9a-f]{16}$")
             self.assertRegex(l[2], r"^[0-9a-f]{16}$")
         self.assertEqual(len({l[1] for l in lines}), COUNT, "every scenario has its own SA hash")
-        for k, m in self.merged.items():
+        merges = list(self.merged.items()) + [(f"eval_local.sh {i}", m) for i, m in enumerate(self.script_merges)]
+        self.assertEqual(len(merges), 7)
+        for k, m in merges:
             for f in IDENTITY:
                 self.assertEqual(read(os.path.join(ref, f)), read(os.path.join(m, f)), f"{f}: run {k} differs")
 
