@@ -28,6 +28,9 @@ set_source_files_properties(${CMAKE_SOURCE_DIR}/core/src/ops/gemm.cpp DIRECTORY 
                             PROPERTIES COMPILE_OPTIONS "-fno-sanitize=address,undefined")
 set_source_files_properties(${CMAKE_SOURCE_DIR}/core/src/ops/activations.cpp DIRECTORY ${CMAKE_SOURCE_DIR}/core
                             PROPERTIES COMPILE_OPTIONS "-fno-sanitize=address")
-# The targets recompile when the coverage ignore list changes.
+# Everything recompiles when the coverage ignore list changes.
 set_property(SOURCE fuzz_blob_loader.cpp fuzz_blob_edits.cpp fuzz_scenario_file.cpp fuzz_world_step.cpp fuzz_ma_step.cpp
+             APPEND PROPERTY OBJECT_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/coverage_ignore.txt)
+file(GLOB_RECURSE SHARP_FUZZ_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/core/src/*.cpp)
+set_property(SOURCE ${SHARP_FUZZ_CORE_SOURCES} DIRECTORY ${CMAKE_SOURCE_DIR}/core
              APPEND PROPERTY OBJECT_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/coverage_ignore.txt)

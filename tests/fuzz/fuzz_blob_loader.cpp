@@ -1,15 +1,15 @@
 // libFuzzer target: the blob loader on arbitrary bytes, copied into a 64-byte
-// aligned buffer that ends exactly at the end of its allocation (so ASan sees
-// any read past it). Checks: fuzz_blob_checks.h. Seeds: header prefixes of
+// aligned buffer whose bytes past the input are poisoned (so ASan sees any
+// read past it). Checks: fuzz_blob_checks.h. Seeds: header prefixes of
 // real blobs (tests/data/fuzz_corpus/blob_loader/).
 #include <cstddef>
 #include <cstdint>
 
 #include "fuzz_blob_checks.h"
-#include "support/blob_builder.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  const sharp::testing::AlignedBuffer buf(data, size);
+  static sharp::fuzz::Arena buf;
+  buf.Hold(data, size, size);
   sharp::fuzz::CheckBlobBuffer(buf.data(), buf.size());
   return 0;
 }

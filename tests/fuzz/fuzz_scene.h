@@ -3,12 +3,12 @@
 // An input is a short stream: 1-4 steps, 1 s apart by default. Each step
 // starts from a plausible synthetic scene (a straight road in AV2-like city
 // coordinates, 1-12 tracks driving on 0-24 lane segments) and the bytes then
-// apply up to 16 edits: a value of one frame field of one track (x, y,
+// apply up to 8 edits: a value of one frame field of one track (x, y,
 // heading, vx, vy, or the valid flag), a whole track shifted, a track's type
 // or id, a lane point, time_s, or a raw count. Values come from a palette of
 // magnitudes (0, subnormal, 1 ... 1e18, 1e30, FLT_MAX, beyond float32, 1e300,
 // Inf, NaN, both signs), absolute or added to the current value, or are raw
-// float/double bits. Then 0-5 target ids, mostly ids of the scene's tracks.
+// float/double bits (up to 8 edits per step). Then 1-5 target ids (or none), mostly ids of the scene's tracks.
 // So mutations stay near valid scenes (the model runs) while every input
 // field sees every magnitude, for targets and non-targets, on first and on
 // streaming steps.
@@ -81,15 +81,49 @@ inline void RoadPoint(double s, double lat, double* x, double* y) {
 }
 }  // namespace scene_detail
 
+// Extra coverage features for libFuzzer (its __libfuzzer_extra_counters
+// section): the model blocks are outside the coverage instrumentation
+// (coverage_ignore.txt), so without these an input whose steps are accepted
+// and run the model looks no different from one refused at the first check.
+// The targets count accepted steps, kOk and refused rows by status, and the
+// magnitude of the largest value the accepted steps fed, so the corpus keeps
+// inputs that reach the model with extreme values.
+inline uint8_t* ExtraCounters() {
+  __attribute__((used, section("__libfuzzer_extra_counters"))) static uint8_t counters[512];
+  return counters;
+}
+inline void Feature(int index) {
+  uint8_t& c = ExtraCounters()[index & 511];
+  if (c < 255) ++c;
+}
+
+// Feature buckets 0..63 for the binary exponent of max |value| over the valid
+// frames and the lanes of an accepted scene.
+inline int MagnitudeBucket(const scene::SceneInput& sc) {
+  double m = std::fabs(sc.time_s);
+  for (int t = 0; t < sc.num_tracks; ++t) {
+    for (const scene::TrackFrame& f : sc.tracks[t].frames) {
+      if (!f.valid) continue;
+      for (double v : {f.x, f.y, f.heading, f.vx, f.vy}) m = std::fmax(m, std::fabs(v));
+    }
+  }
+  for (int l = 0; l < sc.num_lanes; ++l) {
+    for (const auto& p : sc.lanes[l].centerline) m = std::fmax(m, std::fmax(std::fabs(p[0]), std::fabs(p[1])));
+  }
+  int e = 0;
+  std::frexp(m, &e);
+  return e <= 0 ? 0 : (e >= 128 ? 63 : e / 2);
+}
+
 // Step `step` (0-based) of a stream: fills *sc from the bytes.
 inline void DecodeScene(ByteReader& in, int step, const FuzzSceneLimits& lim, scene::SceneInput* sc) {
   using scene_detail::RoadPoint;
   const int end_step = 10 + 10 * step;  // frames end_step-10 .. end_step-1
   sc->time_s = end_step * 0.1;
 
-  const uint8_t shape = in.U8();
-  const int n_tracks = 1 + (shape % lim.max_tracks);
-  const int n_lanes = (in.U8() % (lim.max_lanes + 1));
+  // Zero bytes (an input cut short) give the full scene: max tracks and lanes.
+  const int n_tracks = lim.max_tracks - in.U8() % lim.max_tracks;
+  const int n_lanes = lim.max_lanes - in.U8() % (lim.max_lanes + 1);
   sc->num_tracks = n_tracks;
   for (int t = 0; t < n_tracks; ++t) {
     scene::Track& tr = sc->tracks[t];
@@ -117,9 +151,9 @@ inline void DecodeScene(ByteReader& in, int step, const FuzzSceneLimits& lim, sc
     }
   }
 
-  const int n_edits = in.U8() % 17;
+  const int n_edits = in.U8() % 9;
   for (int e = 0; e < n_edits; ++e) {
-    const uint8_t kind = in.U8() % 10;
+    const uint8_t kind = in.U8() % 20;  // 9..19: the raw count only for 19
     if (kind <= 3) {  // one frame field
       scene::TrackFrame& fr = sc->tracks[in.U8() % n_tracks].frames[in.U8() % scene::kHistoryFrames];
       switch (in.U8() % 6) {
@@ -156,6 +190,11 @@ inline void DecodeScene(ByteReader& in, int step, const FuzzSceneLimits& lim, sc
       scene::Track& tr = sc->tracks[in.U8() % n_tracks];
       const uint16_t mask = in.U16();
       for (int k = 0; k < scene::kHistoryFrames; ++k) tr.frames[k].valid = ((mask >> k) & 1) == 0;
+    } else if (kind < 19) {  // more frame values: most edits stay on tracks
+      scene::TrackFrame& fr = sc->tracks[in.U8() % n_tracks].frames[in.U8() % scene::kHistoryFrames];
+      double* fields[] = {&fr.x, &fr.y, &fr.heading, &fr.vx, &fr.vy};
+      double& v = *fields[in.U8() % 5];
+      v = FuzzValue(in, v);
     } else {  // a raw count outside the capacity (negative or capacity + 1): refused before any read
       const int v = static_cast<int8_t>(in.U8());
       switch (in.U8() % 3) {
@@ -166,7 +205,9 @@ inline void DecodeScene(ByteReader& in, int step, const FuzzSceneLimits& lim, sc
     }
   }
 
-  const int n_targets = in.U8() % (lim.max_targets + 1);
+  // 1..max_targets targets (0 for the byte 0xff): an input cut short still runs the model on track 0.
+  const uint8_t tb = in.U8();
+  const int n_targets = tb == 0xff ? 0 : 1 + tb % lim.max_targets;
   const bool raw_count = sc->num_targets < 0 || sc->num_targets > scene::kMaxTargets;
   if (!raw_count) sc->num_targets = n_targets;
   for (int i = 0; i < n_targets; ++i) {

@@ -50,9 +50,25 @@ void CheckRow(const Engine::TargetResult& r, int step, int row) {
   }
 }
 
+// What the run exercised, printed at exit (docs/hardening.md records it).
+struct Counts {
+  uint64_t inputs = 0, steps = 0, accepted = 0, rows_ok = 0, rows_error = 0;
+} g_counts;
+// $SHARP_FUZZ_TRACE set: every step's status on stderr (to read a saved input).
+bool g_trace = false;
+
+void PrintCounts() {
+  std::fprintf(stderr, "%s: %llu inputs, %llu steps, %llu accepted, %llu rows kOk, %llu rows refused\n", "fuzz_world_step",
+               static_cast<unsigned long long>(g_counts.inputs), static_cast<unsigned long long>(g_counts.steps),
+               static_cast<unsigned long long>(g_counts.accepted), static_cast<unsigned long long>(g_counts.rows_ok),
+               static_cast<unsigned long long>(g_counts.rows_error));
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  std::atexit(PrintCounts);
+  g_trace = std::getenv("SHARP_FUZZ_TRACE") != nullptr;
   g_blob = &sharp::fuzz::LoadBlobFromEnv("SHARP_FUZZ_BLOB", Cfg::kModel);
   if (g_engine.Init(*g_blob) != sharp::Status::kOk) {
     std::fprintf(stderr, "fuzz setup: WorldEngine::Init failed\n");
@@ -64,11 +80,28 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   sharp::fuzz::ByteReader in(data, size);
   g_engine.Reset();
+  ++g_counts.inputs;
   const int steps = 1 + in.U8() % 4;
   for (int step = 0; step < steps; ++step) {
     sharp::fuzz::DecodeScene(in, step, sharp::fuzz::FuzzSceneLimits{}, &g_scene);
     g_result.num_targets = -7;
     const sharp::Status s = g_engine.Step(g_scene, &g_result);
+    ++g_counts.steps;
+    if (g_trace) {
+      std::fprintf(stderr, "step %d: time %.17g, %d tracks, %d lanes, %d targets -> %s\n", step, g_scene.time_s,
+                   g_scene.num_tracks, g_scene.num_lanes, g_scene.num_targets, sharp::StatusName(s));
+    }
+    sharp::fuzz::Feature(step * 2 + (s == sharp::Status::kOk ? 1 : 0));
+    if (s == sharp::Status::kOk) {
+      ++g_counts.accepted;
+      const int mag = sharp::fuzz::MagnitudeBucket(g_scene);
+      for (int t = 0; t < g_result.num_targets; ++t) {
+        const Engine::TargetResult& r = g_result.targets[t];
+        ++(r.status == sharp::Status::kOk ? g_counts.rows_ok : g_counts.rows_error);
+        sharp::fuzz::Feature(64 + static_cast<int>(r.status) % 64);
+        if (r.status == sharp::Status::kOk) sharp::fuzz::Feature((r.new_stream ? 128 : 192) + mag);
+      }
+    }
     if (s != g_result.status) sharp::fuzz::Violation("WorldEngine: returned status differs from result.status");
     if (s != sharp::Status::kOk) {
       if (g_result.num_targets != 0) sharp::fuzz::Violation("WorldEngine: a refused step has rows");

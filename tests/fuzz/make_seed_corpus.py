@@ -117,19 +117,19 @@ def main():
     write(out, "blob_edits", "append", b"\x00\x05" + struct.pack("<h", 64))
     write(out, "blob_edits", "no_reseal_flip", b"\x01\x04" + struct.pack("<HB", 300, 0x10))
 
-    # world_step / ma_step: fuzz_scene.h inputs. Per step: shape (tracks - 1),
-    # lanes, edit count, edits..., target count, target bytes.
-    plain = [5, 24, 0, 3, 0, 1, 2]
+    # world_step / ma_step: fuzz_scene.h inputs. Per step: 12 - tracks, 24 - lanes,
+    # edit count, edits..., target count - 1, target bytes.
+    plain = [6, 0, 0, 2, 0, 1, 2]
     write(out, "world_step", "one_step", scene_seed(1, [plain]))
     write(out, "world_step", "stream3", scene_seed(3, [plain, plain, plain]))
     # step 2: the first target jumps by 1e18 m (kind 4, track 0, dx palette 1e18, dy unchanged)
-    jump = [5, 24, 1, 4, 0, 0, 22, 6, 0, 3, 0, 1, 2]
+    jump = [6, 0, 1, 4, 0, 0, 22, 6, 0, 2, 0, 1, 2]
     write(out, "world_step", "jump_1e18", scene_seed(3, [plain, jump, plain]))
-    # oldest frame of a non-target at 1e38 (kind 0: track 3, frame 0, field x, palette FLT_MAX)
-    far = [5, 24, 1, 0, 3, 0, 0, 0, 26, 3, 0, 1, 2]
+    # oldest frame of a non-target at FLT_MAX (kind 0: track 3, frame 0, field x, palette FLT_MAX)
+    far = [6, 0, 1, 0, 3, 0, 0, 0, 26, 2, 0, 1, 2]
     write(out, "world_step", "far_oldest_frame", scene_seed(2, [plain, far]))
     # a clock glitch (kind 7, palette 1e30) then the true clock
-    glitch = [5, 24, 1, 7, 0, 24, 3, 0, 1, 2]
+    glitch = [6, 0, 1, 7, 0, 24, 2, 0, 1, 2]
     write(out, "world_step", "clock_glitch", scene_seed(3, [plain, glitch, plain]))
     for name in ("one_step", "stream3", "jump_1e18", "far_oldest_frame", "clock_glitch"):
         with open(os.path.join(out, "world_step", name), "rb") as f:
