@@ -33,9 +33,10 @@ EVAL = os.path.join(fx.BUILD, "examples", "sharp_eval")
 SYNTH = os.path.join(fx.ROOT, "codegen", "sharp-synth-scenarios")
 LOCAL = os.path.join(fx.ROOT, "tools", "eval_local.sh")
 COUNT = 200
-# Cheap scenarios: 2.1-2.5 s (prediction times 1 and 2 s), 1-3 other tracks, 0-1 scored, small maps.
+# Cheap scenarios: 2.1-2.5 s (prediction times 1 and 2 s), 1-3 other tracks, 0-1 scored, maps cropped to
+# 10-25 m around the focal track (the step cost grows with the lanes).
 SYNTH_ARGS = ["--count", str(COUNT), "--seed", "13", "--timesteps", "21:25", "--tracks", "1:3", "--scored",
-              "0:1", "--crop", "30:60"]
+              "0:1", "--crop", "10:25"]
 IDENTITY = ("manifest.txt", "manifest.steps.txt", "metrics.md", "metrics.json")
 
 
@@ -237,7 +238,15 @@ class SharpEval(unittest.TestCase):
         self.assertGreater(sum(v for k, v in m["sa"]["target_statuses"].items() if k != "kOk"), 0)
         self.assertGreater(m["sa"]["all"]["predictions"], COUNT)
         self.assertEqual([r["t"] for r in m["ma"]["per_time"]], [1, 2])
-        self.assertEqual(m["ma"]["official_last_step"]["scenes"], COUNT)
+        # One official scene per scenario with an accepted MA step (a scored track far from every lane of a
+        # small crop makes the engine refuse the whole MA step: kSceneNoLanes).
+        with_ma = 0
+        for f in glob.glob(os.path.join(self.runs["1"][0], "*.json")):
+            with open(f) as fh:
+                with_ma += any("metrics" in st for st in json.load(fh)["ma"]["steps"])
+        self.assertEqual(m["ma"]["official_last_step"]["scenes"], with_ma)
+        self.assertGreater(with_ma, COUNT * 9 // 10)
+        self.assertEqual(sum(m["ma"]["step_statuses"].values()), 2 * COUNT)
         # Two actorMR aggregates, named apart; pooled = missed / agents.
         last = m["ma"]["official_last_step"]
         self.assertAlmostEqual(last["actorMR_pooled"], last["missed"] / last["agents"], places=12)
