@@ -3,7 +3,7 @@
 # Idempotent and quick when everything is there (no network then).
 set -euo pipefail
 pkgs=(cmake make g++ libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev
-      python3 python3-numpy python3-torch libopenblas0-pthread)
+      python3 python3-numpy python3-torch libopenblas0-pthread parallel)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
