@@ -299,7 +299,7 @@ TEST(MultiAgentEngineStatus, StepLevelRefusalsChangeNothing) {
   MakeScene(&g_scene, 20, {101, 102});  // same time as the last accepted step
   ExpectRefused(&g_engine, g_scene, Status::kStepTimestampNotIncreasing, -1);
   MakeScene(&g_scene, 30, {101, 102});
-  FindTrack(&g_scene, 104)->frames[3].y = std::numeric_limits<double>::quiet_NaN();
+  g_scene.lanes[3].centerline[5][1] = std::numeric_limits<double>::quiet_NaN();
   ExpectRefused(&g_engine, g_scene, Status::kSceneNonFinite, -1);
   MakeScene(&g_scene, 30, {101, 102});
   g_scene.tracks[2].id = g_scene.tracks[1].id;
@@ -340,13 +340,15 @@ TEST(MultiAgentEngineStatus, ReferenceRowAndHeadingAndModelChecks) {
   MakeScene(&g_scene, 30, {101, 102});
   FindTrack(&g_scene, 102)->frames[kHistoryFrames - 1].heading = 200.0;
   ExpectRefused(&g_engine, g_scene, Status::kSceneHeadingOutOfRange, 1);
-  // Finite float32 positions whose frame difference overflows: the model's
-  // own check, after preprocessing; 101 has 102 among its agents, so row 0 is
-  // the first the model refuses.
+  // Finite float32 positions whose frame difference would overflow the
+  // model: 102's track is implausible (scene_input.h) and dropped, so row 1
+  // (its row) is bad and refuses the step; the new row 103 takes no slot.
   MakeScene(&g_scene, 30, {101, 102, 103});
   FindTrack(&g_scene, 102)->frames[0].x = -3e38;
   FindTrack(&g_scene, 102)->frames[1].x = 3e38;
-  ExpectRefused(&g_engine, g_scene, Status::kStepNonFiniteInput, 0);
+  ExpectRefused(&g_engine, g_scene, Status::kSceneBadTrack, 1);
+  EXPECT_EQ(g_result.num_dropped, 1);
+  EXPECT_EQ(g_result.dropped_track_ids[0], 102);
   EXPECT_EQ(g_engine.FindSlot(103), -1);
   // Time is not consumed by refusals: t = 3 s still steps.
   MakeScene(&g_scene, 30, {101, 102});

@@ -552,17 +552,21 @@ TEST_F(PreprocessStatus, Counts) {
 }
 
 TEST_F(PreprocessStatus, NonFinite) {
+  // A bad value in a valid frame of a track drops that track (scene_input.h),
+  // the scene is accepted.
   scene().tracks[1].frames[4].x = NAN;
-  EXPECT_EQ(Prepare(), Status::kSceneNonFinite);
+  EXPECT_EQ(Prepare(), Status::kOk);
   SetUp();
   scene().tracks[1].frames[4].vy = INFINITY;
-  EXPECT_EQ(Prepare(), Status::kSceneNonFinite);
+  EXPECT_EQ(Prepare(), Status::kOk);
   SetUp();
   scene().tracks[0].frames[9].heading = -NAN;
-  EXPECT_EQ(Prepare(), Status::kSceneNonFinite);
+  EXPECT_EQ(Prepare(), Status::kOk);
+  EXPECT_EQ(Run(), Status::kSceneBadTrack);
   SetUp();
   scene().tracks[0].frames[2].y = 1e39;  // beyond float32
-  EXPECT_EQ(Prepare(), Status::kSceneNonFinite);
+  EXPECT_EQ(Prepare(), Status::kOk);
+  EXPECT_EQ(Run(), Status::kSceneBadTrack);
   SetUp();
   scene().lanes[1].centerline[19][1] = NAN;
   EXPECT_EQ(Prepare(), Status::kSceneNonFinite);

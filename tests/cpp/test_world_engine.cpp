@@ -233,12 +233,7 @@ TEST(WorldEngineStatus, NonFiniteValue) {
   Warm(blob);
   const double bad[] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(), 1e39};
   for (double v : bad) {
-    MakeScene(&g_scene, 30, {101, 102});
-    FindTrack(&g_scene, 103)->frames[4].x = v;  // a valid frame of a non-target
-    ExpectStepRejected(&g_engine, g_scene, Status::kSceneNonFinite);
-    MakeScene(&g_scene, 30, {101, 102});
-    FindTrack(&g_scene, 101)->frames[9].vy = v;
-    ExpectStepRejected(&g_engine, g_scene, Status::kSceneNonFinite);
+    // A bad track is dropped, not a step error (test_hardening_containment.cpp).
     MakeScene(&g_scene, 30, {101, 102});
     g_scene.lanes[7].centerline[13][1] = v;
     ExpectStepRejected(&g_engine, g_scene, Status::kSceneNonFinite);
@@ -425,22 +420,24 @@ TEST(WorldEngineTargetStatus, HeadingOutOfRange) {
   ExpectTargetRejected(g_scene, 1, Status::kSceneHeadingOutOfRange);
 }
 
-TEST(WorldEngineTargetStatus, ModelRejectsOverflowingInput) {
+TEST(WorldEngineTargetStatus, BadTargetTrack) {
   REQUIRE_BLOB();
   Warm(blob);
-  // Finite float32 positions whose frame-to-frame difference overflows: the
-  // model's own check (kStepNonFiniteInput) catches it after preprocessing,
-  // for 102 and for 101, which has 102 among its agents; both streams stay
-  // as they were.
+  // Finite float32 positions whose frame-to-frame difference would overflow
+  // the model: the track is implausible (scene_input.h) and dropped. 102 gets
+  // kSceneBadTrack with its stream as it was; 101 is predicted without it.
   MakeScene(&g_scene, 30, {101, 102});
   FindTrack(&g_scene, 102)->frames[0].x = -3e38;
   FindTrack(&g_scene, 102)->frames[1].x = 3e38;
-  ExpectTargetsRejected(g_scene, {0, 1}, Status::kStepNonFiniteInput);
+  ExpectTargetsRejected(g_scene, {1}, Status::kSceneBadTrack);
+  ASSERT_EQ(g_result.num_dropped, 1);
+  EXPECT_EQ(g_result.dropped_track_ids[0], 102);
+  for (int j = 0; j < g_result.targets[0].num_others; ++j) EXPECT_NE(g_result.targets[0].other_track_ids[j], 102);
   // The same for a new target: no slot taken, nobody evicted.
   MakeScene(&g_scene, 40, {103});
   FindTrack(&g_scene, 103)->frames[0].x = -3e38;
   FindTrack(&g_scene, 103)->frames[1].x = 3e38;
-  ExpectTargetRejected(g_scene, 0, Status::kStepNonFiniteInput);
+  ExpectTargetRejected(g_scene, 0, Status::kSceneBadTrack);
 }
 
 // ---------------------------------------------------------------------------

@@ -53,20 +53,29 @@
 //
 // Errors (sharp/status.h). The official model needs every row valid (a row
 // without a valid current state breaks its memory overwrite), so a bad row
-// refuses the WHOLE step; no row is dropped silently. Every refusal leaves
+// refuses the WHOLE step; no row is dropped silently. A bad CONTEXT track
+// (non-finite or implausible in a valid frame, scene_input.h) is dropped as
+// in WorldEngine and named in result->dropped_track_ids; a row whose own
+// track is bad gets kSceneBadTrack (and refuses the step, as any bad row). Every refusal leaves
 // the engine (streams, slots, spares, clock) bit for bit as it was; then
 // result->status is the refusal, nothing is predicted (every trajectory and
 // probability NaN) and result->bad_row names the failing row (-1 for a
 // step-level refusal). Checked in this order:
 //   kInvalidArgument (result null), kStepNotInitialized, PrepareScene's
 //   statuses (world_engine.h lists them), kStepBadRowCount (num_targets
-//   outside 1..kMaxRows), kEngineDuplicateTargetId, kStepTimestampNotIncreasing;
-//   then every row's preprocessing, ALL rows (each row's status in
-//   result->rows[r].status, bad_row = the first bad one): kSceneTargetNotFound
-//   (unknown track id), kSceneTargetNotObserved, kSceneHeadingOutOfRange,
-//   kSceneNoLanes; then the model's checks of each row in order, stopping at
-//   the first bad row (MultiAgentModel::Step: e.g. kStepNonFiniteInput,
-//   kStepTimestampGapTooLarge).
+//   outside 1..kMaxRows), kEngineDuplicateTargetId, kStepTimestampNotIncreasing,
+//   kEngineClockJump (step_clock.h: a glitch is refused and changes nothing;
+//   after a real discontinuity Reset()); then every row's preprocessing, ALL
+//   rows (each row's status in result->rows[r].status, bad_row = the first bad
+//   one): kSceneTargetNotFound (unknown track id), kSceneBadTrack,
+//   kSceneTargetNotObserved, kSceneHeadingOutOfRange, kSceneNoLanes; then the
+//   model's checks of each row in order, stopping at the first bad row
+//   (MultiAgentModel::Step: e.g. kStepNonFiniteInput,
+//   kStepTimestampGapTooLarge). The one exception to "changes nothing":
+//   kStepNonFiniteOutput (the network overflowed; bad_row = that row, or -1
+//   for the consistency module): the model reset every row's stream, so those
+//   rows' slots are freed (they start afresh next step); slots of other
+//   agents, the spares and the clock stay as they were.
 // Atomic: the step is planned on a copy of the slot table (stale slots freed,
 // new rows on spare streams, which are always fresh: one spare per row) and
 // the copy is committed only after the model accepted every row. The price is
@@ -83,6 +92,7 @@
 #include <limits>
 
 #include "sharp/blob/blob_loader.h"
+#include "sharp/engine/step_clock.h"
 #include "sharp/engine/stream_slots.h"
 #include "sharp/engine/world_engine.h"
 #include "sharp/engine/world_frame.h"
@@ -99,6 +109,8 @@ namespace sharp::engine {
 struct MultiAgentEngineOptions {
   // As WorldEngineOptions::slot_retention_s: [0, T_f * 0.1 s].
   double slot_retention_s = 3.0;
+  // As WorldEngineOptions::max_time_jump_s: (0, 2 * kMaxTimeS] (step_clock.h).
+  double max_time_jump_s = kDefaultMaxTimeJumpS;
 };
 
 // One row (agent) of a step.
@@ -139,6 +151,10 @@ struct MultiAgentStepResult {
   double time_s;     // SceneInput::time_s
   int32_t num_rows;  // SceneInput::num_targets when past the step-level checks, else 0
   int32_t bad_row;   // the first refused row, -1 if none
+  // Tracks dropped from this step (non-finite or implausible, scene_input.h),
+  // in input order; set whenever PrepareScene accepted the scene, else 0.
+  int32_t num_dropped;
+  int64_t dropped_track_ids[scene::kMaxTracks];
   MultiAgentRowResult<Cfg> rows[kMaxRows];
   MultiAgentWorld<Cfg> worlds[kK];
 };
@@ -186,6 +202,9 @@ class MultiAgentWorldEngine {
     if (!(options.slot_retention_s >= 0.0 && options.slot_retention_s <= kMaxRetentionS)) {
       return Status::kEngineBadOptions;
     }
+    if (!(options.max_time_jump_s > 0.0 && options.max_time_jump_s <= 2.0 * scene::kMaxTimeS)) {
+      return Status::kEngineBadOptions;
+    }
     const Status s = model_.Init(blob);
     if (s != Status::kOk) return s;
     options_ = options;
@@ -199,13 +218,12 @@ class MultiAgentWorldEngine {
   // Threads (MultiAgentModel::SetTaskRunner): the same bits for every count.
   Status SetTaskRunner(TaskRunner* runner) { return model_.SetTaskRunner(runner); }
 
-  // Forgets every stream, every slot and the previous step's time.
+  // Forgets every stream, every slot and the previous step's time (the
+  // recovery after a real clock discontinuity, as WorldEngine::Reset).
   void Reset() {
     for (int i = 0; i < kModelStreams; ++i) model_.ResetStream(i);
     slots_.Reset();
-    has_time_ = 0;
-    last_time_s_ = 0.0;
-    last_time_f_ = 0.0f;
+    clock_.Reset();
   }
 
   Status Step(const scene::SceneInput& scene, Result* result) {
@@ -213,12 +231,16 @@ class MultiAgentWorldEngine {
     result->time_s = scene.time_s;
     result->num_rows = 0;
     result->bad_row = -1;
-    Status s = Accept(scene);
+    bool prepared = false;
+    Status s = Accept(scene, &prepared);
+    result->num_dropped = prepared ? prepared_.num_dropped : 0;
+    for (int i = 0; i < result->num_dropped; ++i) result->dropped_track_ids[i] = prepared_.dropped_track_id[i];
     if (s == Status::kOk) {
       result->num_rows = scene.num_targets;
       s = PlanAndRun(scene, result);
     }
     result->status = s;
+    if (s == Status::kStepNonFiniteOutput) ForgetRows(scene);
     if (s != Status::kOk) {
       PoisonAll(result);
       return s;
@@ -236,25 +258,38 @@ class MultiAgentWorldEngine {
   }
   int spare_stream(int j) const { return slots_.spare(j); }
   const Model& model() const { return model_; }
-  bool has_previous_step() const { return has_time_ != 0; }
-  double previous_time_s() const { return last_time_s_; }
+  bool has_previous_step() const { return clock_.has_previous(); }
+  double previous_time_s() const { return clock_.previous_s(); }
 
  private:
-  Status Accept(const scene::SceneInput& scene) {
+  Status Accept(const scene::SceneInput& scene, bool* prepared) {
     if (!initialized_) return Status::kStepNotInitialized;
     const Status s = scene::PrepareScene(scene, prepared_);
     if (s != Status::kOk) return s;
+    *prepared = true;
     if (scene.num_targets < 1 || scene.num_targets > kMaxRows) return Status::kStepBadRowCount;
     for (int i = 0; i < scene.num_targets; ++i) {
       for (int j = i + 1; j < scene.num_targets; ++j) {
         if (scene.target_ids[i] == scene.target_ids[j]) return Status::kEngineDuplicateTargetId;
       }
     }
-    if (has_time_ && !(scene.time_s > last_time_s_ && prepared_.timestamp > last_time_f_)) {
-      return Status::kStepTimestampNotIncreasing;
-    }
-    return Status::kOk;
+    return clock_.Check(scene.time_s, prepared_.timestamp, options_.max_time_jump_s);
   }
+
+  // kStepNonFiniteOutput: the model reset every row's stream (the spares
+  // of new rows among them), so the slots of the rows that had one are
+  // freed: their agents start afresh. Nothing else changes (plan, clock).
+  void ForgetRows(const scene::SceneInput& scene) {
+    for (int r = 0; r < scene.num_targets; ++r) {
+      const int slot = slots_.Find(scene.target_ids[r]);
+      if (slot >= 0) slots_.Free(slot, ResetFn{&model_});
+    }
+  }
+
+  struct ResetFn {
+    Model* model;
+    void operator()(int stream) const { model->ResetStream(stream); }
+  };
 
   // Records the streams a plan frees; reset at commit.
   struct Recorder {
@@ -326,9 +361,7 @@ class MultiAgentWorldEngine {
   void Commit(const scene::SceneInput& scene) {
     for (int i = 0; i < num_to_reset_; ++i) model_.ResetStream(to_reset_[i]);
     slots_ = plan_;
-    has_time_ = 1;
-    last_time_s_ = scene.time_s;
-    last_time_f_ = prepared_.timestamp;
+    clock_.Advance(scene.time_s, prepared_.timestamp);
   }
 
   static void PoisonRow(RowResult* r) {
@@ -395,9 +428,7 @@ class MultiAgentWorldEngine {
   Slots plan_;
   int to_reset_[kSlots + kMaxRows] = {};
   int num_to_reset_ = 0;
-  int32_t has_time_ = 0;
-  double last_time_s_ = 0.0;
-  float last_time_f_ = 0.0f;
+  StepClock clock_;
   bool initialized_ = false;
   MultiAgentEngineOptions options_;
 };

@@ -54,27 +54,42 @@
 //   kInvalidArgument (result null), kStepNotInitialized (no successful Init),
 //   PrepareScene's: kSceneTooManyTracks / kSceneTooManyLanes /
 //   kSceneTooManyTargets (a count outside 0..capacity), kSceneNonFinite (NaN,
-//   Inf or beyond float32 in time_s, a lane point or any value of a frame
-//   marked valid; values of invalid frames are never read), kSceneBadObjectType,
-//   kSceneDuplicateTrackId, kSceneDegenerateLane (centerline points 9 and 10
-//   coincide in float32), kSceneNoLanes (num_lanes == 0); then
+//   Inf or beyond float32 in time_s), kSceneTimeOutOfRange (|time_s| >
+//   scene::kMaxTimeS), kSceneBadObjectType, kSceneDuplicateTrackId,
+//   kSceneNonFinite (a lane point), kSceneLaneOutOfRange (a lane point beyond
+//   scene::kMaxWorldCoordinateM), kSceneDegenerateLane (centerline points 9
+//   and 10 coincide in float32), kSceneNoLanes (num_lanes == 0); then
 //   kEngineResultTooSmall (more targets than the result has rows);
-//   kEngineDuplicateTargetId; then kStepTimestampNotIncreasing (time_s not
-//   strictly after the previous accepted step's, in double or in the float32
-//   timestamp the model sees).
+//   kEngineDuplicateTargetId; then the clock (step_clock.h):
+//   kStepTimestampNotIncreasing (time_s not strictly after the previous
+//   accepted step's, in double or in the float32 timestamp the model sees),
+//   kEngineClockJump (more than options.max_time_jump_s, default 60 s, after
+//   it). A refused glitch changes nothing, so the next step on the true clock
+//   continues; after a real discontinuity call Reset() and step again.
+// Bad tracks are contained, not step errors: a track with NaN/Inf, a value
+// beyond float32 or beyond a plausibility limit (scene_input.h: coordinates,
+// speed, frame-to-frame displacement) in any valid frame is dropped from the
+// step: it is no agent of any target, WorldStepResult::dropped_track_ids
+// names it, the other targets are predicted as if it were absent. Why: one
+// corrupt track (a far-away non-target) must not silence the whole scene.
 // Target-level (in that target's row; the other targets run; the target's
 // stream and slot are untouched, a new target takes no slot):
-//   kSceneTargetNotFound (no track with that id), kSceneTargetNotObserved (not
-//   valid in the window's last frame), kSceneHeadingOutOfRange, kSceneNoLanes
-//   (no lane point inside the target's 150 m box), kEngineSlotsFull, and any
-//   kStep* code of SharpModel::Step (e.g. kStepNonFiniteInput when values
-//   overflow in the focal frame, kStepTimestampGapTooLarge).
-// A row with an error holds NaN trajectories and probabilities and no others.
+//   kSceneTargetNotFound (no track with that id), kSceneBadTrack (the target's
+//   own track was dropped), kSceneTargetNotObserved (not valid in the
+//   window's last frame), kSceneHeadingOutOfRange, kSceneNoLanes (no lane
+//   point inside the target's 150 m box), kEngineSlotsFull, and any kStep*
+//   code of SharpModel::Step (e.g. kStepNonFiniteInput when values overflow in
+//   the focal frame, kStepTimestampGapTooLarge, kStepNonFiniteOutput when the
+//   network overflowed: its memory is not written, the stream continues from
+//   its last finite memory).
+// A row with an error holds NaN trajectories and probabilities and no others;
+// a kOk row is finite in every field (the model checks its outputs).
 //
 // Timestamps: the model sees float32(time_s) (scene_input.h) and the official
 // model derives the relay index from float32 differences, so keep the stream
 // clock small (seconds since the engine started, or since an epoch the
-// integrator resets): at 36,000 s float32 resolves 4 ms.
+// integrator resets): at 36,000 s float32 resolves 4 ms; beyond
+// scene::kMaxTimeS = 131,072 s steps are refused.
 //
 // No heap, no exceptions, no locks, bounded work (the capacities); not
 // thread-safe per object. Deterministic: the same sequence of inputs gives
@@ -87,6 +102,7 @@
 #include <limits>
 
 #include "sharp/blob/blob_loader.h"
+#include "sharp/engine/step_clock.h"
 #include "sharp/engine/stream_slots.h"
 #include "sharp/engine/world_frame.h"
 #include "sharp/model/model_io.h"
@@ -103,6 +119,9 @@ struct WorldEngineOptions {
   // are freed. Range [0, T_f * 0.1 s = 10 s]: the model cannot relay a
   // prediction older than its horizon (kStepTimestampGapTooLarge).
   double slot_retention_s = 3.0;
+  // Largest time_s step from the previous accepted step; a larger one is a
+  // clock fault (kEngineClockJump, step_clock.h). Range (0, 2 * kMaxTimeS].
+  double max_time_jump_s = kDefaultMaxTimeJumpS;
 };
 
 // The result of one target.
@@ -146,6 +165,11 @@ struct WorldStepResult {
   Status status;        // step-level status (kOk: the rows below are filled)
   double time_s;        // SceneInput::time_s of the step
   int32_t num_targets;  // rows in use (= SceneInput::num_targets when accepted, else 0)
+  // Tracks dropped from this step for a non-finite or implausible value
+  // (scene_input.h), in input order; set whenever PrepareScene accepted the
+  // scene (also when a later step-level check refused the step), else 0.
+  int32_t num_dropped;
+  int64_t dropped_track_ids[scene::kMaxTracks];
   WorldTargetResult<Cfg> targets[MaxRows];  // row i: target_ids[i]
 };
 
@@ -188,6 +212,9 @@ class WorldEngine {
     if (!(options.slot_retention_s >= 0.0 && options.slot_retention_s <= kMaxRetentionS)) {
       return Status::kEngineBadOptions;
     }
+    if (!(options.max_time_jump_s > 0.0 && options.max_time_jump_s <= 2.0 * scene::kMaxTimeS)) {
+      return Status::kEngineBadOptions;
+    }
     const Status s = model_.Init(blob);
     if (s != Status::kOk) return s;
     options_ = options;
@@ -198,21 +225,25 @@ class WorldEngine {
   bool initialized() const { return initialized_; }
   const WorldEngineOptions& options() const { return options_; }
 
-  // Forgets every stream, every slot and the previous step's time.
+  // Forgets every stream, every slot and the previous step's time; the
+  // weights and options stay. The documented recovery after a real clock
+  // discontinuity (kEngineClockJump on every step, step_clock.h) and after
+  // any other break of the observation sequence: the next step starts afresh.
   void Reset() {
     for (int i = 0; i < kModelStreams; ++i) model_.ResetStream(i);
     slots_.Reset();
-    has_time_ = 0;
-    last_time_s_ = 0.0;
-    last_time_f_ = 0.0f;
+    clock_.Reset();
   }
 
   // One step (see the top of this file).
   template <int MaxRows>
   Status Step(const scene::SceneInput& scene, WorldStepResult<Cfg, MaxRows>* result) {
     if (result == nullptr) return Status::kInvalidArgument;
-    const Status accepted = Accept(scene, MaxRows);
+    bool prepared = false;
+    const Status accepted = Accept(scene, MaxRows, &prepared);
     result->time_s = scene.time_s;
+    result->num_dropped = prepared ? prepared_.num_dropped : 0;
+    for (int i = 0; i < result->num_dropped; ++i) result->dropped_track_ids[i] = prepared_.dropped_track_id[i];
     if (accepted != Status::kOk) {
       result->status = accepted;
       result->num_targets = 0;
@@ -223,9 +254,7 @@ class WorldEngine {
 
     // The step is accepted: advance the clock, free stale slots, protect the
     // slots of this step's targets.
-    has_time_ = 1;
-    last_time_s_ = scene.time_s;
-    last_time_f_ = prepared_.timestamp;
+    clock_.Advance(scene.time_s, prepared_.timestamp);
     slots_.FreeStale(scene.time_s, options_.slot_retention_s, ResetFn{&model_});
     for (int t = 0; t < scene.num_targets; ++t) {
       const int slot = FindSlot(scene.target_ids[t]);
@@ -243,25 +272,23 @@ class WorldEngine {
   }
   int spare_stream() const { return slots_.spare(0); }
   const Model& model() const { return model_; }
-  bool has_previous_step() const { return has_time_ != 0; }
-  double previous_time_s() const { return last_time_s_; }
+  bool has_previous_step() const { return clock_.has_previous(); }
+  double previous_time_s() const { return clock_.previous_s(); }
 
  private:
-  // Step-level validation; on kOk prepared_ holds the scene.
-  Status Accept(const scene::SceneInput& scene, int max_rows) {
+  // Step-level validation; on kOk prepared_ holds the scene. *prepared: PrepareScene accepted it.
+  Status Accept(const scene::SceneInput& scene, int max_rows, bool* prepared) {
     if (!initialized_) return Status::kStepNotInitialized;
     const Status s = scene::PrepareScene(scene, prepared_);
     if (s != Status::kOk) return s;
+    *prepared = true;
     if (scene.num_targets > max_rows) return Status::kEngineResultTooSmall;
     for (int i = 0; i < scene.num_targets; ++i) {
       for (int j = i + 1; j < scene.num_targets; ++j) {
         if (scene.target_ids[i] == scene.target_ids[j]) return Status::kEngineDuplicateTargetId;
       }
     }
-    if (has_time_ && !(scene.time_s > last_time_s_ && prepared_.timestamp > last_time_f_)) {
-      return Status::kStepTimestampNotIncreasing;
-    }
-    return Status::kOk;
+    return clock_.Check(scene.time_s, prepared_.timestamp, options_.max_time_jump_s);
   }
 
   struct ResetFn {
@@ -349,9 +376,7 @@ class WorldEngine {
   scene::PreprocessInfo<ModelCfg> info_;
   ModelOutput<ModelCfg> output_;
   StreamSlots<kSlots, 1> slots_;
-  int32_t has_time_ = 0;
-  double last_time_s_ = 0.0;
-  float last_time_f_ = 0.0f;
+  StepClock clock_;
   bool initialized_ = false;
   WorldEngineOptions options_;
 };

@@ -31,7 +31,12 @@
 // streams, rows or output); kStepBadRowCount (num_rows outside [1, kMaxRows]);
 // per row in order: kInvalidArgument (null row), kStepBadStream (stream
 // outside [0, kMaxStreams)), kInvalidArgument (a stream already used by an
-// earlier row), then every check of SharpModel::Step on that row.
+// earlier row), then every check of SharpModel::Step on that row. After the
+// network: kStepNonFiniteOutput when a row's outputs or memory (SharpModel's
+// check; bad_row() = that row) or the consistency module's outputs or the
+// overwritten memory (bad_row() = -1) hold NaN/Inf: the output is untouched
+// but every row's stream is RESET (its memory was partly overwritten; a
+// reset stream is never reused: the next step of that stream is a first step).
 // No heap, no exceptions, no locks, deterministic; trace (optional) receives
 // the consistency module's per-block values.
 #pragma once
@@ -129,7 +134,8 @@ class MultiAgentModel {
         return s;
       }
     }
-    RunRows(streams, rows, num_rows);
+    const int overflowed = RunRows(streams, rows, num_rows);
+    if (overflowed >= 0) return RefuseNonFinite(streams, num_rows, overflowed);
 
     // Consistency module over the rows' post-relay modes and SA outputs.
     for (int i = 0; i < num_rows; ++i) {
@@ -143,6 +149,23 @@ class MultiAgentModel {
     Consistency::Forward(w_.consistency, num_rows, &x_modes_[0][0][0], origin_, theta_, &sa_y_hat_[0][0][0][0],
                          &world_y_hat_[0][0][0][0], &world_x_mode_[0][0][0], world_pi_,
                          model::Scratch(arena_, kConsistencyArenaFloats), rows_.StepExec(), trace);
+    for (int k = 0; k < kK; ++k) {
+      if (!Rows::AllFinite(&world_y_hat_[k][0][0][0], num_rows * kTf * 2) ||
+          !Rows::AllFinite(&world_x_mode_[k][0][0], num_rows * kD)) {
+        return RefuseNonFinite(streams, num_rows, -1);
+      }
+    }
+    if (!Rows::AllFinite(world_pi_, kK)) return RefuseNonFinite(streams, num_rows, -1);
+
+    // Memory overwrite with the world-level trajectories and features.
+    for (int i = 0; i < num_rows; ++i) {
+      State& st = rows_.streams_[streams[i]];
+      for (int k = 0; k < kK; ++k) {
+        model::WorldOriented(&world_y_hat_[k][i][0][0], kTf, theta_[i], &st.glo_y_hat[k][0][0]);
+        std::memcpy(st.x_mode[k], world_x_mode_[k][i], sizeof(float) * kD);
+      }
+      if (!Rows::AllFinite(&st.glo_y_hat[0][0][0], kK * kTf * 2)) return RefuseNonFinite(streams, num_rows, -1);
+    }
 
     // Outputs.
     std::memset(static_cast<void*>(out), 0, sizeof(Output));
@@ -157,30 +180,31 @@ class MultiAgentModel {
     }
     std::memcpy(out->world_pi, world_pi_, sizeof out->world_pi);
     Softmax(world_pi_, out->world_probability);
-
-    // Memory overwrite with the world-level trajectories and features.
-    for (int i = 0; i < num_rows; ++i) {
-      State& st = rows_.streams_[streams[i]];
-      for (int k = 0; k < kK; ++k) {
-        model::WorldOriented(&world_y_hat_[k][i][0][0], kTf, theta_[i], &st.glo_y_hat[k][0][0]);
-        std::memcpy(st.x_mode[k], world_x_mode_[k][i], sizeof(float) * kD);
-      }
-    }
     return Status::kOk;
   }
 
  private:
+  // The network overflowed in a row (bad_row) or in the consistency module
+  // (-1): the rows' memories were partly overwritten, so every row's stream
+  // is reset (never reused); the output is untouched.
+  Status RefuseNonFinite(const int* streams, int n, int bad_row) {
+    for (int i = 0; i < n; ++i) rows_.ResetStream(streams[i]);
+    bad_row_ = bad_row;
+    return Status::kStepNonFiniteOutput;
+  }
+
   // Each row's single-agent step: rows on different workers when the runner
   // has several (each worker its own step buffers), else one after another
   // with the runner splitting each row's blocks. Same bits either way.
-  void RunRows(const int* streams, const Input* const* rows, int n) {
+  // Returns the first row whose network overflowed (its Run wrote nothing), or -1.
+  int RunRows(const int* streams, const Input* const* rows, int n) {
     TaskRunner* runner = rows_.runner_;
     if (runner == nullptr || runner->workers() < 2 || n < 2) {
       for (int i = 0; i < n; ++i) {
-        rows_.Run(*rows[i], rows_.streams_[streams[i]], &row_out_[i], nullptr, rows_.ctx_[0], rows_.StepExec(),
-                  Queries(i));
+        row_status_[i] = rows_.Run(*rows[i], rows_.streams_[streams[i]], &row_out_[i], nullptr, rows_.ctx_[0],
+                                   rows_.StepExec(), Queries(i));
       }
-      return;
+      return FirstFailedRow(n);
     }
     struct Batch {
       MultiAgentModel* self;
@@ -195,10 +219,18 @@ class MultiAgentModel {
           Rows& m = bt->self->rows_;
           model::Exec ex;
           ex.gemm = &m.gemm_[worker];
-          m.Run(*bt->rows[i], m.streams_[bt->streams[i]], &bt->self->row_out_[i], nullptr, m.ctx_[worker], ex,
-                bt->self->Queries(i));
+          bt->self->row_status_[i] = m.Run(*bt->rows[i], m.streams_[bt->streams[i]], &bt->self->row_out_[i],
+                                           nullptr, m.ctx_[worker], ex, bt->self->Queries(i));
         },
         &b);
+    return FirstFailedRow(n);
+  }
+
+  int FirstFailedRow(int n) const {
+    for (int i = 0; i < n; ++i) {
+      if (row_status_[i] != Status::kOk) return i;
+    }
+    return -1;
   }
 
   // Row 0 (the reference agent) starts from mode_embed, the others from new_mode_embed.
@@ -221,6 +253,7 @@ class MultiAgentModel {
   int bad_row_ = -1;
   size_t packed_used_ = 0;
   ModelOutput<Cfg> row_out_[kMaxRows];
+  Status row_status_[kMaxRows] = {};
   float x_modes_[kMaxRows][kK][kD];
   float sa_y_hat_[kMaxRows][kK][kTf][2];
   float origin_[kMaxRows][2];

@@ -47,6 +47,12 @@
 //   kStepTimestampGapTooLarge (relay index int(dt / 0.1) - 1 beyond the last
 //   predicted step, i.e. dt >= 10.1 s at AV2: the official model would index
 //   out of range; ResetStream and step again). Padding rows are never read.
+//   After the network, before anything is written: kStepNonFiniteOutput when
+//   an output (y_hat, pi, y_hat_others) or the memory to be written (tokens,
+//   modes, world-oriented y_hat) holds NaN/Inf. Finite inputs far outside the
+//   training range can overflow; then out and the stream stay untouched, so
+//   the stream's next step uses its last finite memory. kOk therefore always
+//   means finite outputs (probabilities are a softmax of finite logits).
 //
 // Numerics: every float operation is a fixed IEEE-754 sequence (own
 // exp/erf/sin/cos/atan2 in sharp/ops/float_math.h, fixed-order GEMMs and sums),
@@ -245,8 +251,7 @@ class SharpModel {
     State& state = streams_[stream];
     const Status valid = Validate(in, state);
     if (valid != Status::kOk) return valid;
-    Run(in, state, out, trace, ctx_[0], StepExec());
-    return Status::kOk;
+    return Run(in, state, out, trace, ctx_[0], StepExec());
   }
 
   // The steps of n requests, each exactly as Step(r.stream, *r.input,
@@ -280,7 +285,7 @@ class SharpModel {
     if (!across) {
       for (int i = 0; i < n; ++i) {
         StepRequest& r = requests[i];
-        if (r.status == Status::kOk) Run(*r.input, streams_[r.stream], r.output, nullptr, ctx_[0], StepExec());
+        if (r.status == Status::kOk) r.status = Run(*r.input, streams_[r.stream], r.output, nullptr, ctx_[0], StepExec());
       }
     } else {
       struct Batch {
@@ -302,7 +307,8 @@ class SharpModel {
               StepRequest& r = bt->requests[bt->order[task]];
               model::Exec ex;
               ex.gemm = &bt->self->gemm_[worker];
-              bt->self->Run(*r.input, bt->self->streams_[r.stream], r.output, nullptr, bt->self->ctx_[worker], ex);
+              r.status =
+                  bt->self->Run(*r.input, bt->self->streams_[r.stream], r.output, nullptr, bt->self->ctx_[worker], ex);
             },
             &b);
       }
@@ -411,8 +417,9 @@ class SharpModel {
   }
 
   // mode_queries: the decoder's initial queries (null: mode_embed); see MultiAgentModel.
-  void Run(const Input& in, State& state, Output* out, Trace* trace, Context& c, const model::Exec& ex,
-           const float* mode_queries = nullptr) {
+  // kStepNonFiniteOutput (out and state untouched) when the network overflowed.
+  Status Run(const Input& in, State& state, Output* out, Trace* trace, Context& c, const model::Exec& ex,
+             const float* mode_queries = nullptr) {
     model::Scratch arena(c.arena, kArenaFloats);
     ops::GemmScratch* gs = ex.gemm;
     model::SceneTokens<Cfg>& tok = c.tokens;
@@ -515,6 +522,17 @@ class SharpModel {
     }
     if (trace != nullptr) std::memcpy(trace->modes_relayed, c.modes, sizeof c.modes);
 
+    // Finite-output check before anything is written: an overflow (inputs far
+    // outside what the model was trained on) must neither reach the caller as
+    // kOk nor poison the stream's memory. The previous predictions are no
+    // longer needed: their buffer takes the world-oriented memory trajectories.
+    model::WorldOriented(&c.y_hat[0][0], kK * kTf, in.theta, &c.previous[0][0]);
+    if (!AllFinite(&c.y_hat[0][0], kK * 2 * kTf) || !AllFinite(c.pi, kK) || !AllFinite(&c.modes[0][0], kK * kD) ||
+        !AllFinite(&c.previous[0][0], kK * 2 * kTf) || !AllFinite(&c.x[0][0], n * kD) ||
+        !AllFinite(&c.others[0][0], (na - 1) * 2 * kTf)) {
+      return Status::kStepNonFiniteOutput;
+    }
+
     // Outputs.
     std::memcpy(out->y_hat, c.y_hat, sizeof out->y_hat);
     std::memcpy(out->pi, c.pi, sizeof out->pi);
@@ -543,7 +561,7 @@ class SharpModel {
     std::memcpy(state.ids, tok.id, sizeof(float) * n);
     std::memcpy(state.source_index, tok.source, sizeof(int16_t) * n);
     std::memcpy(state.x_mode, c.modes, sizeof state.x_mode);
-    model::WorldOriented(&c.y_hat[0][0], kK * kTf, in.theta, &state.glo_y_hat[0][0][0]);
+    std::memcpy(state.glo_y_hat, c.previous, sizeof state.glo_y_hat);
     std::memcpy(state.x_encoder, c.x, sizeof(float) * static_cast<size_t>(n) * kD);
     // Bytes past the stored tokens are zero, so equal memories compare equal.
     if (n < kS) {
@@ -551,6 +569,7 @@ class SharpModel {
       std::memset(state.source_index + n, 0, sizeof(int16_t) * (kS - n));
       std::memset(&state.x_encoder[n][0], 0, sizeof(float) * static_cast<size_t>(kS - n) * kD);
     }
+    return Status::kOk;
   }
 
   static void BeginTrace(const Input& in, Trace* trace) {

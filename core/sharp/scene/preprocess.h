@@ -73,13 +73,21 @@
 //
 // Status codes (no call aborts or throws; on error the outputs are undefined):
 //   PrepareScene:     kSceneTooManyTracks, kSceneTooManyLanes,
-//                     kSceneTooManyTargets, kSceneBadObjectType,
-//                     kSceneNonFinite (a value of a valid frame, a lane point
-//                     or time_s is NaN/Inf or overflows float32),
-//                     kSceneDuplicateTrackId, kSceneDegenerateLane (float32
+//                     kSceneTooManyTargets, kSceneNonFinite (time_s is
+//                     NaN/Inf or overflows float32), kSceneTimeOutOfRange
+//                     (|time_s| > kMaxTimeS), kSceneBadObjectType,
+//                     kSceneDuplicateTrackId, kSceneNonFinite (a lane point
+//                     is NaN/Inf or overflows float32), kSceneLaneOutOfRange
+//                     (a lane point beyond kMaxWorldCoordinateM),
+//                     kSceneDegenerateLane (float32
 //                     points 9 and 10 coincide: the official code would give
 //                     the lane angle 0 silently), kSceneNoLanes (num_lanes 0).
-//   PreprocessTarget: kSceneNotPrepared, kSceneTargetNotFound,
+//                     A track with a bad value in a valid frame (NaN, Inf,
+//                     beyond float32 or a plausibility limit of
+//                     scene_input.h) is not an error: it is dropped
+//                     (PreparedScene::dropped_track_id).
+//   PreprocessTarget: kSceneNotPrepared, kSceneTargetNotFound, kSceneBadTrack
+//                     (the target's track was dropped),
 //                     kSceneTargetNotObserved (target invalid at frame 9),
 //                     kSceneHeadingOutOfRange (|theta| >= 125 rad: outside the
 //                     range of torch_math's Sin/Cos), kSceneNoLanes (no lane
@@ -112,6 +120,11 @@ struct PreparedScene {
   float speed[kMaxTracks][kHistoryFrames] = {};    // |v| of the float32 velocity; 0 where invalid
   float lane_xy[kMaxLanes][kLanePoints][2] = {};
   float lane_id[kMaxLanes] = {};  // |x9 - y9|, world frame, float32
+  // Tracks dropped for a non-finite or implausible value (scene_input.h):
+  // every frame marked invalid here, so they are no agent of any target.
+  bool dropped[kMaxTracks] = {};
+  int num_dropped = 0;
+  int64_t dropped_track_id[kMaxTracks] = {};  // their ids, in input order
 };
 
 // Per-target scratch (about 16 KiB); contents are meaningless between calls.

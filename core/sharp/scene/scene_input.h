@@ -44,6 +44,33 @@ inline constexpr int kMaxTracks = 128;
 inline constexpr int kMaxLanes = 512;
 inline constexpr int kMaxTargets = 64;
 
+// Plausibility limits (issue 14): what PrepareScene accepts as a real
+// observation. Inside them the model's inputs stay small (agents within
+// 150 m, lanes within the 150 m box, diffs of at most 10 m per frame), so
+// the network cannot overflow; beyond them a value is a fault, not a scene.
+//   * time_s: |time_s| <= kMaxTimeS = 2^17 s (36.4 h), else the step is
+//     refused (kSceneTimeOutOfRange). There float32 still resolves 1/128 s,
+//     under a tenth of a frame; above 2^20 s it no longer resolves a frame
+//     (0.1 s) and the relay index would jump. Keep the stream clock small.
+//   * world coordinates: |x|, |y| <= kMaxWorldCoordinateM = 1e6 m for every
+//     valid track frame and every lane point (a lane beyond: the step is
+//     refused, kSceneLaneOutOfRange; the map is static, a bad lane is a map
+//     defect). float32 resolves 6 cm at 1e6 m: for accuracy keep the world
+//     frame within ~1e4 m of its origin (AV2 city frames are).
+//   * speed: |(vx, vy)| <= kMaxSpeedMps = 100 m/s in every valid frame, and
+//     the displacement between two consecutive valid frames t' < t at most
+//     kMaxSpeedMps * 0.1 s * (t - t') (10 m per frame).
+//   * heading: any finite value (wrapped); a target's current heading must
+//     be |theta| < 125 rad (kSceneHeadingOutOfRange, preprocess.h).
+// A track that breaks a limit, or holds NaN/Inf (or a value beyond float32)
+// in a valid frame, is DROPPED from the step: it is no agent of any target,
+// and PreparedScene / the engines' results name it (dropped track ids). The
+// other targets are predicted; a dropped target gets kSceneBadTrack in its
+// own row. Values of invalid frames are never read.
+inline constexpr double kMaxTimeS = 131072.0;
+inline constexpr double kMaxWorldCoordinateM = 1.0e6;
+inline constexpr double kMaxSpeedMps = 100.0;
+
 // AV2 object types (av2 ObjectType; the numbering of OBJECT_TYPE_MAP in the
 // official av2_data_utils.py).
 enum class ObjectType : uint8_t {

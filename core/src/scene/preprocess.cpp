@@ -91,6 +91,29 @@ void KeepNearest(int16_t* idx, int n, const float* key, int k) {
   std::sort(idx, idx + k);
 }
 
+// One valid frame of a track in float32 (xy, heading, speed), false where a
+// value is NaN/Inf/beyond float32 or breaks a plausibility limit
+// (scene_input.h). prev_xy: the previous valid frame (null: none), `gap`
+// frames earlier. The displacement is compared in double on the float32
+// positions (the values the model sees), squared: no rounding of a root.
+bool PlausibleFrame(const TrackFrame& fr, const float* prev_xy, int gap, float* xy, float* heading, float* speed) {
+  float vx, vy;
+  if (!ToFloat(fr.x, &xy[0]) || !ToFloat(fr.y, &xy[1]) || !ToFloat(fr.heading, heading) || !ToFloat(fr.vx, &vx) ||
+      !ToFloat(fr.vy, &vy)) {
+    return false;
+  }
+  if (!(std::fabs(fr.x) <= kMaxWorldCoordinateM && std::fabs(fr.y) <= kMaxWorldCoordinateM)) return false;
+  *speed = Norm2(vx, vy);  // torch.norm(velocity.float(), dim=1)
+  if (!(*speed <= static_cast<float>(kMaxSpeedMps))) return false;
+  if (prev_xy != nullptr) {
+    const double dx = static_cast<double>(xy[0]) - static_cast<double>(prev_xy[0]);
+    const double dy = static_cast<double>(xy[1]) - static_cast<double>(prev_xy[1]);
+    const double limit = kMaxSpeedMps * 0.1 * gap;
+    if (!(dx * dx + dy * dy <= limit * limit)) return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 Status PrepareScene(const SceneInput& scene, PreparedScene& out) {
@@ -99,29 +122,37 @@ Status PrepareScene(const SceneInput& scene, PreparedScene& out) {
   if (scene.num_lanes < 0 || scene.num_lanes > kMaxLanes) return Status::kSceneTooManyLanes;
   if (scene.num_targets < 0 || scene.num_targets > kMaxTargets) return Status::kSceneTooManyTargets;
   if (!ToFloat(scene.time_s, &out.timestamp)) return Status::kSceneNonFinite;
+  if (!(std::fabs(scene.time_s) <= kMaxTimeS)) return Status::kSceneTimeOutOfRange;
 
+  out.num_dropped = 0;
   for (int i = 0; i < scene.num_tracks; ++i) {
     const Track& tr = scene.tracks[i];
     const int type = static_cast<int>(tr.type);
     if (type < 0 || type >= kNumObjectTypes) return Status::kSceneBadObjectType;
     out.track_id[i] = tr.id;
     out.combined_type[i] = CombinedType(tr.type);
+    bool plausible = true;
+    int prev = -1;  // the previous valid frame
     for (int t = 0; t < kHistoryFrames; ++t) {
       const TrackFrame& fr = tr.frames[t];
       out.valid[i][t] = fr.valid;
-      if (!fr.valid) {  // the extractor's zeros
+      out.xy[i][t][0] = out.xy[i][t][1] = 0.0f;  // the extractor's zeros where invalid
+      out.heading[i][t] = 0.0f;
+      out.speed[i][t] = 0.0f;
+      if (!fr.valid || !plausible) continue;
+      plausible = PlausibleFrame(fr, prev >= 0 ? out.xy[i][prev] : nullptr, t - prev, out.xy[i][t],
+                                 &out.heading[i][t], &out.speed[i][t]);
+      prev = t;
+    }
+    out.dropped[i] = !plausible;
+    if (!plausible) {  // no agent of any target: every frame invalid, values zero
+      for (int t = 0; t < kHistoryFrames; ++t) {
+        out.valid[i][t] = false;
         out.xy[i][t][0] = out.xy[i][t][1] = 0.0f;
         out.heading[i][t] = 0.0f;
         out.speed[i][t] = 0.0f;
-        continue;
       }
-      float vx, vy;
-      if (!ToFloat(fr.x, &out.xy[i][t][0]) || !ToFloat(fr.y, &out.xy[i][t][1]) ||
-          !ToFloat(fr.heading, &out.heading[i][t]) || !ToFloat(fr.vx, &vx) || !ToFloat(fr.vy, &vy)) {
-        return Status::kSceneNonFinite;
-      }
-      out.speed[i][t] = Norm2(vx, vy);  // torch.norm(velocity.float(), dim=1)
-      if (!std::isfinite(out.speed[i][t])) return Status::kSceneNonFinite;
+      out.dropped_track_id[out.num_dropped++] = tr.id;
     }
   }
   for (int i = 0; i < scene.num_tracks; ++i) {
@@ -136,6 +167,10 @@ Status PrepareScene(const SceneInput& scene, PreparedScene& out) {
       if (!ToFloat(lane.centerline[p][0], &out.lane_xy[l][p][0]) ||
           !ToFloat(lane.centerline[p][1], &out.lane_xy[l][p][1])) {
         return Status::kSceneNonFinite;
+      }
+      if (!(std::fabs(lane.centerline[p][0]) <= kMaxWorldCoordinateM &&
+            std::fabs(lane.centerline[p][1]) <= kMaxWorldCoordinateM)) {
+        return Status::kSceneLaneOutOfRange;
       }
     }
     const float* p9 = out.lane_xy[l][9];
@@ -166,6 +201,7 @@ Status PreprocessTarget(const PreparedScene& scene, int64_t target_id, Preproces
     }
   }
   if (target < 0) return Status::kSceneTargetNotFound;
+  if (scene.dropped[target]) return Status::kSceneBadTrack;
   if (!scene.valid[target][kLast]) return Status::kSceneTargetNotObserved;
 
   // origin = x_positions[idx, step - 1], theta = x_angles[idx, step - 1].
