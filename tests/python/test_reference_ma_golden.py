@@ -52,7 +52,9 @@ REPORT = {}
 
 
 def golden_dirs():
-    return sorted(d for d in glob.glob(os.path.join(GOLDEN, "*")) if os.path.isfile(os.path.join(d, "meta.json")))
+    # Stream goldens (seed folders); metrics/ holds the metric goldens of test_ma_metrics_official.cpp.
+    return sorted(d for d in glob.glob(os.path.join(GOLDEN, "*"))
+                  if os.path.isfile(os.path.join(d, "meta.json")) and os.path.isfile(os.path.join(d, "step_0.npz")))
 
 
 def dev(a, b):
