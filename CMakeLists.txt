@@ -5,7 +5,16 @@ project(sharp_embedded VERSION 0.1.0 LANGUAGES CXX)
 option(SHARP_BUILD_TESTS "Build the test suite" ${PROJECT_IS_TOP_LEVEL})
 option(SHARP_BUILD_EXAMPLES "Build the examples and tools" ${PROJECT_IS_TOP_LEVEL})
 option(SHARP_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ${PROJECT_IS_TOP_LEVEL})
-option(SHARP_NATIVE "Compile for the host's instruction set (-march=native); default is any x86-64" OFF)
+# Kernel sets (sharp/ops/kernel_set.h): "auto" compiles SSE2, AVX2+FMA and
+# AVX-512 into one library and picks the best the CPU offers at run time;
+# sse2 / avx2 / avx512 compile only that set (certification builds: one set,
+# one set of bits; the library traps on a CPU without it).
+set(SHARP_KERNELS auto CACHE STRING "Kernel sets: auto (all, chosen at run time) | sse2 | avx2 | avx512")
+set_property(CACHE SHARP_KERNELS PROPERTY STRINGS auto sse2 avx2 avx512)
+# Legacy: -march=native for the whole library and everything that links it (not
+# portable). Not needed for the fast kernels any more (SHARP_KERNELS=auto has
+# them); kept to measure what compiling the rest of the library for the host adds.
+option(SHARP_NATIVE "Compile everything for the host's instruction set (-march=native); default is any x86-64" OFF)
 # libFuzzer targets (tests/fuzz/): clang only; instruments the whole build with
 # ASan + UBSan (float-cast-overflow included). Used by .ci/fuzz.sh in its own build dir.
 option(SHARP_FUZZ "Build the libFuzzer targets of tests/fuzz/ (clang; ASan+UBSan everywhere)" OFF)

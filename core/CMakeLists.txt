@@ -8,6 +8,29 @@ target_compile_options(sharp_core PRIVATE -Wall -Wextra -Wpedantic -fno-exceptio
 # Determinism: no value-changing floating-point rewrites, no FMA contraction
 # (so results do not depend on whether the compiler fused a multiply-add).
 target_compile_options(sharp_core PUBLIC -ffp-contract=off -fno-fast-math)
+# Kernel sets: core/src/ops/kernels/kernels_<set>.cpp each enable their own
+# instructions with a target pragma, for their functions only; no other file
+# is compiled with AVX flags (unless SHARP_NATIVE).
+set(_sharp_x86 OFF)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set(_sharp_x86 ON)
+endif()
+if(SHARP_KERNELS STREQUAL "auto")
+  target_compile_definitions(sharp_core PRIVATE SHARP_KERNELS_HAVE_SSE2)
+  if(_sharp_x86)
+    target_compile_definitions(sharp_core PRIVATE SHARP_KERNELS_HAVE_AVX2 SHARP_KERNELS_HAVE_AVX512)
+  endif()
+elseif(SHARP_KERNELS STREQUAL "sse2")
+  target_compile_definitions(sharp_core PRIVATE SHARP_KERNELS_HAVE_SSE2)
+elseif(SHARP_KERNELS STREQUAL "avx2" OR SHARP_KERNELS STREQUAL "avx512")
+  if(NOT _sharp_x86)
+    message(FATAL_ERROR "SHARP_KERNELS=${SHARP_KERNELS} needs x86-64 with GCC or Clang")
+  endif()
+  string(TOUPPER "${SHARP_KERNELS}" _sharp_set)
+  target_compile_definitions(sharp_core PRIVATE SHARP_KERNELS_HAVE_${_sharp_set})
+else()
+  message(FATAL_ERROR "SHARP_KERNELS must be auto, sse2, avx2 or avx512 (is '${SHARP_KERNELS}')")
+endif()
 if(SHARP_NATIVE)
   target_compile_options(sharp_core PUBLIC -march=native)
 endif()

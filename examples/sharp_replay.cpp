@@ -56,6 +56,7 @@
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -75,6 +76,7 @@
 #include "sharp/status.h"
 #include "sharp_platform/clock.h"
 #include "sharp_platform/file.h"
+#include "sharp_platform/kernel_env.h"
 
 namespace {
 
@@ -464,6 +466,11 @@ int main(int argc, char** argv) {
   Options opt;
   std::string why;
   if (!ParseArgs(argc, argv, &opt, &why)) return Usage(why.c_str());
+  if (!sharp::platform::UseKernelSetFromEnvironment()) {
+    std::fprintf(stderr, "sharp_replay: SHARP_KERNELS=%s: not a kernel set this build and CPU run\n",
+                 std::getenv("SHARP_KERNELS"));
+    return 1;
+  }
   if (opt.help) {
     Usage(nullptr);
     return 0;

@@ -6,3 +6,5 @@ target_include_directories(sharp_platform PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(sharp_platform PRIVATE -Wall -Wextra)
 find_package(Threads REQUIRED)
 target_link_libraries(sharp_platform PUBLIC Threads::Threads)
+# kernel_env.cpp sets the library's kernel set from SHARP_KERNELS.
+target_link_libraries(sharp_platform PUBLIC sharp_core)

@@ -22,6 +22,7 @@
 #include "sharp/model/model_io.h"
 #include "sharp/model/sharp_model.h"
 #include "sharp/model/step_trace.h"
+#include "sharp/ops/kernel_set.h"
 #include "sharp/status.h"
 #include "sharp_platform/file.h"
 
@@ -223,15 +224,18 @@ inline std::string LoadBenchBlob(const std::string& flag, const char* tool, plat
   return path;
 }
 
-// Build flavour, for reports.
+// Kernel set the library runs (sharp/ops/kernel_set.h), and whether the whole
+// build is -march=native, for reports.
 inline const char* BuildIsa() {
-#if defined(__AVX512F__)
-  return "avx512 (-march=native)";
-#elif defined(__AVX2__)
-  return "avx2";
+  static char text[64];
+  std::snprintf(text, sizeof text, "%s kernels%s", sharp::ops::KernelSetName(sharp::ops::ActiveKernelSet()),
+#if defined(__AVX512F__) || defined(__AVX2__)
+                " (-march=native build)"
 #else
-  return "x86-64 baseline (sse2)";
+                ""
 #endif
+  );
+  return text;
 }
 
 }  // namespace sharp::bench

@@ -45,6 +45,7 @@
 #include "sharp/parallel.h"
 #include "sharp/status.h"
 #include "sharp_platform/file.h"
+#include "sharp_platform/kernel_env.h"
 #include "sharp_platform/worker_pool.h"
 
 namespace {
@@ -228,6 +229,11 @@ int main(int argc, char** argv) {
   }
   int n = static_cast<int>(args.size());
   benchmark::Initialize(&n, args.data());
+  if (!sharp::platform::UseKernelSetFromEnvironment()) {  // SHARP_KERNELS=sse2|avx2|avx512: time one set
+    std::fprintf(stderr, "sharp_bench_step: SHARP_KERNELS=%s: not a kernel set this build and CPU run\n",
+                 std::getenv("SHARP_KERNELS"));
+    return 1;
+  }
   if (benchmark::ReportUnrecognizedArguments(n, args.data())) return 2;
   if (!Setup(blob_flag)) return 1;
   if (!g_pool.Init(2, pin)) {

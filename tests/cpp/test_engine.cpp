@@ -312,34 +312,41 @@ uint64_t Fnv1a(const void* data, size_t n, uint64_t h = 1469598103934665603ull) 
 
 // The engine's arithmetic is a fixed sequence of IEEE-754 float operations
 // (own elementary functions, fixed-order GEMMs), so its bits depend only on
-// the kind of GEMM step the build compiles (docs/determinism.md): fused
-// multiply-add in FMA builds (-DSHARP_NATIVE=ON on an AVX2+FMA or AVX-512
-// machine), multiply then add in the portable build. Each kind has its golden
-// hash; builds of one kind (SSE2 / AVX without FMA, or AVX2+FMA / AVX-512,
-// any optimization level) give the same bits. A deliberate numeric change
-// must update both values (the test skips when the fixture blob changed).
+// the kind of GEMM step the active kernel set runs (sharp/ops/kernel_set.h,
+// docs/determinism.md): fused multiply-add in the AVX2+FMA and AVX-512 sets,
+// multiply then add in the SSE2 set. Each set has its golden hash, checked for
+// every set this CPU runs (any optimization level, any build flags). A
+// deliberate numeric change must update the values (the test skips when the
+// fixture blob changed).
 TEST(EngineDeterminismTest, GoldenBits) {
   const WeightBlob* blob = BiasedBlob();
   REQUIRE_BLOB(blob);
   constexpr uint32_t kBlobCrc = 0xcc1a3c49u;  // rt_seed1.bin the hashes were recorded with
-  constexpr uint64_t kGoldenPortable = 0xb6dca57b18b4a8eaull;  // multiply then add (SSE2 default build)
-  constexpr uint64_t kGoldenFma = 0x7fd6faf05ef48b1dull;       // fused multiply-add (native AVX2+FMA / AVX-512)
-  constexpr uint64_t kGolden = ops::kGemmFusedMultiplyAdd ? kGoldenFma : kGoldenPortable;
-  Harness<SmallCfg> h;
-  ASSERT_STATUS(h.model->Init(*blob), Status::kOk);
-  uint64_t hash = Fnv1a(nullptr, 0);
-  for (int step : {10, 20, 40}) {
-    MakeScene(11, step, 13, 41, h.in.get());
-    ASSERT_STATUS(h.model->Step(0, *h.in, h.out.get()), Status::kOk);
-    hash = Fnv1a(h.out->y_hat, sizeof h.out->y_hat, hash);
-    hash = Fnv1a(h.out->pi, sizeof h.out->pi, hash);
-    hash = Fnv1a(h.out->y_hat_others, sizeof h.out->y_hat_others, hash);
+  constexpr uint64_t kGoldenPortable = 0xb6dca57b18b4a8eaull;  // multiply then add (SSE2 set)
+  constexpr uint64_t kGoldenFma = 0x7fd6faf05ef48b1dull;       // fused multiply-add (AVX2+FMA and AVX-512 sets)
+  constexpr uint64_t kGolden[ops::kKernelSetCount] = {kGoldenPortable, kGoldenFma, kGoldenFma};
+  const ops::KernelSet active = ops::ActiveKernelSet();
+  for (int set = 0; set < ops::kKernelSetCount; ++set) {
+    if (!ops::UseKernelSet(static_cast<ops::KernelSet>(set))) continue;
+    SCOPED_TRACE(ops::GemmIsaName());
+    Harness<SmallCfg> h;
+    ASSERT_STATUS(h.model->Init(*blob), Status::kOk);
+    uint64_t hash = Fnv1a(nullptr, 0);
+    for (int step : {10, 20, 40}) {
+      MakeScene(11, step, 13, 41, h.in.get());
+      ASSERT_STATUS(h.model->Step(0, *h.in, h.out.get()), Status::kOk);
+      hash = Fnv1a(h.out->y_hat, sizeof h.out->y_hat, hash);
+      hash = Fnv1a(h.out->pi, sizeof h.out->pi, hash);
+      hash = Fnv1a(h.out->y_hat_others, sizeof h.out->y_hat_others, hash);
+    }
+    hash = Fnv1a(h.model->stream_state(0), sizeof(StreamState<SmallCfg>), hash);
+    if (blob->header().crc32 != kBlobCrc) {
+      ASSERT_TRUE(ops::UseKernelSet(active));
+      GTEST_SKIP() << "fixture blob changed (crc " << std::hex << blob->header().crc32 << "); outputs hash 0x" << hash;
+    }
+    EXPECT_EQ(hash, kGolden[set]) << std::hex << "0x" << hash;
   }
-  hash = Fnv1a(h.model->stream_state(0), sizeof(StreamState<SmallCfg>), hash);
-  if (blob->header().crc32 != kBlobCrc) {
-    GTEST_SKIP() << "fixture blob changed (crc " << std::hex << blob->header().crc32 << "); outputs hash 0x" << hash;
-  }
-  EXPECT_EQ(hash, kGolden) << std::hex << "0x" << hash;
+  ASSERT_TRUE(ops::UseKernelSet(active));
 }
 
 // ---------------------------------------------------------------- memory and heap

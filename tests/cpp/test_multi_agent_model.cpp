@@ -425,17 +425,25 @@ TEST(MultiAgentDeterminismTest, GoldenBits) {
   const WeightBlob* ma = MaBlob();
   REQUIRE_MA_BLOB(ma);
   constexpr uint32_t kBlobCrc = 0x811ae766u;  // rt_ma_seed4.bin the hashes were recorded with
-  constexpr uint64_t kGoldenPortable = 0xff6e7b52d12a805eull;  // multiply then add (SSE2 default build)
-  constexpr uint64_t kGoldenFma = 0xa17e141f351893c0ull;       // fused multiply-add (native AVX2+FMA / AVX-512)
-  constexpr uint64_t kGolden = ops::kGemmFusedMultiplyAdd ? kGoldenFma : kGoldenPortable;
-  Harness<SmallCfg> h;
-  ASSERT_STATUS(h.model->Init(*ma), Status::kOk);
-  const uint64_t hash = RunFixedStream<SmallCfg>(h.model.get(), h.out.get(), nullptr);
-  ASSERT_NE(hash, 0u);
-  if (ma->header().crc32 != kBlobCrc) {
-    GTEST_SKIP() << "fixture blob changed (crc 0x" << std::hex << ma->header().crc32 << "); hash 0x" << hash;
+  constexpr uint64_t kGoldenPortable = 0xff6e7b52d12a805eull;  // multiply then add (SSE2 set)
+  constexpr uint64_t kGoldenFma = 0xa17e141f351893c0ull;       // fused multiply-add (AVX2+FMA and AVX-512 sets)
+  // Per kernel set (sharp/ops/kernel_set.h order), each set this CPU runs.
+  constexpr uint64_t kGolden[ops::kKernelSetCount] = {kGoldenPortable, kGoldenFma, kGoldenFma};
+  const ops::KernelSet active = ops::ActiveKernelSet();
+  for (int set = 0; set < ops::kKernelSetCount; ++set) {
+    if (!ops::UseKernelSet(static_cast<ops::KernelSet>(set))) continue;
+    SCOPED_TRACE(ops::GemmIsaName());
+    Harness<SmallCfg> h;
+    ASSERT_STATUS(h.model->Init(*ma), Status::kOk);
+    const uint64_t hash = RunFixedStream<SmallCfg>(h.model.get(), h.out.get(), nullptr);
+    ASSERT_NE(hash, 0u);
+    if (ma->header().crc32 != kBlobCrc) {
+      ASSERT_TRUE(ops::UseKernelSet(active));
+      GTEST_SKIP() << "fixture blob changed (crc 0x" << std::hex << ma->header().crc32 << "); hash 0x" << hash;
+    }
+    EXPECT_EQ(hash, kGolden[set]) << std::hex << "0x" << hash;
   }
-  EXPECT_EQ(hash, kGolden) << std::hex << "0x" << hash;
+  ASSERT_TRUE(ops::UseKernelSet(active));
 }
 
 // ---------------------------------------------------------------- memory and heap

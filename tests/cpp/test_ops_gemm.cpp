@@ -24,7 +24,7 @@ std::vector<float> Random(size_t n, uint32_t seed, float scale = 1.0f) {
 }
 
 // One term of the chain: fma in FMA builds, multiply then add otherwise.
-float Step(float a, float b, float acc) { return kGemmFusedMultiplyAdd ? std::fma(a, b, acc) : acc + a * b; }
+float Step(float a, float b, float acc) { return GemmFusedMultiplyAdd() ? std::fma(a, b, acc) : acc + a * b; }
 
 // The contract: acc = 0; acc = step(a, b, acc) in ascending k; + bias; C_old + t; act.
 float NaiveElement(int k, const float* a, int a_step, const float* b, int b_step, const float* bias, int j,

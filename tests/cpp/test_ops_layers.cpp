@@ -215,7 +215,7 @@ TEST(OpsLayersTest, CrossAttentionWithBiasAndSeparateKeyValue) {
 // Written out in scalar code, it must give Attend's bits exactly, for the
 // short-sequence register kernel (<= 16 keys on AVX-512 builds) and for the
 // general path with its fused softmax passes (row tails included).
-float MulAddStep(float a, float b, float acc) { return kGemmFusedMultiplyAdd ? std::fma(a, b, acc) : acc + a * b; }
+float MulAddStep(float a, float b, float acc) { return GemmFusedMultiplyAdd() ? std::fma(a, b, acc) : acc + a * b; }
 
 TEST(OpsLayersTest, AttendEqualsItsOperationSequenceBitForBit) {
   const int heads = 8, hd = 16, d = heads * hd, batch = 2;

@@ -14,12 +14,9 @@
 
 #include "sharp/ops/activations.h"
 #include "sharp/ops/float_math.h"
+#include "sharp/ops/gemm.h"
+#include "sharp/ops/kernel_set.h"
 
-// 16-float vector values (sharp/ops/float_math.h vec::) in inline code only:
-// GCC's note that their ABI depends on AVX-512 concerns no call here.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wpsabi"
-#endif
 
 namespace sharp::ops {
 namespace {
@@ -225,8 +222,9 @@ TEST(OpsMathTest, Sigmoid) {
 namespace sharp::ops {
 namespace {
 
-// The 16-lane forms (vec::ExpF, GeluInPlace) run the same operations as the
-// scalar functions, so they must agree bit for bit, special values included.
+// The 16-lane forms (ExpInPlace, GeluInPlace) run the same operations as the
+// scalar functions, so they must agree bit for bit, special values included,
+// in every kernel set this CPU runs.
 TEST(OpsMathTest, VectorFormsEqualScalarBitForBit) {
   std::vector<float> x;
   const float specials[] = {0.0f, -0.0f, 1.0f, -1.0f, 4.0f, -4.0f, 88.7228394f, 88.75f, 89.0f, -104.0f, -105.0f,
@@ -236,23 +234,27 @@ TEST(OpsMathTest, VectorFormsEqualScalarBitForBit) {
   for (float s : specials) x.push_back(s);
   for (int i = 0; i < 200000; ++i) x.push_back(-110.0f + 220.0f * static_cast<float>(i) / 200000.0f);
   for (int i = 0; i < 20000; ++i) x.push_back(-8.0f + 16.0f * static_cast<float>(i) / 20000.0f);
-  while (x.size() % 16 != 0) x.push_back(0.5f);
+  x.push_back(0.5f);  // a scalar tail after the 16-lane blocks
   auto bits = [](float f) {
     uint32_t u;
     std::memcpy(&u, &f, 4);
     return u;
   };
-  for (size_t i = 0; i < x.size(); i += 16) {
-    vec::F16 v;
-    std::memcpy(&v, &x[i], sizeof v);
-    const vec::F16 e = vec::ExpF(v);
-    float ev[16];
-    std::memcpy(ev, &e, sizeof ev);
-    for (int j = 0; j < 16; ++j) ASSERT_EQ(bits(ev[j]), bits(ExpF(x[i + j]))) << "exp(" << x[i + j] << ")";
+  const KernelSet before = ActiveKernelSet();
+  int sets = 0;
+  for (int s = 0; s < kKernelSetCount; ++s) {
+    if (!UseKernelSet(static_cast<KernelSet>(s))) continue;
+    ++sets;
+    SCOPED_TRACE(GemmIsaName());
+    std::vector<float> e = x;
+    ExpInPlace(e.data(), static_cast<int>(e.size()));
+    for (size_t i = 0; i < x.size(); ++i) ASSERT_EQ(bits(e[i]), bits(ExpF(x[i]))) << "exp(" << x[i] << ")";
+    std::vector<float> g = x;
+    GeluInPlace(g.data(), static_cast<int>(g.size()));
+    for (size_t i = 0; i < x.size(); ++i) ASSERT_EQ(bits(g[i]), bits(GeluF(x[i]))) << "gelu(" << x[i] << ")";
   }
-  std::vector<float> g = x;
-  GeluInPlace(g.data(), static_cast<int>(g.size()));
-  for (size_t i = 0; i < x.size(); ++i) ASSERT_EQ(bits(g[i]), bits(GeluF(x[i]))) << "gelu(" << x[i] << ")";
+  ASSERT_TRUE(UseKernelSet(before));
+  EXPECT_GE(sets, 1);
 }
 
 }  // namespace

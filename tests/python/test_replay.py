@@ -32,15 +32,6 @@ STEP_LINE = re.compile(r"^step t=(\d+) s \(frames (\d+)-(\d+), (\d+) tracks, (\d
                        r"([0-9.]+) ms$")
 
 
-def native_build():
-    """True when the build under test uses -march=native (the golden is for the portable build)."""
-    try:
-        with open(os.path.join(BUILD, "CMakeCache.txt")) as f:
-            return any(re.match(r"SHARP_NATIVE:BOOL=(ON|1|TRUE)", line, re.I) for line in f)
-    except OSError:
-        return False
-
-
 @unittest.skipUnless(os.path.exists(REPLAY), f"{REPLAY} not built")
 class Replay(unittest.TestCase):
     @classmethod
@@ -58,9 +49,9 @@ class Replay(unittest.TestCase):
         shutil.rmtree(cls.tmp, ignore_errors=True)
 
     @classmethod
-    def run_replay(cls, *args, scenario=None, weights=None):
+    def run_replay(cls, *args, scenario=None, weights=None, env=None):
         cmd = [REPLAY, scenario or cls.scenario, "--weights", weights or cls.blob, *args]
-        return subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
 
     def hash_of(self, r):
         self.assertEqual(r.returncode, 0, f"sharp_replay failed:\n{r.stdout}\n{r.stderr}")
@@ -103,12 +94,16 @@ class Replay(unittest.TestCase):
         self.assertEqual(h1, h2)
 
     def test_golden_hash(self):
-        if native_build():
-            self.skipTest("SHARP_NATIVE=ON build: the golden hash is for the portable x86-64 build")
-        r = self.run_replay("--golden", GOLDEN)
+        # The golden is the SSE2 kernel set's (multiply then add), which every
+        # x86-64 runs: forced with SHARP_KERNELS, whatever set the build picks.
+        r = self.run_replay("--golden", GOLDEN, env={**os.environ, "SHARP_KERNELS": "sse2"})
         self.assertEqual(r.returncode, 0, f"hash differs from {GOLDEN}:\n{r.stdout[-2000:]}\n{r.stderr}")
         self.assertIn("golden: hash matches", r.stdout)
-        self.assertEqual(self.hash_of(r), self.hash_of(self.second))
+
+    def test_unknown_kernel_set_is_refused(self):
+        r = self.run_replay("--last-time", "1", env={**os.environ, "SHARP_KERNELS": "avx9000"})
+        self.assertEqual(r.returncode, 1, r.stdout + r.stderr)
+        self.assertIn("SHARP_KERNELS=avx9000", r.stderr)
 
     def test_golden_mismatch_fails(self):
         wrong = os.path.join(self.tmp, "wrong.hash")

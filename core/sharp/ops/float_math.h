@@ -19,10 +19,6 @@
 #include <cstring>
 #include <limits>
 
-#if defined(__AVX512F__)
-#include <immintrin.h>
-#endif
-
 namespace sharp::ops {
 
 namespace detail {
@@ -146,147 +142,17 @@ inline float GeluF(float x) {
 
 inline float SigmoidF(float x) { return 1.0f / (1.0f + ExpF(-x)); }
 
-// ExpF on 16 floats at once: the same operations lane by lane (so the same
-// bits as ExpF per element), written with GCC/Clang vector extensions so the
-// compiler keeps it in vector registers (SSE2: 4 x 4 lanes, AVX-512: 1 zmm).
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wpsabi"  // inline-only functions: no ABI crosses a call
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"  // GCC 12's AVX-512 headers (_mm512_undefined_ps)
-#endif
-namespace vec {
-typedef float F16 __attribute__((vector_size(64)));
-typedef int32_t I16 __attribute__((vector_size(64)));
-typedef uint32_t U16 __attribute__((vector_size(64)));
-
-inline F16 Splat(float v) { return F16{v, v, v, v, v, v, v, v, v, v, v, v, v, v, v, v}; }
-
-// Casts between vector types of one size reinterpret the bits (GCC/Clang).
-// mask ? a : b for a comparison mask (all ones / all zeros per lane).
-inline F16 Select(I16 mask, F16 a, F16 b) {
-  const U16 m = (U16)mask;
-  return (F16)(((U16)a & m) | ((U16)b & ~m));
-}
-
-// a > b ? a : b per lane (b when either is NaN, b for +0 vs -0): what
-// x86's max instructions compute, one instruction instead of compare+blend.
-inline F16 MaxKeepSecond(F16 a, F16 b) {
-#if defined(__AVX512F__)
-  return static_cast<F16>(_mm512_max_ps(static_cast<__m512>(a), static_cast<__m512>(b)));
-#else
-  return Select(a > b, a, b);
-#endif
-}
-
-inline F16 Pow2I(I16 n) { return (F16)((U16)(n + 127) << 23); }
-
-// kNonPositive: the caller guarantees x <= 0 or NaN (softmax's x - max, GELU's
-// -z). The upper clamp and the overflow select are then identities, and
-// leaving them out gives the same bits for every such x.
-template <bool kNonPositive>
-inline F16 ExpImpl(F16 x) {
-#if defined(__AVX512F__)
-  // The same values with AVX-512 instructions: max/min are the clamps'
-  // selects (NaN gives the second operand, like Select), and scalef rounds
-  // p * 2^n once, as the two exact-then-rounding multiplications do.
-  const __m512 xv = static_cast<__m512>(x);
-  __m512 xc = _mm512_max_ps(xv, _mm512_set1_ps(-104.0f));
-  if (!kNonPositive) xc = _mm512_min_ps(xc, _mm512_set1_ps(88.75f));
-  const __m512 round = _mm512_set1_ps(12582912.0f);
-  __m512 kf = _mm512_add_ps(_mm512_mul_ps(xc, _mm512_set1_ps(1.44269504089f)), round);
-  kf = _mm512_sub_ps(kf, round);
-  __m512 r = _mm512_sub_ps(xc, _mm512_mul_ps(kf, _mm512_set1_ps(0.693145751953125f)));
-  r = _mm512_sub_ps(r, _mm512_mul_ps(kf, _mm512_set1_ps(1.42860682030941723e-6f)));
-  __m512 p = _mm512_set1_ps(1.0f / 5040.0f);
-  p = _mm512_add_ps(_mm512_mul_ps(p, r), _mm512_set1_ps(1.0f / 720.0f));
-  p = _mm512_add_ps(_mm512_mul_ps(p, r), _mm512_set1_ps(1.0f / 120.0f));
-  p = _mm512_add_ps(_mm512_mul_ps(p, r), _mm512_set1_ps(1.0f / 24.0f));
-  p = _mm512_add_ps(_mm512_mul_ps(p, r), _mm512_set1_ps(1.0f / 6.0f));
-  p = _mm512_add_ps(_mm512_mul_ps(p, r), _mm512_set1_ps(0.5f));
-  p = _mm512_add_ps(_mm512_mul_ps(p, r), _mm512_set1_ps(1.0f));
-  p = _mm512_add_ps(_mm512_mul_ps(p, r), _mm512_set1_ps(1.0f));
-  __m512 y = _mm512_scalef_ps(p, kf);
-  if (!kNonPositive) {
-    y = _mm512_mask_mov_ps(y, _mm512_cmp_ps_mask(xv, _mm512_set1_ps(88.7228394f), _CMP_GT_OQ),
-                           _mm512_set1_ps(std::numeric_limits<float>::infinity()));
-  }
-  y = _mm512_mask_mov_ps(y, _mm512_cmp_ps_mask(xv, xv, _CMP_UNORD_Q), xv);
-  return static_cast<F16>(y);
-#else
-  const F16 kLog2e = Splat(1.44269504089f);
-  const F16 kLn2Hi = Splat(0.693145751953125f);
-  const F16 kLn2Lo = Splat(1.42860682030941723e-6f);
-  const F16 kRound = Splat(12582912.0f);
-  const F16 lo = Splat(-104.0f), hi = Splat(88.75f);
-  F16 xc = Select(x > lo, x, lo);
-  if (!kNonPositive) xc = Select(xc < hi, xc, hi);
-  F16 kf = xc * kLog2e + kRound;
-  kf = kf - kRound;
-  F16 r = xc - kf * kLn2Hi;
-  r = r - kf * kLn2Lo;
-  const I16 n = __builtin_convertvector(kf, I16);
-  const I16 n1 = n / 2;
-  F16 p = Splat(1.0f / 5040.0f);
-  p = p * r + Splat(1.0f / 720.0f);
-  p = p * r + Splat(1.0f / 120.0f);
-  p = p * r + Splat(1.0f / 24.0f);
-  p = p * r + Splat(1.0f / 6.0f);
-  p = p * r + Splat(0.5f);
-  p = p * r + Splat(1.0f);
-  p = p * r + Splat(1.0f);
-  F16 y = p * Pow2I(n1);
-  y = y * Pow2I(n - n1);
-  if (!kNonPositive) y = Select(x > Splat(88.7228394f), Splat(std::numeric_limits<float>::infinity()), y);
-  return Select(x != x, x, y);
-#endif
-}
-
-inline F16 ExpF(F16 x) { return ExpImpl<false>(x); }
-// e^x for x <= 0 or NaN (anything else is a caller error): the same bits as ExpF.
-inline F16 ExpNonPositiveF(F16 x) { return ExpImpl<true>(x); }
-
-// GeluF on 16 floats: the same operations lane by lane (the same bits).
-inline F16 GeluF(F16 x) {
-  const F16 one = Splat(1.0f);
-  const F16 zs = x * Splat(0.707106781186547524f);
-  const F16 a = (F16)((U16)zs & 0x7fffffffu);
-  const F16 z = a * a;
-  F16 r = Splat(7.923307567e-05f);  // ErfSmallTail
-  r = r * z + Splat(-8.030983736e-04f);
-  r = r * z + Splat(5.190676078e-03f);
-  r = r * z + Splat(-2.685504965e-02f);
-  r = r * z + Splat(1.128361523e-01f);
-  r = r * z + Splat(-3.761262894e-01f);
-  r = Splat(1.283791661e-01f) + z * r;
-  const F16 small = a + a * r;
-  const F16 u = one / Select(a > one, a, one);
-  F16 q = Splat(-3.880796582e-02f);  // ErfcxLarge
-  q = q * u + Splat(2.680993974e-01f);
-  q = q * u + Splat(-8.193753362e-01f);
-  q = q * u + Splat(1.436904311e+00f);
-  q = q * u + Splat(-1.536136627e+00f);
-  q = q * u + Splat(9.070028067e-01f);
-  q = q * u + Splat(-7.240765542e-02f);
-  q = q * u + Splat(-2.843190730e-01f);
-  q = q * u + Splat(2.864077687e-03f);
-  q = q * u + Splat(5.637342930e-01f);
-  q = q * u + Splat(2.531619793e-05f);
-  F16 erfc = ExpNonPositiveF(-z) * q;  // -z <= 0 or NaN
-  erfc = Select(a < Splat(4.0f), erfc, Splat(0.0f));
-  const I16 is_small = a < one;
-  const F16 pos = Select(is_small, one + small, Splat(2.0f) - erfc);
-  const F16 neg = Select(is_small, one - small, erfc);
-  return (x * Splat(0.5f)) * Select(zs >= Splat(0.0f), pos, neg);
-}
-}  // namespace vec
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
+// e^x of n floats in place, the same bits as ExpF per element (16 lanes at
+// a time in the active kernel set: core/src/ops/kernels/vec_math.inc).
+void ExpInPlace(float* x, int n);
 
 // sin, cos and atan2 in float32 (core/src/ops/float_math.cpp).
 float SinF(float x);
 float CosF(float x);
 void SinCosF(float x, float* s, float* c);
+// sin and cos of a float argument in double, before SinCosF's rounding to
+// float (SinCosF is exactly this rounded); NaN gives NaN, +-Inf NaN.
+void SinCosD(float x, double* s, double* c);
 float Atan2F(float y, float x);
 
 }  // namespace sharp::ops

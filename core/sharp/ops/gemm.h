@@ -5,19 +5,19 @@
 //   GemmPacked: C = epilogue(A * W^T)   W pre-packed once by PackWeights (weights at Init)
 //
 // Determinism: every element of C is a chain over p = 0..k-1 in ascending p,
-// started from +0, with one step per term:
-//   * FMA builds (the compiler targets FMA: -march=native on x86-64 with
-//     AVX2+FMA or AVX-512, kGemmFusedMultiplyAdd == true):
+// started from +0, with one step per term, fixed by the active kernel set
+// (sharp/ops/kernel_set.h):
+//   * FMA sets (AVX2+FMA, AVX-512; GemmFusedMultiplyAdd() == true):
 //       acc = fma(A[i,p], B[p,j], acc)     (one rounding per term)
-//   * other builds (the portable x86-64 default, SSE2):
+//   * the SSE2 set (any x86-64):
 //       acc = acc + A[i,p] * B[p,j]        (two roundings per term)
-// then the epilogue. Within one build that is exactly the naive loop, whatever
+// then the epilogue. Within one set that is exactly the naive loop, whatever
 // the micro-tile, the tile position of (i, j), the B layout (packed, in place)
 // or how a caller splits the rows between threads (each row is computed by
 // the same per-element sequence; k is never split), and it never depends on
 // the values (no skipping of zeros). Bit-identical run to run and for any
-// thread count. Between FMA and non-FMA builds results differ by rounding
-// (docs/determinism.md); AVX2+FMA and AVX-512 builds agree bit for bit.
+// thread count. Between FMA and non-FMA sets results differ by rounding
+// (docs/determinism.md); the AVX2+FMA and AVX-512 sets agree bit for bit.
 //
 // Epilogue, in this order: t = acc; t = t + bias[j] (if bias); t = C_old + t
 // (if accumulate: residual connections); t = act(t).
@@ -31,6 +31,8 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "sharp/ops/kernel_set.h"
+
 namespace sharp::ops {
 
 enum class Activation : uint8_t { kNone, kRelu, kGelu };
@@ -41,25 +43,18 @@ struct Epilogue {
   Activation act = Activation::kNone;
 };
 
-#if (defined(__AVX512F__) || defined(__AVX2__)) && defined(__FMA__)
-inline constexpr bool kGemmFusedMultiplyAdd = true;
-#else
-inline constexpr bool kGemmFusedMultiplyAdd = false;
-#endif
+// Whether the active kernel set's GEMM step is one fused multiply-add.
+bool GemmFusedMultiplyAdd();
 
-// Width of a packed panel (columns of C per panel) by target.
-#if defined(__AVX512F__) && defined(__FMA__)
-inline constexpr int kGemmPanel = 64;  // 4 zmm
-#elif defined(__AVX2__) && defined(__FMA__)
-inline constexpr int kGemmPanel = 16;  // 2 ymm
-#else
-inline constexpr int kGemmPanel = 8;   // 2 xmm
-#endif
-
-inline constexpr int kGemmMaxNr = 64;   // widest panel of any target
+// Width of a packed panel (columns of C per panel): a layout constant, the
+// same for every kernel set, so packed weights and every type that holds them
+// have one size whatever the CPU. 64 = the AVX-512 tile (4 zmm); the narrower
+// sets walk a panel in slices of their tile width.
+inline constexpr int kGemmPanel = 64;
+inline constexpr int kGemmMaxNr = kGemmPanel;
 inline constexpr int kGemmMaxK = 512;   // deepest panel GemmNT packs on the fly
 
-// The instruction set the kernels were compiled for ("avx512-fma", "avx2-fma", "sse2").
+// The active kernel set's name ("avx512-fma", "avx2-fma", "sse2").
 const char* GemmIsaName();
 
 struct alignas(64) GemmScratch {

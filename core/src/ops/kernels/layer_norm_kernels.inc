@@ -1,16 +1,4 @@
-#include "sharp/ops/layer_norm.h"
-
-#include <cmath>
-#include <cstring>
-
-#include "sharp/ops/reduce.h"
-
-// 8-float vector values in inline code only (no ABI crosses a call).
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wpsabi"
-#endif
-
-namespace sharp::ops {
+// LayerNorm rows (sharp/ops/layer_norm.h). Part of a kernel set.
 namespace {
 
 typedef float F8 __attribute__((vector_size(32)));
@@ -92,4 +80,3 @@ void LayerNorm(const float* x, int ldx, int rows, int dim, const float* weight, 
   }
 }
 
-}  // namespace sharp::ops

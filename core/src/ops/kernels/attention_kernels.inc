@@ -1,20 +1,4 @@
-#include "sharp/ops/attention.h"
-
-#include <cmath>
-#include <cstring>
-#include <limits>
-
-#include "sharp/ops/float_math.h"
-
-#include "sharp/ops/reduce.h"
-
-// 16-float vector values (sharp/ops/float_math.h vec::) in inline code only:
-// GCC's note that their ABI depends on AVX-512 concerns no call here.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wpsabi"
-#endif
-
-namespace sharp::ops {
+// Multi-head attention (sharp/ops/attention.h). Part of a kernel set.
 namespace {
 
 void ScaleColumns(float* x, int ldx, int rows, int cols, float divisor) {
@@ -205,9 +189,9 @@ void ProjectRows(const float* weight, const float* packed, const float* bias, in
   ep.bias = bias + n0;
   ep.accumulate = accumulate;
   if (packed != nullptr && PackedRowsViewable(n0)) {
-    GemmPacked(rows, n, dim, x, ldx, PackedRows(packed, dim, n0), out, ldo, ep);
+    self::GemmPacked(rows, n, dim, x, ldx, PackedRows(packed, dim, n0), out, ldo, ep);
   } else {
-    GemmNT(rows, n, dim, x, ldx, weight + static_cast<long>(n0) * dim, dim, out, ldo, ep, gs);
+    self::GemmNT(rows, n, dim, x, ldx, weight + static_cast<long>(n0) * dim, dim, out, ldo, ep, gs);
   }
 }
 
@@ -246,7 +230,7 @@ void Attend(const AttendArgs& a, float* scratch, GemmScratch* gs) {
   const Epilogue plain;
   const int h_begin = a.head_begin;
   const int h_end = a.head_count < 0 ? a.heads : a.head_begin + a.head_count;
-  if (AttendShortSequences(a)) return;
+  if (self::AttendShortSequences(a)) return;
   // K_h of one sequence packed once for all its query blocks (when it fits the GEMM scratch).
   const bool pack_keys = PackedWeightFloats(nk, a.head_dim) <= sizeof(gs->pack) / sizeof(float);
   for (int b = 0; b < a.batch; ++b) {
@@ -265,15 +249,15 @@ void Attend(const AttendArgs& a, float* scratch, GemmScratch* gs) {
         const long qi = q_row0 + i0;
         // logits[i][j] = q_i . k_j
         if (pack_keys) {
-          GemmPacked(nq, nk, a.head_dim, a.q + qi * a.ldq + col, a.ldq, PackedRows(gs->pack, a.head_dim, 0), logits,
+          self::GemmPacked(nq, nk, a.head_dim, a.q + qi * a.ldq + col, a.ldq, PackedRows(gs->pack, a.head_dim, 0), logits,
                      ld_logits, plain);
         } else {
-          GemmNT(nq, nk, a.head_dim, a.q + qi * a.ldq + col, a.ldq, kh, a.ldk, logits, ld_logits, plain, gs);
+          self::GemmNT(nq, nk, a.head_dim, a.q + qi * a.ldq + col, a.ldq, kh, a.ldk, logits, ld_logits, plain, gs);
         }
         BiasedSoftmaxRows(logits, ld_logits, nq, nk, a.bias != nullptr ? a.bias + qi * a.ld_bias : nullptr, a.ld_bias,
                           pad != nullptr ? key_bias : nullptr);
         // out_h = P V_h (V read in place)
-        GemmNN(nq, a.head_dim, nk, logits, ld_logits, a.v + k_row0 * a.ldv + col, a.ldv, a.out + qi * a.ldo + col,
+        self::GemmNN(nq, a.head_dim, nk, logits, ld_logits, a.v + k_row0 * a.ldv + col, a.ldv, a.out + qi * a.ldo + col,
                a.ldo, plain, gs);
       }
     }
@@ -308,7 +292,7 @@ void MultiHeadAttention(const MhaWeights& w, const MhaShape& s, const float* que
   a.out = attn;
   a.ldo = d;
   if (query == key && key == value && ldq == ldk && ldk == ldv && nq == nk) {
-    ProjectQkv(w, d, s.heads, query, ldq, nq, proj, 3 * d, gs);
+    self::ProjectQkv(w, d, s.heads, query, ldq, nq, proj, 3 * d, gs);
     a.q = proj;
     a.k = proj + d;
     a.v = proj + 2 * d;
@@ -316,12 +300,12 @@ void MultiHeadAttention(const MhaWeights& w, const MhaShape& s, const float* que
   } else {
     float* q = proj;
     float* kv = proj + static_cast<size_t>(nq) * d;
-    ProjectQueries(w, d, s.heads, query, ldq, nq, q, d, gs);
+    self::ProjectQueries(w, d, s.heads, query, ldq, nq, q, d, gs);
     if (key == value && ldk == ldv) {
-      ProjectKeysValues(w, d, key, ldk, nk, kv, 2 * d, gs);
+      self::ProjectKeysValues(w, d, key, ldk, nk, kv, 2 * d, gs);
     } else {
-      ProjectKeysOrValues(w, d, 1, key, ldk, nk, kv, 2 * d, gs);
-      ProjectKeysOrValues(w, d, 2, value, ldv, nk, kv + d, 2 * d, gs);
+      self::ProjectKeysOrValues(w, d, 1, key, ldk, nk, kv, 2 * d, gs);
+      self::ProjectKeysOrValues(w, d, 2, value, ldv, nk, kv + d, 2 * d, gs);
     }
     a.q = q;
     a.ldq = d;
@@ -329,8 +313,7 @@ void MultiHeadAttention(const MhaWeights& w, const MhaShape& s, const float* que
     a.v = kv + d;
     a.ldk = a.ldv = 2 * d;
   }
-  Attend(a, soft, gs);
-  ProjectOutput(w, d, attn, d, nq, out, ldo, accumulate, gs);
+  self::Attend(a, soft, gs);
+  self::ProjectOutput(w, d, attn, d, nq, out, ldo, accumulate, gs);
 }
 
-}  // namespace sharp::ops

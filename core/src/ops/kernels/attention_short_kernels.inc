@@ -8,25 +8,10 @@
 // the same order (the FMA chains of the two products in ascending order from
 // +0, the additions of bias then padding, MaxFixed's value (MaxOf below 16
 // keys), vec::ExpF, SumFixed's order, the same scaling).
-#include <cmath>
-#include <cstring>
-#include <limits>
+//
+// Part of a kernel set: the register kernel exists in the AVX-512 set only.
 
-#include "sharp/ops/attention.h"
-#include "sharp/ops/float_math.h"
-#include "sharp/ops/reduce.h"
-
-#if defined(__AVX512F__) && defined(__FMA__)
-#include <immintrin.h>
-#endif
-
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wpsabi"  // vector values in inline code only
-#endif
-
-namespace sharp::ops {
-
-#if defined(__AVX512F__) && defined(__FMA__)
+#if defined(SHARP_KSET_AVX512)
 namespace {
 
 constexpr int kHeadDim = 16;
@@ -136,4 +121,3 @@ bool AttendShortSequences(const AttendArgs&) { return false; }  // no register k
 
 #endif
 
-}  // namespace sharp::ops

@@ -1,0 +1,54 @@
+// Kernel sets: the instruction sets the heavy ops (GEMM, attention, softmax,
+// GELU, LayerNorm) are compiled for, all in one library, chosen at run time.
+//
+// Why: one binary runs on any x86-64 and still uses AVX2+FMA or AVX-512 where
+// the CPU has them; a certification build fixes one set at configure time
+// (-DSHARP_KERNELS=sse2|avx2|avx512, core/CMakeLists.txt). Nothing in a public
+// header depends on the set: layouts (packed weights, scratch) are the same
+// for every set, only the code behind the ops' calls differs.
+//
+// Bits: each set is deterministic on its own (any thread count, any run).
+// kSse2 multiplies then adds (two roundings per GEMM term); kAvx2Fma and
+// kAvx512Fma fuse them (one rounding) and give the same bits as each other
+// (docs/determinism.md).
+#pragma once
+
+#include <cstdint>
+
+namespace sharp::ops {
+
+enum class KernelSet : uint8_t {
+  kSse2 = 0,       // x86-64 baseline (the portable vector-extension set on other targets)
+  kAvx2Fma = 1,    // AVX2 + FMA
+  kAvx512Fma = 2,  // AVX-512 F/DQ/BW/VL + FMA
+};
+inline constexpr int kKernelSetCount = 3;
+
+// "sse2", "avx2-fma", "avx512-fma" ("generic" for kSse2 off x86-64).
+const char* KernelSetName(KernelSet set);
+
+// Whether the set's GEMM step is one fused multiply-add.
+bool KernelSetFusesMultiplyAdd(KernelSet set);
+
+// Compiled into this library (SHARP_KERNELS picks which).
+bool KernelSetCompiled(KernelSet set);
+
+// Compiled in and the CPU (and OS) offers its instructions.
+bool KernelSetSupported(KernelSet set);
+
+// The widest supported set: what the library uses unless told otherwise.
+// With no supported set (a fixed-set build on a CPU without it) this is the
+// compiled set, and the ops trap at their first call instead of executing
+// instructions the CPU does not have.
+KernelSet BestKernelSet();
+
+// The set the ops use now (BestKernelSet() until UseKernelSet).
+KernelSet ActiveKernelSet();
+
+// Makes `set` the one the ops use, for tests and for integrators who want the
+// bits of one set on every machine. Returns false (and changes nothing) when
+// the set is not supported. Call it before Init and while no step runs: a
+// switch in the middle of a step would mix two sets' bits.
+bool UseKernelSet(KernelSet set);
+
+}  // namespace sharp::ops
