@@ -5,14 +5,20 @@
 // theta the float32 values the preprocessing used. The inverse, evaluated in
 // double from the float32 model outputs:
 //
-//   c = cos(double(theta)), s = sin(double(theta))   (C library, double)
+//   c, s = cos, sin of theta in double: ops::SinCosD (float_math.h), the
+//          library's own fixed operation sequence (never libm), within
+//          4e-16 of the exact values
 //   u = double(base_x) + double(x), v = double(base_y) + double(y)
 //   X = double(origin_x) + (c * u - s * v)
 //   Y = double(origin_y) + (s * u + c * v)
 //
 // in exactly this order (the core is compiled with -ffp-contract=off, so no
 // fused multiply-add changes the rounding): deterministic, bit-identical on
-// every run with the same C library. `base` is the point the outputs are
+// every run and with every C library. Why SinCosD and not float32 sin/cos
+// of theta: ops::SinCosF rounds to float (up to 6e-8 relative, 6e-6 m at
+// 100 m); the double values keep the conversion's own error at ~1e-13 m
+// (tests/cpp/test_hardening_world_frame.cpp: <= 1e-12 m against libm's
+// cos/sin of double(theta), the previous implementation). `base` is the point the outputs are
 // relative to, in the focal frame:
 //   * y_hat (the target's K modes): positions relative to the origin, base 0;
 //   * y_hat_others: the official model is trained on each other agent's
@@ -20,7 +26,7 @@
 //     dataset's `target - pos_ctr`, axes of the focal frame), so base is that
 //     agent's x_centers row (its current position in the focal frame).
 //
-// Precision: double arithmetic adds < 1e-12 m; what is left is the float32 of
+// Precision: double arithmetic and SinCosD add < 1e-12 m; what is left is the float32 of
 // the model itself (an output of 100 m carries ~4e-6 m of rounding) and the
 // float32 origin: the prediction is relative to float32(position), which the
 // official pipeline uses too (|x| ~ 4,000 m rounds by up to 2.4e-4 m). The

@@ -1,14 +1,13 @@
 // Focal frame -> world frame: see sharp/engine/world_frame.h.
 #include "sharp/engine/world_frame.h"
 
-#include <cmath>
+#include "sharp/ops/float_math.h"
 
 namespace sharp::engine {
 
 void FocalToWorld(const float* xy, int n, const float origin[2], float theta, double* out, const float* base) {
-  const double th = static_cast<double>(theta);
-  const double c = std::cos(th);
-  const double s = std::sin(th);
+  double s, c;
+  ops::SinCosD(theta, &s, &c);  // our own fixed sequence, not libm: the same bits everywhere
   const double ox = static_cast<double>(origin[0]);
   const double oy = static_cast<double>(origin[1]);
   const double bx = base != nullptr ? static_cast<double>(base[0]) : 0.0;

@@ -136,7 +136,7 @@ double AtanUnit(double t) {
 
 }  // namespace
 
-void SinCosF(float x, float* s, float* c) {
+void SinCosD(float x, double* s, double* c) {
   if (!(x == x)) {
     *s = x;
     *c = x;
@@ -144,7 +144,7 @@ void SinCosF(float x, float* s, float* c) {
   }
   const float ax = x < 0.0f ? -x : x;
   if (ax > std::numeric_limits<float>::max()) {  // +-Inf
-    *s = *c = std::numeric_limits<float>::quiet_NaN();
+    *s = *c = std::numeric_limits<double>::quiet_NaN();
     return;
   }
   double r;
@@ -158,6 +158,18 @@ void SinCosF(float x, float* s, float* c) {
     case 2: sv = -sr; cv = -cr; break;
     default: sv = -cr; cv = sr; break;
   }
+  *s = sv;
+  *c = cv;
+}
+
+void SinCosF(float x, float* s, float* c) {
+  if (!(x == x)) {  // the NaN itself, bits unchanged
+    *s = x;
+    *c = x;
+    return;
+  }
+  double sv, cv;
+  SinCosD(x, &sv, &cv);
   *s = static_cast<float>(sv);
   *c = static_cast<float>(cv);
 }
