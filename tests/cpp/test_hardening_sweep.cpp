@@ -5,9 +5,9 @@
 // Fields: positions (current and oldest frame), headings (current and
 // oldest), velocities (current and oldest), of a target (track 101) and of a
 // non-target (103); a lane point (x, y); time_s. Values: +-1e3, 1e6, 1e12,
-// 1e30, float max, 1e39 (beyond float32), +-inf, nan. A step costs ~10 ms
+// 1e30, float max, 1e39 (beyond float32), +-inf, nan. A target-step costs a few ms
 // (the decoder's fixed work), so the SA sweep predicts one target and the MA
-// sweep two rows (other targets' containment: test_hardening_containment.cpp). Each value is tried as the first step of a fresh engine and as
+// sweep two rows (about 2.5 s and 4.5 s in Release) (other targets' containment: test_hardening_containment.cpp). Each value is tried as the first step of a fresh engine and as
 // a streaming step (the engine holds memory), and each bad step is followed
 // by a normal step. Asserted for every step:
 //   * the rule: the step is refused (an error status, no rows / NaN rows), or
