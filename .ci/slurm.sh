@@ -5,7 +5,7 @@
 #
 # Starts munged and a one-node Slurm (Debian's slurm-wlm and munge) configured in a temporary
 # directory (nothing in /etc is touched), generates a few dozen synthetic scenarios, runs
-# tools/slurm/submit.sh with a 3-shard array job and the dependent merge job, and checks that the
+# examples/fleet/slurm/submit.sh with a 3-shard array job and the dependent merge job, and checks that the
 # manifest, steps file and metric tables equal those of a single-process run, and that
 # `sharp_eval check` passes. Everything it started is stopped on exit.
 #
@@ -150,7 +150,7 @@ t0=$(date +%s)
 t1=$(date +%s)
 
 # ---- the cluster path: 3-shard array job + dependent merge job
-ids=$(tools/slurm/submit.sh --shards 3 --out "$tmp/out" --eval "$eval_bin" \
+ids=$(examples/fleet/slurm/submit.sh --shards 3 --out "$tmp/out" --eval "$eval_bin" \
   --golden "$tmp/single_merged/manifest.txt" -- "${weights[@]}" "$tmp/scenarios")
 echo "slurm stage: submitted: $(echo "$ids" | tr '\n' ' ')"
 merge_id=$(awk '$1 == "merge" {print $2}' <<<"$ids")

@@ -31,7 +31,7 @@ import replay_fixtures as fx  # noqa: E402
 
 EVAL = os.path.join(fx.BUILD, "examples", "sharp_eval")
 SYNTH = os.path.join(fx.ROOT, "codegen", "sharp-synth-scenarios")
-LOCAL = os.path.join(fx.ROOT, "tools", "eval_local.sh")
+LOCAL = os.path.join(fx.ROOT, "examples", "fleet", "eval_local.sh")
 COUNT = 200
 # Cheap scenarios: 2.1-2.5 s (prediction times 1 and 2 s), 1-3 other tracks, 0-1 scored, maps cropped to
 # 10-25 m around the focal track (the step cost grows with the lanes).
@@ -88,7 +88,7 @@ class SharpEval(unittest.TestCase):
 
     @classmethod
     def run_shards(cls, n, name, tool="xargs"):
-        """n shards: one process into name/, or tools/eval_local.sh (GNU parallel / xargs -P, at most 2 at a
+        """n shards: one process into name/, or examples/fleet/eval_local.sh (GNU parallel / xargs -P, at most 2 at a
         time: the CI machine has 2 cores) into name/records/shard_<i>/."""
         if n == 1:
             d = os.path.join(cls.tmp, name)

@@ -1,7 +1,7 @@
 #!/bin/bash
 # One task of the sharp_eval array job: shard $SLURM_ARRAY_TASK_ID of N.
-# Submitted by tools/slurm/submit.sh (docs/fleet_replay.md); by hand:
-#   sbatch --array=0-$((N-1)) tools/slurm/eval_shard.sbatch OUT_DIR N --weights BLOB [--weights MA_BLOB] SCENARIO...
+# Submitted by examples/fleet/slurm/submit.sh (docs/fleet_replay.md); by hand:
+#   sbatch --array=0-$((N-1)) examples/fleet/slurm/eval_shard.sbatch OUT_DIR N --weights BLOB [--weights MA_BLOB] SCENARIO...
 # SHARP_EVAL: the sharp_eval binary (default: sharp_eval on PATH). Writes OUT_DIR/records/<id>.json.
 #SBATCH --job-name=sharp-eval
 #SBATCH --ntasks=1

@@ -2,14 +2,14 @@
 # Local sharded sharp_eval run on all cores: N shard processes side by side (GNU parallel, or
 # xargs -P where parallel is missing), then the merge (docs/fleet_replay.md).
 #
-#   tools/eval_local.sh --out OUT_DIR [--shards N] [-j JOBS] [--eval PATH] [--tool parallel|xargs]
+#   examples/fleet/eval_local.sh --out OUT_DIR [--shards N] [-j JOBS] [--eval PATH] [--tool parallel|xargs]
 #                       -- --weights BLOB [--weights MA_BLOB] SCENARIO...
 #
 # N defaults to the number of cores, JOBS to N. Shard i writes OUT_DIR/records/shard_<i>/;
 # the merge writes OUT_DIR/merged/ (manifest.txt, manifest.steps.txt, metrics.md, metrics.json,
 # timing.md, timing.json). Exit status: that of the first failing shard, else of the merge.
 set -euo pipefail
-here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 out= shards= jobs= tool= eval_bin=${SHARP_EVAL:-}
 while [[ $# -gt 0 ]]; do
   case $1 in

@@ -2,7 +2,7 @@
 # Submits a sharded sharp_eval run to Slurm: an array job of N shards, then the merge as a job
 # that starts when every shard succeeded (docs/fleet_replay.md).
 #
-#   tools/slurm/submit.sh --shards N --out OUT_DIR [--eval PATH] [--golden MANIFEST]
+#   examples/fleet/slurm/submit.sh --shards N --out OUT_DIR [--eval PATH] [--golden MANIFEST]
 #                         [--sbatch "OPTIONS"] [--wait] -- --weights BLOB [--weights MA_BLOB] SCENARIO...
 #
 # Everything after `--` goes to `sharp_eval run` (SCENARIO: files, directories, @LIST; paths must
