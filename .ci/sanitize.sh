@@ -4,6 +4,7 @@
 # not check it), no recovery: any report fails the test that hit it.
 # Own build dir (SHARP_SANITIZE_BUILD_DIR, default build-sanitize), own fixture
 # blobs. Usage (as root on Debian 12): bash .ci/sanitize.sh   (docs/hardening.md)
+# SHARP_SANITIZE_FILTER: a gtest filter for a partial run by hand (default: all).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 start=$(date +%s)
@@ -17,10 +18,10 @@ CC=clang CXX=clang++ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS="$san -Wno-psabi" -DCMAKE_EXE_LINKER_FLAGS="$san" \
   -DSHARP_BUILD_TESTS=ON -DSHARP_BUILD_EXAMPLES=OFF -DSHARP_BUILD_BENCHMARKS=OFF >/dev/null
 cmake --build "$build" --target sharp_tests -j"$jobs"
-built=$(date +%s)
-echo "sanitize: built sharp_tests in $((built - start)) s"
+echo "sanitize: built sharp_tests in $(($(date +%s) - start)) s"
 
 SHARP_PYTHON=/usr/bin/python3 bash tests/make_test_blobs.sh "$build/testdata" >/dev/null
+built=$(date +%s)
 
 # Left out, by name, because they take minutes under the sanitizers and add
 # no path the others do not take (each runs unsanitized in tests/run_all.sh):
@@ -29,7 +30,7 @@ exclude=""
 export SHARP_TESTDATA="$PWD/$build/testdata"
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=0:strict_string_checks=1:detect_stack_use_after_return=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-filter="*${exclude:+-$exclude}"
+filter="${SHARP_SANITIZE_FILTER:-*}${exclude:+-$exclude}"
 # One gtest shard per core (GTEST_TOTAL_SHARDS), each in its own process and log.
 shards=$jobs
 pids=()
@@ -49,5 +50,5 @@ if grep -qE "ERROR: (Address|Leak)Sanitizer|runtime error:" "$build/sanitize.log
   echo "sanitize: sanitizer report(s) in $build/sanitize.log" >&2
   status=1
 fi
-echo "sanitize: tests ran in $((end - built)) s; stage elapsed $((end - start)) s; status $status"
+echo "sanitize: tests took $((end - built)) s; stage elapsed $((end - start)) s; status $status"
 exit "$status"

@@ -120,6 +120,7 @@ inline void DecodeScene(ByteReader& in, int step, const FuzzSceneLimits& lim, sc
   using scene_detail::RoadPoint;
   const int end_step = 10 + 10 * step;  // frames end_step-10 .. end_step-1
   sc->time_s = end_step * 0.1;
+  sc->num_targets = 0;  // a raw count edit of the previous step must not stay
 
   // Zero bytes (an input cut short) give the full scene: max tracks and lanes.
   const int n_tracks = lim.max_tracks - in.U8() % lim.max_tracks;
