@@ -4,8 +4,10 @@
 #   bash tests/bench/run_benchmarks.sh [--quick] [--out DIR] [--skip-build] [--skip-compare]
 #
 # Builds two trees next to the sources (Release):
-#   build-bench-native    -DSHARP_NATIVE=ON  (-march=native: AVX-512 here)
-#   build-bench-portable  default flags      (any x86-64: SSE2)
+#   build-bench-native    -DSHARP_NATIVE=ON     (-march=native; kernels chosen at run time: AVX-512 here)
+#   build-bench-portable  -DSHARP_KERNELS=sse2  (any x86-64: the SSE2 kernel set only; callgrind runs it)
+# (The default build, -DSHARP_KERNELS=auto, has all kernel sets and runs like
+# the native one: docs/performance.md, "Kernel sets".)
 # then, with one random-weight blob (seed 1; timing does not depend on the values):
 #   1. checks: FLOP model == counted GEMM FLOPs; stack high-water of a step
 #      (both builds); instruction-count invariance under callgrind (portable);
@@ -81,7 +83,7 @@ if [ $SKIP_BUILD -eq 0 ]; then
   cmake -S . -B "$NATIVE" -DCMAKE_BUILD_TYPE=Release -DSHARP_NATIVE=ON -DSHARP_BUILD_TESTS=OFF >"$OUT/build-native.log"
   cmake --build "$NATIVE" -j"$JOBS" --target $TARGETS >>"$OUT/build-native.log" 2>&1
   say "build portable ($PORTABLE)"
-  cmake -S . -B "$PORTABLE" -DCMAKE_BUILD_TYPE=Release -DSHARP_NATIVE=OFF -DSHARP_BUILD_TESTS=OFF >"$OUT/build-portable.log"
+  cmake -S . -B "$PORTABLE" -DCMAKE_BUILD_TYPE=Release -DSHARP_NATIVE=OFF -DSHARP_KERNELS=sse2 -DSHARP_BUILD_TESTS=OFF >"$OUT/build-portable.log"
   cmake --build "$PORTABLE" -j"$JOBS" --target $TARGETS >>"$OUT/build-portable.log" 2>&1
 fi
 
