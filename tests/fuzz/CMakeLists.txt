@@ -18,16 +18,16 @@ sharp_fuzz_target(fuzz_world_step fuzz_world_step.cpp)
 sharp_fuzz_target(fuzz_ma_step fuzz_ma_step.cpp)
 add_custom_target(sharp_fuzz_targets DEPENDS fuzz_blob_loader fuzz_blob_edits fuzz_scenario_file fuzz_world_step
                                              fuzz_ma_step)
-# The two hottest kernels run without ASan in the fuzz build (their loops
-# make a sanitized model step several times slower, and their memory accesses
-# depend only on the compiled shapes, not on the fuzzed values; the sanitizer
-# stage .ci/sanitize.sh runs them under ASan with the whole test suite). The
-# matrix kernel also without UBSan; the activations keep UBSan
+# The kernel sets (GEMM, GELU, attention, LayerNorm: core/src/ops/kernels/)
+# run without ASan in the fuzz build (their loops make a sanitized model step
+# several times slower, and their memory accesses depend only on the compiled
+# shapes, not on the fuzzed values; the sanitizer stage .ci/sanitize.sh runs
+# them under ASan with the whole test suite). They keep UBSan
 # (float-cast-overflow of ExpF's exponent conversion on fuzzed magnitudes).
-set_source_files_properties(${CMAKE_SOURCE_DIR}/core/src/ops/gemm.cpp DIRECTORY ${CMAKE_SOURCE_DIR}/core
-                            PROPERTIES COMPILE_OPTIONS "-fno-sanitize=address,undefined")
-set_source_files_properties(${CMAKE_SOURCE_DIR}/core/src/ops/activations.cpp DIRECTORY ${CMAKE_SOURCE_DIR}/core
-                            PROPERTIES COMPILE_OPTIONS "-fno-sanitize=address")
+foreach(_set sse2 avx2 avx512)
+  set_source_files_properties(${CMAKE_SOURCE_DIR}/core/src/ops/kernels/kernels_${_set}.cpp
+                              DIRECTORY ${CMAKE_SOURCE_DIR}/core PROPERTIES COMPILE_OPTIONS "-fno-sanitize=address")
+endforeach()
 # Everything recompiles when the coverage ignore list changes.
 set_property(SOURCE fuzz_blob_loader.cpp fuzz_blob_edits.cpp fuzz_scenario_file.cpp fuzz_world_step.cpp fuzz_ma_step.cpp
              APPEND PROPERTY OBJECT_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/coverage_ignore.txt)
