@@ -29,6 +29,8 @@ command -v valgrind >/dev/null || { echo "SKIP: valgrind not installed"; exit 77
 WEIGHTS=()
 [ -n "$BLOB" ] && WEIGHTS=(--weights "$BLOB")
 
+# The default build picks the widest kernel set at run time; valgrind 3.19 runs the SSE2 one.
+export SHARP_KERNELS=${SHARP_KERNELS:-sse2}
 probe=$("$TOOL" once "${WEIGHTS[@]}" --scene full --seed 1) || { echo "FAIL: $TOOL once failed"; exit 1; }
 case "$probe" in
   *avx512*) echo "SKIP: $BUILD is an AVX-512 build (valgrind 3.19 cannot run it); use the portable build"; exit 77 ;;

@@ -83,6 +83,7 @@
 #if defined(__has_include)
 #if __has_include("sharp/parallel.h") && __has_include("sharp_platform/worker_pool.h")
 #include "sharp/parallel.h"
+#include "sharp_platform/kernel_env.h"
 #include "sharp_platform/worker_pool.h"
 #define SHARP_BENCH_HAVE_POOL 1
 #endif
@@ -784,6 +785,12 @@ int ModeOnce(const Options& o, SceneKind kind) {
 int main(int argc, char** argv) {
   Options o;
   if (argc < 2) return Usage("no mode given");
+  // SHARP_KERNELS=sse2|avx2|avx512: one kernel set (the callgrind check runs SSE2: valgrind 3.19 has no AVX-512).
+  if (!sharp::platform::UseKernelSetFromEnvironment()) {
+    std::fprintf(stderr, "sharp_time_steps: SHARP_KERNELS=%s: not a kernel set this build and CPU run\n",
+                 std::getenv("SHARP_KERNELS"));
+    return 1;
+  }
   o.mode = argv[1];
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];

@@ -182,6 +182,9 @@ void PackKeys(int n, int k, const float* w, int ldw, float* packed) {
   }
 }
 
+// GEMMs and the short-sequence kernel are called through the public entry
+// points (the active set, i.e. this one): one indirect call each, and the
+// FLOP check (tests/bench/flop_model_check.cpp) counts them at link time.
 // out = x W[rows [n0, n0 + n)]^T + b[n0..]: packed panels when the weight has them.
 void ProjectRows(const float* weight, const float* packed, const float* bias, int dim, int n0, int n, const float* x,
                  int ldx, int rows, float* out, int ldo, bool accumulate, GemmScratch* gs) {
@@ -189,9 +192,9 @@ void ProjectRows(const float* weight, const float* packed, const float* bias, in
   ep.bias = bias + n0;
   ep.accumulate = accumulate;
   if (packed != nullptr && PackedRowsViewable(n0)) {
-    self::GemmPacked(rows, n, dim, x, ldx, PackedRows(packed, dim, n0), out, ldo, ep);
+    ::sharp::ops::GemmPacked(rows, n, dim, x, ldx, PackedRows(packed, dim, n0), out, ldo, ep);
   } else {
-    self::GemmNT(rows, n, dim, x, ldx, weight + static_cast<long>(n0) * dim, dim, out, ldo, ep, gs);
+    ::sharp::ops::GemmNT(rows, n, dim, x, ldx, weight + static_cast<long>(n0) * dim, dim, out, ldo, ep, gs);
   }
 }
 
@@ -230,7 +233,7 @@ void Attend(const AttendArgs& a, float* scratch, GemmScratch* gs) {
   const Epilogue plain;
   const int h_begin = a.head_begin;
   const int h_end = a.head_count < 0 ? a.heads : a.head_begin + a.head_count;
-  if (self::AttendShortSequences(a)) return;
+  if (::sharp::ops::AttendShortSequences(a)) return;
   // K_h of one sequence packed once for all its query blocks (when it fits the GEMM scratch).
   const bool pack_keys = PackedWeightFloats(nk, a.head_dim) <= sizeof(gs->pack) / sizeof(float);
   for (int b = 0; b < a.batch; ++b) {
@@ -249,15 +252,15 @@ void Attend(const AttendArgs& a, float* scratch, GemmScratch* gs) {
         const long qi = q_row0 + i0;
         // logits[i][j] = q_i . k_j
         if (pack_keys) {
-          self::GemmPacked(nq, nk, a.head_dim, a.q + qi * a.ldq + col, a.ldq, PackedRows(gs->pack, a.head_dim, 0), logits,
+          ::sharp::ops::GemmPacked(nq, nk, a.head_dim, a.q + qi * a.ldq + col, a.ldq, PackedRows(gs->pack, a.head_dim, 0), logits,
                      ld_logits, plain);
         } else {
-          self::GemmNT(nq, nk, a.head_dim, a.q + qi * a.ldq + col, a.ldq, kh, a.ldk, logits, ld_logits, plain, gs);
+          ::sharp::ops::GemmNT(nq, nk, a.head_dim, a.q + qi * a.ldq + col, a.ldq, kh, a.ldk, logits, ld_logits, plain, gs);
         }
         BiasedSoftmaxRows(logits, ld_logits, nq, nk, a.bias != nullptr ? a.bias + qi * a.ld_bias : nullptr, a.ld_bias,
                           pad != nullptr ? key_bias : nullptr);
         // out_h = P V_h (V read in place)
-        self::GemmNN(nq, a.head_dim, nk, logits, ld_logits, a.v + k_row0 * a.ldv + col, a.ldv, a.out + qi * a.ldo + col,
+        ::sharp::ops::GemmNN(nq, a.head_dim, nk, logits, ld_logits, a.v + k_row0 * a.ldv + col, a.ldv, a.out + qi * a.ldo + col,
                a.ldo, plain, gs);
       }
     }
