@@ -433,16 +433,7 @@ int Replay(const Options& opt, const Scenario& sc, const sharp::platform::Aligne
     }
   }
 
-  if (!step_ms.empty()) {
-    double sum = 0.0, mn = step_ms[0], mx = step_ms[0];
-    for (double v : step_ms) {
-      sum += v;
-      mn = std::min(mn, v);
-      mx = std::max(mx, v);
-    }
-    std::printf("timing: %zu steps, %zu targets each, WorldEngine::Step mean %.1f ms (min %.1f, max %.1f), 1 thread\n",
-                step_ms.size(), targets.size(), sum / static_cast<double>(step_ms.size()), mn, mx);
-  }
+  PrintStepTiming(step_ms, Fmt("%zu targets each, WorldEngine::Step", targets.size()));
   if (sums.n > 0) {
     const double n = sums.n;
     std::printf("mean over %d predictions: minADE1 %.3f minFDE1 %.3f minADE6 %.3f minFDE6 %.3f MR1 %.3f MR6 %.3f "

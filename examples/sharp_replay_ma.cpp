@@ -328,16 +328,7 @@ int Run(const ReplayOptions& opt, const Scenario& sc, const platform::AlignedFil
     }
   }
 
-  if (!step_ms.empty()) {
-    double sum = 0.0, mn = step_ms[0], mx = step_ms[0];
-    for (double v : step_ms) {
-      sum += v;
-      mn = std::min(mn, v);
-      mx = std::max(mx, v);
-    }
-    std::printf("timing: %zu steps, MultiAgentWorldEngine::Step mean %.1f ms (min %.1f, max %.1f), 1 thread\n",
-                step_ms.size(), sum / static_cast<double>(step_ms.size()), mn, mx);
-  }
+  PrintStepTiming(step_ms, "MultiAgentWorldEngine::Step");
   if (sums.scenes > 0) {
     std::printf("last step t=%d s (the official evaluation): avgMinADE %.3f avgMinFDE %.3f actorMR %.3f "
                 "avgBrierMinFDE %.3f\n",

@@ -18,11 +18,10 @@ namespace {
 
 double ElapsedMs(uint64_t t0) { return static_cast<double>(platform::MonotonicNanos() - t0) * 1e-6; }
 
-// Single-agent: one engine per configuration, static (large).
-template <class Cfg>
-struct SaRunner {
-  using Engine = engine::WorldEngine<Cfg>;
-  using Result = engine::WorldStepResult<Cfg>;
+// One engine of type E per configuration with the blob it reads, static (large).
+template <class E, class Cfg>
+struct StaticEngine {
+  using Engine = E;
   static WeightBlob& blob() {
     static WeightBlob b;
     return b;
@@ -31,17 +30,23 @@ struct SaRunner {
     static Engine e;
     return e;
   }
-
   static Status Init(const platform::AlignedFile& f) {
     Status s = LoadWeightBlob(f.data(), f.size(), Cfg::kModel, &blob());
     if (s == Status::kOk) s = eng().Init(blob());
     return s;
   }
+};
+
+// Single-agent.
+template <class Cfg>
+struct SaRunner : StaticEngine<engine::WorldEngine<Cfg>, Cfg> {
+  using Engine = engine::WorldEngine<Cfg>;
+  using Result = engine::WorldStepResult<Cfg>;
 
   static void Run(const Scenario& sc, int last_time, EvalEngine* out, std::string* error) {
     static scene::SceneInput scene;
     static Result res;
-    Engine& engine = eng();
+    Engine& engine = SaRunner::eng();
     engine.Reset();
     const std::vector<TargetInfo> targets = ReplayTargets(sc);
     Hasher all;
@@ -85,28 +90,14 @@ struct SaRunner {
 // Multi-agent: as sharp_replay --multi-agent (rows without a state in the
 // window's last frame sit the step out).
 template <class Cfg>
-struct MaRunner {
+struct MaRunner : StaticEngine<engine::MultiAgentWorldEngine<Cfg>, Cfg> {
   using Engine = engine::MultiAgentWorldEngine<Cfg>;
   using Result = engine::MultiAgentStepResult<Cfg>;
-  static WeightBlob& blob() {
-    static WeightBlob b;
-    return b;
-  }
-  static Engine& eng() {
-    static Engine e;
-    return e;
-  }
-
-  static Status Init(const platform::AlignedFile& f) {
-    Status s = LoadWeightBlob(f.data(), f.size(), Cfg::kModel, &blob());
-    if (s == Status::kOk) s = eng().Init(blob());
-    return s;
-  }
 
   static void Run(const Scenario& sc, int last_time, EvalEngine* out, std::string* error) {
     static scene::SceneInput scene;
     static Result res;
-    Engine& engine = eng();
+    Engine& engine = MaRunner::eng();
     engine.Reset();
     std::vector<TargetInfo> all_rows = OfficialRows(sc);
     if (all_rows.size() > static_cast<size_t>(kMaRows)) all_rows.resize(kMaRows);

@@ -47,6 +47,18 @@ bool ReadGolden(const std::string& path, std::string* hex, std::string* error) {
 }
 }  // namespace
 
+void PrintStepTiming(const std::vector<double>& step_ms, const std::string& what) {
+  if (step_ms.empty()) return;
+  double sum = 0.0, mn = step_ms[0], mx = step_ms[0];
+  for (double v : step_ms) {
+    sum += v;
+    mn = std::min(mn, v);
+    mx = std::max(mx, v);
+  }
+  std::printf("timing: %zu steps, %s mean %.1f ms (min %.1f, max %.1f), 1 thread\n", step_ms.size(), what.c_str(),
+              sum / static_cast<double>(step_ms.size()), mn, mx);
+}
+
 int CheckGolden(const std::string& path, uint64_t hash, const char* tool) {
   std::string want, error;
   if (!ReadGolden(path, &want, &error)) {

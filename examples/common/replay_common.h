@@ -59,6 +59,9 @@ struct Hasher {
 // (unreadable file) or 3 (mismatch).
 int CheckGolden(const std::string& path, uint64_t hash, const char* tool);
 
+// "timing: N steps, <what> mean M ms (min A, max B), 1 thread" (nothing when no step ran).
+void PrintStepTiming(const std::vector<double>& step_ms, const std::string& what);
+
 struct Box {
   double minx = 1e300, miny = 1e300, maxx = -1e300, maxy = -1e300;
   void Add(double x, double y);  // non-finite points are ignored
