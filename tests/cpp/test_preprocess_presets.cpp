@@ -42,15 +42,16 @@ namespace nus = sharp::scene::nuscenes;
 
 // Model-input shapes of the presets (what ModelInput<Cfg> reads from a
 // configuration); capacities large enough for every golden case.
-template <int T, int P, int MaxAgents, int MaxLanes>
+template <int T, int P, int MaxAgents, int MaxLanes, int AngleSteps>
 struct PresetShape {
   static constexpr int kHistorySteps = T;
+  static constexpr int kAngleSteps = AngleSteps;  // the official x_angles' last axis
   static constexpr int kLanePoints = P;
   static constexpr int kMaxAgents = MaxAgents;
   static constexpr int kMaxLanes = MaxLanes;
 };
-using Av1Shape = PresetShape<av1::kHistoryFrames, av1::kLanePoints, 64, 128>;
-using NusShape = PresetShape<nus::kHistoryFrames, nus::kLanePoints, 64, 128>;
+using Av1Shape = PresetShape<av1::kHistoryFrames, av1::kLanePoints, 64, 128, 20>;
+using NusShape = PresetShape<nus::kHistoryFrames, nus::kLanePoints, 64, 128, 14>;
 
 std::string DataDir(const char* name) { return std::string(SHARP_SOURCE_DIR) + "/tests/data/" + name; }
 
@@ -163,10 +164,13 @@ void CompareCase(const Goldens& g, int c, const ModelInput<Cfg>& in, int golden_
     }
     rep->Add("x_centers", in.x_centers[r][0], g.agent<float>("x_centers", c, 2)[2 * r]);
     rep->Add("x_centers", in.x_centers[r][1], g.agent<float>("x_centers", c, 2)[2 * r + 1]);
+    // ModelInput holds A = kAngleSteps entries (the official length where
+    // the configuration has it, else T): the last is the one the model reads.
+    constexpr int A = sizeof in.x_angles[0] / sizeof in.x_angles[0][0];
     const float* ga = g.agent<float>("x_angles", c, golden_angles) + r * golden_angles;
-    rep->Add("x_angles[-1]", in.x_angles[r][T - 1], ga[golden_angles - 1]);
+    rep->Add("x_angles[-1]", in.x_angles[r][A - 1], ga[golden_angles - 1]);
     if (!angle_last_only) {
-      for (int t = 0; t + 1 < T; ++t) rep->Add("x_angles[<T-1]", in.x_angles[r][t], ga[t]);
+      for (int t = 0; t < std::min(T, A - 1); ++t) rep->Add("x_angles[window]", in.x_angles[r][t], ga[t]);
     }
   }
   for (int r = 0; r < m; ++r) {
@@ -259,7 +263,7 @@ TEST(PreprocessAv1, MatchesOfficial) {
     if (::testing::Test::HasFatalFailure()) return;
   }
   rep.Print("AV1 (official replay), synthetic logs, split points 5..20", g.cases);
-  rep.Check({"lane_angles", "x_angles[-1]", "x_angles[<T-1]"});
+  rep.Check({"lane_angles", "x_angles[-1]", "x_angles[window]"});
 }
 
 // kCausal at the first split point (the window starts at log frame 0) is the
@@ -285,7 +289,7 @@ TEST(PreprocessAv1, CausalEqualsOfficialAtFirstSplitPoint) {
     }
   }
   rep.Print("AV1 causal at k = 5", first);
-  rep.Check({"lane_angles", "x_angles[-1]", "x_angles[<T-1]"});
+  rep.Check({"lane_angles", "x_angles[-1]", "x_angles[window]"});
   EXPECT_EQ(first, 6);
   EXPECT_EQ(later_theta_differs, later);  // P9 changes theta at every later split point
 }
@@ -375,11 +379,12 @@ TEST(PreprocessNuscenes, CausalReadsTheCurrentHeading) {
     // Official entries 0 and 1 are the window's own headings: compare with a
     // 2-entry view of them.
     CompareCase(g, c, w->input, 14, true, &rep);
+    constexpr int A = sizeof w->input.x_angles[0] / sizeof w->input.x_angles[0][0];
     for (int r = 0; r < g.num_agents(c); ++r) {
       const float* ga = g.agent<float>("x_angles", c, 14) + r * 14;
-      rep.Add("causal x_angles[1]", w->input.x_angles[r][1], ga[1]);
+      rep.Add("causal x_angles[-1]", w->input.x_angles[r][A - 1], ga[1]);
       rep.Add("causal x_angles[0]", w->input.x_angles[r][0], ga[0]);
-      differs += w->input.x_angles[r][1] != ga[13];
+      differs += w->input.x_angles[r][A - 1] != ga[13];
     }
   }
   // x_angles[-1] (the official look-ahead value) is expected to differ.
@@ -415,7 +420,7 @@ TEST(PreprocessPresets, TruncatesToASmallCapacity) {
   Goldens g;
   std::string why;
   ASSERT_TRUE(g.Load(DataDir("av1_preprocess_golden") + "/goldens.npz", &why)) << why;
-  using Small = PresetShape<av1::kHistoryFrames, av1::kLanePoints, 4, 8>;
+  using Small = PresetShape<av1::kHistoryFrames, av1::kLanePoints, 4, 8, 20>;
   auto w = std::make_unique<Av1Work<Small>>();
   int truncated = 0;
   for (int c = 0; c < g.cases; ++c) {

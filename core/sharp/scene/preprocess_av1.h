@@ -25,8 +25,8 @@
 //     an agent but the target is kept only if its rotated frame-4 position is
 //     < 5 m from a point of the kept lanes (zeroed invalid points included),
 //     evaluated in torch.cdist's float32 forms.
-//   - Heading of each kept agent (x_angles, every one of the T_h entries, as
-//     the official `head.repeat(1, 20)`): (atan2(b' - a') + pi) mod 2pi - pi
+//   - Heading of each kept agent (every x_angles entry, as the official
+//     `head.repeat(1, 20)`): (atan2(b' - a') + pi) mod 2pi - pi
 //     in float32 of the rotated heading points a, b (kCausal: window frames 3
 //     and 4; kOfficialReplay: the supplied frames 2k - 7, 2k - 6); 0 unless
 //     both are valid.

@@ -17,10 +17,13 @@
 //     float64 distance to the origin is < 100 m, in input order. No outlier
 //     rule (the official nuScenes dataset has none).
 //   - x_angles: (h - float32(theta) + pi) mod 2pi - pi in float32 where the
-//     frame is valid, else 0. Entry T_h - 1 is the heading the model reads
-//     (the official x_angles[..., -1]): kCausal the current frame's,
-//     kOfficialReplay the supplied window-end heading (MODEL_NOTES_PRESETS
-//     P6; 0, unrotated, where it is not valid).
+//     frame is valid, else 0. Entries 0, 1 are the window's frames; the last
+//     entry (the official x_angles[..., -1], the one the model reads) is
+//     kCausal the current frame's, kOfficialReplay the supplied window-end
+//     heading (MODEL_NOTES_PRESETS P6; 0, unrotated, where it is not
+//     valid); entries in between (the official window's other future frames,
+//     never read) repeat the last. With a 2-entry x_angles, entry 1 is the
+//     one the model reads.
 //   - x_positions_diff as preprocess_av1.h; no speed feature; x_type =
 //     Track::category; agent_ids = track id; x_centers = rotated frame 1.
 //   - Lanes: valid inside the open box |x'|, |y'| < 100; center = (p4 + p5) *

@@ -26,7 +26,11 @@ struct PresetOutputView {
   bool* x_key_valid_mask;
   int32_t* x_type;
   float (*x_centers)[2];
-  float (*x_angles)[T];
+  // x_angles[r * angle_steps + a]: the model reads entry angle_steps - 1
+  // (ModelInput's kAngleSteps: the official x_angles' last axis; T where a
+  // configuration keeps only the window).
+  float* x_angles;
+  int angle_steps;
   int64_t* agent_ids;
   float (*lane_positions)[P][2];
   float (*lane_centers)[2];
@@ -60,6 +64,7 @@ template <int T, int P, class Cfg>
 PresetOutputView<T, P> MakePresetView(ModelInput<Cfg>& in, PreprocessInfo<Cfg>& info) {
   static_assert(Cfg::kHistorySteps == T, "the preset's window length (T_h) differs from the configuration's");
   static_assert(Cfg::kLanePoints == P, "the preset's centerline length differs from the configuration's");
+  static_assert(sizeof in.x_angles[0] / sizeof in.x_angles[0][0] >= T, "x_angles holds at least the window");
   static_assert(Cfg::kMaxAgents <= 32767 && Cfg::kMaxLanes <= 32767, "token indices are int16");
   return PresetOutputView<T, P>{Cfg::kMaxAgents,
                                 Cfg::kMaxLanes,
@@ -71,7 +76,8 @@ PresetOutputView<T, P> MakePresetView(ModelInput<Cfg>& in, PreprocessInfo<Cfg>& 
                                 in.x_key_valid_mask,
                                 in.x_type,
                                 in.x_centers,
-                                in.x_angles,
+                                &in.x_angles[0][0],
+                                static_cast<int>(sizeof in.x_angles[0] / sizeof in.x_angles[0][0]),
                                 in.agent_ids,
                                 in.lane_positions,
                                 in.lane_centers,

@@ -238,7 +238,7 @@ Status PreprocessTarget(const PreparedScene& scene, int64_t target_id, Preproces
       preset::Rotate(f, scene.head_xy[j][1][0], scene.head_xy[j][1][1], &bx, &by);
       head = preset::WrapHeading(torch_math::Atan2(by - ay, bx - ax), 0.0f);
     }
-    for (int t = 0; t < kHistoryFrames; ++t) out.x_angles[r][t] = head;
+    for (int a = 0; a < out.angle_steps; ++a) out.x_angles[r * out.angle_steps + a] = head;
     out.x_type[r] = 0;  // L140: x_attr zeros
     out.agent_ids[r] = scene.track_id[j];
     out.agent_track_index[r] = static_cast<int16_t>(j);

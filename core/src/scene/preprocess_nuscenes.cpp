@@ -178,15 +178,19 @@ Status PreprocessTarget(const PreparedScene& scene, int64_t target_id, Preproces
   for (int r = 0; r < num_agents; ++r) {
     const int j = ws.agent_list[r];
     float px[kHistoryFrames], py[kHistoryFrames];
+    float* angles = out.x_angles + r * out.angle_steps;
     for (int t = 0; t < kHistoryFrames; ++t) {
       px[t] = py[t] = 0.0f;
-      out.x_angles[r][t] = 0.0f;  // raw 0 where unobserved
+      angles[t] = 0.0f;  // raw 0 where unobserved
       if (!scene.valid[j][t]) continue;
       preset::Rotate(f, scene.xy[j][t][0], scene.xy[j][t][1], &px[t], &py[t]);
-      out.x_angles[r][t] = preset::WrapHeading(scene.heading[j][t], theta);
+      angles[t] = preset::WrapHeading(scene.heading[j][t], theta);
     }
-    // The heading the model reads (x_angles[..., -1]; P6).
-    out.x_angles[r][kLast] = scene.end_valid[j] ? preset::WrapHeading(scene.end_heading[j], theta) : 0.0f;
+    // The heading the model reads, x_angles[..., -1] (P6). Entries between
+    // the window and the last (the official window's future frames) are not
+    // read by the model; they repeat it.
+    const float end = scene.end_valid[j] ? preset::WrapHeading(scene.end_heading[j], theta) : 0.0f;
+    for (int a = out.angle_steps > kHistoryFrames ? kHistoryFrames : kLast; a < out.angle_steps; ++a) angles[a] = end;
     preset::FillAgentRow(out, r, scene.valid[j], px, py);
     out.x_type[r] = scene.category[j];
     out.agent_ids[r] = scene.track_id[j];

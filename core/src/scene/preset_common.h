@@ -91,8 +91,8 @@ void PadAgents(const detail::PresetOutputView<T, P>& out, int from) {
       out.x_positions_diff[r][t][0] = out.x_positions_diff[r][t][1] = 0.0f;
       if (out.x_velocity_diff != nullptr) out.x_velocity_diff[r][t] = 0.0f;
       out.x_valid_mask[r][t] = false;
-      out.x_angles[r][t] = 0.0f;
     }
+    for (int a = 0; a < out.angle_steps; ++a) out.x_angles[r * out.angle_steps + a] = 0.0f;
     out.x_key_valid_mask[r] = false;
     out.x_type[r] = 0;
     out.x_centers[r][0] = out.x_centers[r][1] = 0.0f;
