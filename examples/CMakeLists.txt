@@ -31,6 +31,11 @@ target_compile_options(sharp_tensor_replay PRIVATE -Wall -Wextra)
 add_executable(sharp_replay sharp_replay.cpp sharp_replay_ma.cpp common/scenario_file.cpp common/replay_common.cpp)
 target_link_libraries(sharp_replay PRIVATE sharp_tools_common)
 target_compile_options(sharp_replay PRIVATE -Wall -Wextra)
+# Token capacities of sharp_replay --large-capacity (replay_common.h).
+set(SHARP_REPLAY_LARGE_MAX_AGENTS 128 CACHE STRING "agent tokens per target of sharp_replay --large-capacity")
+set(SHARP_REPLAY_LARGE_MAX_LANES 256 CACHE STRING "lane tokens per target of sharp_replay --large-capacity")
+target_compile_definitions(sharp_replay PRIVATE SHARP_REPLAY_LARGE_MAX_AGENTS=${SHARP_REPLAY_LARGE_MAX_AGENTS}
+                                                SHARP_REPLAY_LARGE_MAX_LANES=${SHARP_REPLAY_LARGE_MAX_LANES})
 # ---- end world-frame replay ----
 
 # ---- fleet replay (examples/sharp_eval.cpp, examples/common/eval_*; docs/fleet_replay.md) ----

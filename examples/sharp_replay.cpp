@@ -1,7 +1,13 @@
 // sharp_replay: replays a sharp-scenario file through the world-frame step API.
 //
 //   sharp_replay SCENARIO_FILE --weights BLOB [--svg DIR] [--dump DIR]
-//                [--golden FILE] [--last-time T] [--multi-agent]
+//                [--golden FILE] [--last-time T] [--multi-agent] [--large-capacity]
+//
+// --large-capacity runs an engine with more tokens per target than the
+// default 64 agents / 256 lanes (replay_common.h LargeReplayConfig: 128 / 256
+// unless built with other SHARP_REPLAY_LARGE_MAX_AGENTS / _LANES), so that no
+// target of a dense scene is truncated (a row prints "truncated" when more
+// agents or lanes passed the official rules than the engine holds).
 //
 // --multi-agent (with a multi-agent blob) replays through the multi-agent
 // engine instead: see sharp_replay_ma.cpp. Without it, the single-agent
@@ -93,7 +99,7 @@ int Usage(const char* why) {
   if (why) std::fprintf(stderr, "sharp_replay: %s\n", why);
   std::fprintf(stderr,
                "usage: sharp_replay SCENARIO_FILE --weights BLOB [--svg DIR] [--dump DIR] [--golden FILE]\n"
-               "                    [--last-time T] [--multi-agent]\n");
+               "                    [--last-time T] [--multi-agent] [--large-capacity]\n");
   return 2;
 }
 
@@ -112,6 +118,8 @@ bool ParseArgs(int argc, char** argv, Options* o, std::string* why) {
       o->help = true;
     } else if (a == "--multi-agent") {
       o->multi_agent = true;
+    } else if (a == "--large-capacity") {
+      o->large_capacity = true;
     } else if (a == "--weights") {
       if (!value(&o->weights)) return false;
     } else if (a == "--svg") {
@@ -457,6 +465,7 @@ int main(int argc, char** argv) {
   Options opt;
   std::string why;
   if (!ParseArgs(argc, argv, &opt, &why)) return Usage(why.c_str());
+  if (opt.multi_agent && opt.large_capacity) return Usage("--large-capacity is single-agent only");
   if (!sharp::platform::UseKernelSetFromEnvironment()) {
     std::fprintf(stderr, "sharp_replay: SHARP_KERNELS=%s: not a kernel set this build and CPU run\n",
                  std::getenv("SHARP_KERNELS"));
@@ -497,5 +506,11 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (opt.multi_agent) return ReplayMultiAgent(opt, sc, blob_file, biased);
+  if (opt.large_capacity) {
+    std::printf("capacity: %d agents, %d lanes per target (--large-capacity)\n", LargeReplayConfig<true>::kMaxAgents,
+                LargeReplayConfig<true>::kMaxLanes);
+    return biased ? Replay<LargeReplayConfig<true>>(opt, sc, blob_file)
+                  : Replay<LargeReplayConfig<false>>(opt, sc, blob_file);
+  }
   return biased ? Replay<ReplayConfig<true>>(opt, sc, blob_file) : Replay<ReplayConfig<false>>(opt, sc, blob_file);
 }

@@ -34,6 +34,7 @@ struct ReplayOptions {
   int last_time = kReplayMaxTime;
   bool last_time_given = false;
   bool multi_agent = false;
+  bool large_capacity = false;  // sharp_replay --large-capacity (LargeReplayConfig)
   bool help = false;
 };
 
@@ -110,6 +111,21 @@ bool WriteTextFile(const std::string& path, const std::string& text, std::string
 inline constexpr int kReplaySlots = 8;
 template <bool Biased>
 using ReplayConfig = Av2EngineConfig<64, 256, Biased, kReplaySlots>;
+// sharp_replay --large-capacity: more agent and lane tokens per target, for
+// scenes where the default truncates (a real AV2 log has up to 68 agents per
+// target after the official filters; Av2Default keeps 64, the nearest). The
+// sizes are build options (examples/CMakeLists.txt:
+// -DSHARP_REPLAY_LARGE_MAX_AGENTS=..., -DSHARP_REPLAY_LARGE_MAX_LANES=...;
+// defaults 128 / 256); the engine object grows with them (docs/presets_data.md).
+#ifndef SHARP_REPLAY_LARGE_MAX_AGENTS
+#define SHARP_REPLAY_LARGE_MAX_AGENTS 128
+#endif
+#ifndef SHARP_REPLAY_LARGE_MAX_LANES
+#define SHARP_REPLAY_LARGE_MAX_LANES 256
+#endif
+template <bool Biased>
+using LargeReplayConfig =
+    Av2EngineConfig<SHARP_REPLAY_LARGE_MAX_AGENTS, SHARP_REPLAY_LARGE_MAX_LANES, Biased, kReplaySlots>;
 inline constexpr int kMaRows = 8;
 inline constexpr int kMaDefaultLastTime = 5;  // official MA split points 10 .. 50
 template <bool Biased>

@@ -3,7 +3,8 @@
 //   static WorldEngine<Cfg> engine;           // one object of compile-time size (megabytes):
 //                                             // the model, Cfg::kMaxStreams stream slots (+1
 //                                             // spare stream), all scratch; static storage
-//   static scene::SceneInput scene;           // filled by the integrator every step
+//   static WorldEngine<Cfg>::SceneInput scene;  // filled by the integrator every step
+//                                             // (scene::SceneInput for AV2; preset_scene.h)
 //   static WorldStepResult<Cfg, 16> result;   // written by Step: 16 target rows here (default
 //                                             // scene::kMaxTargets = 64); 108 KiB per row with
 //                                             // 64 agents, mostly the others' trajectories
@@ -21,6 +22,10 @@
 // (i + 1) frames (0.1 s each) after the window's last (current) frame; with the
 // AV2 clock (time_s = step * 0.1 for the window ending at frame step - 1) that
 // is time time_s + 0.1 * i.
+// Presets (preset_scene.h): the scene input, the preprocessing and the sizes
+// follow Cfg's dataset; AV1 is K = 6 x 45 frames of 0.1 s from 5-frame
+// windows, nuScenes K = 5 x 16 frames of 0.5 s from 2-frame windows, each with
+// its QuirkMode (scene/quirk_mode.h, docs/presets_data.md).
 //
 // Streams, one per target, in slots keyed by track id (the table is
 // sharp/engine/stream_slots.h, shared with the multi-agent engine):
@@ -102,6 +107,7 @@
 #include <limits>
 
 #include "sharp/blob/blob_loader.h"
+#include "sharp/engine/preset_scene.h"
 #include "sharp/engine/step_clock.h"
 #include "sharp/engine/stream_slots.h"
 #include "sharp/engine/world_frame.h"
@@ -116,7 +122,8 @@ namespace sharp::engine {
 
 struct WorldEngineOptions {
   // Largest age (seconds) of a slot's memory that is still used; older slots
-  // are freed. Range [0, T_f * 0.1 s = 10 s]: the model cannot relay a
+  // are freed. Range [0, T_f * frame = 10 s (AV2), 4.5 s (AV1), 8 s
+  // (nuScenes)]: the model cannot relay a
   // prediction older than its horizon (kStepTimestampGapTooLarge).
   double slot_retention_s = 3.0;
   // Largest time_s step from the previous accepted step; a larger one is a
@@ -194,10 +201,11 @@ class WorldEngine {
   static constexpr int kModelStreams = kSlots + 1;  // the slots' streams and one spare
   static constexpr int kK = Cfg::kNumModes;
   static constexpr int kTf = Cfg::kFutureSteps;
-  static constexpr double kMaxRetentionS = Cfg::kFutureSteps * 0.1;
-
-  static_assert(Cfg::kHistorySteps == scene::kHistoryFrames, "the scene input holds T_h = 10 frames");
-  static_assert(Cfg::kFrameRate == 0.1f, "AV2 timing: 10 Hz frames");
+  // The world-frame scene of Cfg's dataset (preset_scene.h): scene::SceneInput
+  // for AV2, scene::av1::SceneInput, scene::nuscenes::SceneInput.
+  using Scene = PresetScene<Cfg>;
+  using SceneInput = typename Scene::Input;
+  static constexpr double kMaxRetentionS = Cfg::kFutureSteps * Scene::kFrameS;
 
   WorldEngine() { Reset(); }
   WorldEngine(const WorldEngine&) = delete;
@@ -237,7 +245,7 @@ class WorldEngine {
 
   // One step (see the top of this file).
   template <int MaxRows>
-  Status Step(const scene::SceneInput& scene, WorldStepResult<Cfg, MaxRows>* result) {
+  Status Step(const SceneInput& scene, WorldStepResult<Cfg, MaxRows>* result) {
     if (result == nullptr) return Status::kInvalidArgument;
     bool prepared = false;
     const Status accepted = Accept(scene, MaxRows, &prepared);
@@ -277,9 +285,9 @@ class WorldEngine {
 
  private:
   // Step-level validation; on kOk prepared_ holds the scene. *prepared: PrepareScene accepted it.
-  Status Accept(const scene::SceneInput& scene, int max_rows, bool* prepared) {
+  Status Accept(const SceneInput& scene, int max_rows, bool* prepared) {
     if (!initialized_) return Status::kStepNotInitialized;
-    const Status s = scene::PrepareScene(scene, prepared_);
+    const Status s = Scene::Prepare(scene, prepared_);
     if (s != Status::kOk) return s;
     *prepared = true;
     if (scene.num_targets > max_rows) return Status::kEngineResultTooSmall;
@@ -315,7 +323,7 @@ class WorldEngine {
     r->truncated = false;
     Poison(r);
 
-    Status s = scene::PreprocessTarget(prepared_, id, scratch_, input_, info_);
+    Status s = Scene::Preprocess(prepared_, id, scratch_, input_, info_);
     if (s != Status::kOk) {
       r->status = s;
       return;
@@ -370,8 +378,8 @@ class WorldEngine {
   }
 
   Model model_;
-  scene::PreparedScene prepared_;
-  scene::PreprocessScratch scratch_;
+  typename Scene::Prepared prepared_;
+  typename Scene::Scratch scratch_;
   ModelInput<ModelCfg> input_;
   scene::PreprocessInfo<ModelCfg> info_;
   ModelOutput<ModelCfg> output_;
