@@ -20,6 +20,10 @@ target_link_libraries(sharp_test_support PUBLIC sharp::sharp sharp::platform GTe
 
 file(GLOB SHARP_CPP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/test_*.cpp)
 add_executable(sharp_tests ${SHARP_CPP_TESTS})
+# The scenario-file reader (host code, no dependency beyond the core): the
+# preset window builders are checked against the official goldens.
+target_sources(sharp_tests PRIVATE ${CMAKE_SOURCE_DIR}/examples/common/scenario_file.cpp)
+target_include_directories(sharp_tests PRIVATE ${CMAKE_SOURCE_DIR}/examples)
 target_link_libraries(sharp_tests PRIVATE sharp_test_support GTest::gtest_main)
 target_compile_definitions(sharp_tests PRIVATE SHARP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 gtest_discover_tests(sharp_tests

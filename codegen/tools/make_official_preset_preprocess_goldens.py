@@ -426,7 +426,7 @@ def make_nus(mods, tmp, seed):
     ds = _quiet(ds_mod.NusDataset, data_root=str(tmp), split="val", num_historical_steps=2,
                 split_points=NUS_SPLIT_POINTS, radius=100.0)
     specs = [(15, 50, 80), (30, 90, 110), (5, 8, 30), (40, 120, 140)]
-    cases, worlds = [], []
+    cases, worlds, names = [], [], []
     for w, (n_agents, n_lanes, spread) in enumerate(specs):
         agent_data, lanes = nus_world(rng, ext, n_agents, n_lanes, spread)
         rec = {"scenario_id": f"nus_{w}", "track_id": "x", "origin": torch.tensor(np.zeros(2)),
@@ -441,6 +441,7 @@ def make_nus(mods, tmp, seed):
         cat = np.array([ext.getCatId(a["type"]) for a in agent_data], np.int32)
         assert np.array_equal(rec["x_attr"][:, 2].numpy().astype(np.int32), cat)
         worlds.append({"xy": xy, "heading": hd, "valid": valid, "category": cat, "lanes": lanes})
+        names.append([a["type"] for a in agent_data])
         seq = ds.process(rec, f"nus_{w}")
         for i, k in enumerate(NUS_SPLIT_POINTS):
             if not valid[0, k - 1]:
@@ -450,7 +451,38 @@ def make_nus(mods, tmp, seed):
             assert batch["lane_ids"].dtype == torch.float64
     cats = [(n, ext.getCatId(n)) for n in NUS_CATEGORIES + ["vehicle.cart", "human", "xanimalx",
                                                             "vehicle.carriage", "Vehicle.car"]]
-    return cases, worlds, cats
+    return cases, worlds, cats, names
+
+
+def write_scenario(path, dataset, w, category_names):
+    """A sharp-scenario version 2 file of one synthetic world: tracks in the
+    extractor's row order with the row as track id (the official agent id), the
+    focal track 0, lanes in the extractor's order (ids 0..L-1); AV1 states carry
+    heading and velocity 0 (the AV1 CSV has neither), nuScenes velocity 0."""
+    frames = w["valid"].shape[1]
+    av1 = dataset == "av1"
+    lines = ["sharp-scenario 2", f"dataset {dataset}", f"scenario_id synthetic-{dataset}-0",
+             "city synthetic", "map_id 0", f"num_timesteps {frames}", f"num_history {20 if av1 else 5}",
+             f"timestep_s {0.1 if av1 else 0.5!r}", "start_timestamp_ns 0",
+             f"end_timestamp_ns {(frames - 1) * (100000000 if av1 else 500000000)}", "focal_track 0",
+             "av_track -", "scored_tracks 0", f"tracks {w['xy'].shape[0]}"]
+    for i in range(w["xy"].shape[0]):
+        steps = [t for t in range(frames) if w["valid"][i, t]]
+        otype = ("AGENT" if i == 0 else "OTHERS") if av1 else category_names[i]
+        lines.append(f"track {i} {otype} {3 if i == 0 else 1} {len(steps)}")
+        for t in steps:
+            h = 0.0 if av1 else float(w["heading"][i, t])
+            lines.append(f"{t} {float(w['xy'][i, t, 0])!r} {float(w['xy'][i, t, 1])!r} {h!r} 0 0")
+    lanes = w["lanes"]
+    lines.append(f"lanes {lanes.shape[0]}")
+    for l in range(lanes.shape[0]):
+        lines.append(f"lane {l} VEHICLE 0 {lanes.shape[1]}")
+        lines += [f"{float(x)!r} {float(y)!r} 0" for x, y in lanes[l]]
+    lines.append("end")
+    text = "\n".join(lines) + "\n"
+    for ln in lines:
+        assert len(ln) <= 255 and "e+" not in ln and "inf" not in ln and "nan" not in ln, ln
+    Path(path).write_text(text)
 
 
 def main():
@@ -464,7 +496,7 @@ def main():
         mods = load_official(args.official_repo, tmp)
         (tmp / "val").mkdir()
         av1_cases, av1_worlds = make_av1(mods, tmp, 11)
-        nus_cases, nus_worlds, cats = make_nus(mods, tmp, 12)
+        nus_cases, nus_worlds, cats, nus_names = make_nus(mods, tmp, 12)
     prov = {"official_commit": _git_rev(args.official_repo, "HEAD"), "torch": torch.__version__,
             "cpu_capability": _cpu_capability(), "blas": _blas(), "numpy": np.__version__,
             "python": platform.python_version(), "machine": platform.machine()}
@@ -486,6 +518,10 @@ def main():
                 "# category name -> getCatId (official nus_extractor.py); one per line: id<TAB>name\n" +
                 "".join(f"{i}\t{n}\n" for n, i in extra))
         print(name, p["cases"], "cases, agents", p["agents_min_max"], "lanes", p["lanes_min_max"])
+    # World 0 of each preset as a sharp-scenario version 2 file (docs/scenario_format.md).
+    write_scenario(Path(args.out_root) / "av1_preprocess_golden" / "world0.scenario", "av1", av1_worlds[0], None)
+    write_scenario(Path(args.out_root) / "nuscenes_preprocess_golden" / "world0.scenario", "nuscenes",
+                   nus_worlds[0], nus_names[0])
 
 
 if __name__ == "__main__":

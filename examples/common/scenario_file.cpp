@@ -9,6 +9,7 @@
 #include <set>
 #include <sstream>
 #include <string_view>
+#include <algorithm>
 
 namespace sharp::tools {
 namespace {
@@ -187,6 +188,18 @@ int Scenario::FindTrackByIntId(int64_t int_id) const {
   return -1;
 }
 
+int DatasetObjectType(ScenarioDataset dataset, const std::string& name) {
+  switch (dataset) {
+    case ScenarioDataset::kAv2:
+      return ObjectTypeIndex(name);
+    case ScenarioDataset::kAv1:  // Argoverse 1 OBJECT_TYPE
+      return name == "AGENT" ? 0 : name == "AV" ? 1 : name == "OTHERS" ? 2 : -1;
+    case ScenarioDataset::kNuscenes:  // any category name: getCatId
+      return scene::nuscenes::CategoryId(name.c_str());
+  }
+  return -1;
+}
+
 int ObjectTypeIndex(const std::string& name) {
   for (int i = 0; i < scene::kNumObjectTypes; ++i) {
     if (name == kObjectTypes[i]) return i;
@@ -207,9 +220,23 @@ bool ParseScenario(const std::string& text, const std::string& name, Scenario* o
     return false;
   };
   if (!r.Next(&f)) return fail();
-  if (f.size() != 2 || f[0] != "sharp-scenario" || f[1] != "1") {
-    r.Fail("expected first line 'sharp-scenario 1'");
+  if (f.size() != 2 || f[0] != "sharp-scenario" || (f[1] != "1" && f[1] != "2")) {
+    r.Fail("expected first line 'sharp-scenario 1' or 'sharp-scenario 2'");
     return fail();
+  }
+  out->version = f[1] == "2" ? 2 : 1;
+  if (out->version == 2) {  // version 2: the dataset line (docs/scenario_format.md)
+    if (!r.Fields("dataset", 1, &f)) return fail();
+    if (f[0] == "av2") {
+      out->dataset = ScenarioDataset::kAv2;
+    } else if (f[0] == "av1") {
+      out->dataset = ScenarioDataset::kAv1;
+    } else if (f[0] == "nuscenes") {
+      out->dataset = ScenarioDataset::kNuscenes;
+    } else {
+      r.Fail("unknown dataset '" + std::string(f[0]) + "' (av2, av1 or nuscenes)");
+      return fail();
+    }
   }
   if (!r.Fields("scenario_id", 1, &f) || !r.Token(f[0], "scenario_id", &out->scenario_id)) return fail();
   if (!r.Fields("city", 1, &f) || !r.Token(f[0], "city", &out->city)) return fail();
@@ -260,7 +287,8 @@ bool ParseScenario(const std::string& text, const std::string& name, Scenario* o
       r.Fail("duplicate track id " + t.track_id);
       return fail();
     }
-    t.object_type = ObjectTypeIndex(std::string(f[1]));
+    t.object_type_name = std::string(f[1]);
+    t.object_type = DatasetObjectType(out->dataset, t.object_type_name);
     if (t.object_type < 0) {
       r.Fail("unknown object type '" + std::string(f[1]) + "'");
       return fail();
@@ -378,6 +406,10 @@ bool ReadScenarioFile(const std::string& path, Scenario* out, std::string* error
 
 bool BuildWindow(const Scenario& sc, int end_step, scene::SceneInput* out, std::string* error) {
   constexpr int kT = scene::kHistoryFrames;
+  if (sc.dataset != ScenarioDataset::kAv2) {
+    *error = "not an AV2 scenario (its 'dataset' line)";
+    return false;
+  }
   if (end_step < kT || end_step > sc.num_timesteps) {
     *error = "window end step " + std::to_string(end_step) + " outside [" + std::to_string(kT) + ", " +
              std::to_string(sc.num_timesteps) + "]";
@@ -433,6 +465,101 @@ bool BuildWindow(const Scenario& sc, int end_step, scene::SceneInput* out, std::
     }
   }
   return true;
+}
+
+namespace {
+
+// The lanes of a preset's window (every lane, file order), P points each.
+template <int P, class Lane>
+bool CopyLanes(const Scenario& sc, Lane* lanes, int* num_lanes, std::string* error) {
+  if (sc.lanes.size() > static_cast<size_t>(scene::kMaxLanes)) {
+    *error = std::to_string(sc.lanes.size()) + " lanes, SceneInput holds " + std::to_string(scene::kMaxLanes);
+    return false;
+  }
+  *num_lanes = static_cast<int>(sc.lanes.size());
+  for (size_t l = 0; l < sc.lanes.size(); ++l) {
+    const ScenarioLane& lane = sc.lanes[l];
+    if (lane.centerline.size() != static_cast<size_t>(P)) {
+      *error = "lane " + std::to_string(lane.lane_id) + " has " + std::to_string(lane.centerline.size()) +
+               " centerline points, the preset uses " + std::to_string(P);
+      return false;
+    }
+    lanes[l].id = lane.lane_id;
+    for (int p = 0; p < P; ++p) {
+      lanes[l].centerline[p][0] = lane.centerline[static_cast<size_t>(p)][0];
+      lanes[l].centerline[p][1] = lane.centerline[static_cast<size_t>(p)][1];
+    }
+  }
+  return true;
+}
+
+bool CheckPresetWindow(const Scenario& sc, ScenarioDataset want, int history, int end_step, std::string* error) {
+  if (sc.dataset != want) {
+    *error = "the scenario is not of this dataset (see its 'dataset' line)";
+    return false;
+  }
+  if (end_step < history || end_step > sc.num_timesteps) {
+    *error = "window end step " + std::to_string(end_step) + " outside [" + std::to_string(history) + ", " +
+             std::to_string(sc.num_timesteps) + "]";
+    return false;
+  }
+  if (sc.tracks.size() > static_cast<size_t>(scene::kMaxTracks)) {
+    *error = std::to_string(sc.tracks.size()) + " tracks, SceneInput holds " + std::to_string(scene::kMaxTracks);
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+bool BuildWindowAv1(const Scenario& sc, int end_step, scene::QuirkMode quirks, scene::av1::SceneInput* out,
+                    std::string* error) {
+  namespace av1 = scene::av1;
+  if (!CheckPresetWindow(sc, ScenarioDataset::kAv1, av1::kHistoryFrames, end_step, error)) return false;
+  out->time_s = static_cast<double>(end_step) * sc.timestep_s;  // official: step * 0.1
+  out->quirks = quirks;
+  out->num_targets = 0;
+  out->num_tracks = static_cast<int>(sc.tracks.size());
+  auto point = [&](const ScenarioTrack& t, int step, av1::PointFrame* p) {
+    const ScenarioState* s = step >= 0 ? t.At(step) : nullptr;
+    *p = av1::PointFrame{};
+    if (s != nullptr) *p = av1::PointFrame{s->x, s->y, true};
+  };
+  for (size_t i = 0; i < sc.tracks.size(); ++i) {
+    const ScenarioTrack& t = sc.tracks[i];
+    av1::Track& tr = out->tracks[i];
+    tr.id = t.int_id;
+    for (int k = 0; k < av1::kHistoryFrames; ++k) point(t, end_step - av1::kHistoryFrames + k, &tr.frames[k]);
+    // The official look-ahead values (MODEL_NOTES_PRESETS P9, P10).
+    point(t, 0, &tr.theta_anchor);
+    point(t, 2 * end_step - 7, &tr.heading_frames[0]);
+    point(t, 2 * end_step - 6, &tr.heading_frames[1]);
+  }
+  return CopyLanes<av1::kLanePoints>(sc, out->lanes, &out->num_lanes, error);
+}
+
+bool BuildWindowNuscenes(const Scenario& sc, int end_step, scene::QuirkMode quirks,
+                         scene::nuscenes::SceneInput* out, std::string* error) {
+  namespace nus = scene::nuscenes;
+  if (!CheckPresetWindow(sc, ScenarioDataset::kNuscenes, nus::kHistoryFrames, end_step, error)) return false;
+  out->time_s = static_cast<double>(end_step - 1) * sc.timestep_s;  // official: (step - 1) * 0.5
+  out->quirks = quirks;
+  out->num_targets = 0;
+  out->num_tracks = static_cast<int>(sc.tracks.size());
+  for (size_t i = 0; i < sc.tracks.size(); ++i) {
+    const ScenarioTrack& t = sc.tracks[i];
+    nus::Track& tr = out->tracks[i];
+    tr.id = t.int_id;
+    tr.category = t.object_type;
+    for (int k = 0; k < nus::kHistoryFrames; ++k) {
+      const ScenarioState* s = t.At(end_step - nus::kHistoryFrames + k);
+      tr.frames[k] = s != nullptr ? nus::TrackFrame{s->x, s->y, s->heading, true} : nus::TrackFrame{};
+    }
+    // The last sample of the official dataset window [k - 2, k + 12) (P6).
+    const ScenarioState* e = t.At(std::min(end_step + 12, sc.num_timesteps) - 1);
+    tr.window_end_heading = e != nullptr ? nus::HeadingSample{e->heading, true} : nus::HeadingSample{};
+  }
+  return CopyLanes<nus::kLanePoints>(sc, out->lanes, &out->num_lanes, error);
 }
 
 }  // namespace sharp::tools

@@ -23,7 +23,10 @@
 #include <string>
 #include <vector>
 
+#include "sharp/scene/quirk_mode.h"
 #include "sharp/scene/scene_input.h"
+#include "sharp/scene/scene_input_av1.h"
+#include "sharp/scene/scene_input_nuscenes.h"
 
 namespace sharp::tools {
 
@@ -32,10 +35,16 @@ struct ScenarioState {
   double x = 0.0, y = 0.0, heading = 0.0, vx = 0.0, vy = 0.0;
 };
 
+// The dataset of a file (version 2's `dataset` line; version 1 is AV2).
+enum class ScenarioDataset { kAv2, kAv1, kNuscenes };
+
 struct ScenarioTrack {
   std::string track_id;  // as in the file ("AV" or decimal)
   int64_t int_id = 0;    // the model's id: int(track_id), 0 for "AV"
-  int object_type = 0;   // index of scene::ObjectType
+  // AV2: index of scene::ObjectType; AV1: 0 AGENT, 1 AV, 2 OTHERS; nuScenes:
+  // scene::nuscenes::CategoryId of the category name (DatasetObjectType).
+  int object_type = 0;
+  std::string object_type_name;  // as in the file
   int category = 0;      // AV2 TrackCategory 0..3
   std::vector<ScenarioState> states;  // increasing timesteps
 
@@ -51,6 +60,8 @@ struct ScenarioLane {
 };
 
 struct Scenario {
+  int version = 1;
+  ScenarioDataset dataset = ScenarioDataset::kAv2;
   std::string scenario_id;
   std::string city;
   int64_t map_id = 0;
@@ -78,6 +89,8 @@ bool ReadScenarioFile(const std::string& path, Scenario* out, std::string* error
 
 // AV2 object type name -> scene::ObjectType index, or -1.
 int ObjectTypeIndex(const std::string& name);
+// A dataset's object type token -> ScenarioTrack::object_type, or -1.
+int DatasetObjectType(ScenarioDataset dataset, const std::string& name);
 const char* ObjectTypeName(int index);
 
 // Fills `out` with the window ending at frame end_step - 1 (see the top of
@@ -86,5 +99,18 @@ const char* ObjectTypeName(int index);
 // window than SceneInput holds, when there are more lanes than it holds, or
 // when a lane does not have exactly 20 centerline points.
 bool BuildWindow(const Scenario& sc, int end_step, scene::SceneInput* out, std::string* error);
+
+// The AV1 / nuScenes windows (dataset av1 / nuscenes; docs/presets_data.md):
+// every track of the file in file order (the official extractor's row order;
+// id = int(track_id), the official agent id when the file numbers tracks by
+// row), every lane (exactly 10 / 20 points), time_s = end_step * timestep_s
+// (AV1) or (end_step - 1) * timestep_s (nuScenes), no targets. The official
+// look-ahead values are filled from the file in every mode (AV1: frame 0 and
+// frames 2k-7, 2k-6; nuScenes: sample min(k + 12, num_timesteps) - 1); the
+// preprocessing reads them only with QuirkMode::kOfficialReplay.
+bool BuildWindowAv1(const Scenario& sc, int end_step, scene::QuirkMode quirks, scene::av1::SceneInput* out,
+                    std::string* error);
+bool BuildWindowNuscenes(const Scenario& sc, int end_step, scene::QuirkMode quirks,
+                         scene::nuscenes::SceneInput* out, std::string* error);
 
 }  // namespace sharp::tools

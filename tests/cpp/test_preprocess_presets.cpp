@@ -22,6 +22,7 @@
 #include <sstream>
 #include <string>
 
+#include "common/scenario_file.h"
 #include "sharp/model/model_io.h"
 #include "sharp/scene/preprocess_av1.h"
 #include "sharp/scene/preprocess_nuscenes.h"
@@ -411,6 +412,62 @@ TEST(PreprocessNuscenes, CategoryIdIsGetCatId) {
     ++n;
   }
   EXPECT_GE(n, 30);
+}
+
+// ---------------------------------------------------------------------------
+// Scenario files (docs/scenario_format.md, version 2): the window builders give
+// the scene inputs whose preprocessing is the official one.
+
+TEST(PresetScenarioFile, WindowsReproduceTheOfficialInputs) {
+  std::string why;
+  {
+    Goldens g;
+    ASSERT_TRUE(g.Load(DataDir("av1_preprocess_golden") + "/goldens.npz", &why)) << why;
+    sharp::tools::Scenario sc;
+    ASSERT_TRUE(sharp::tools::ReadScenarioFile(DataDir("av1_preprocess_golden") + "/world0.scenario", &sc, &why))
+        << why;
+    ASSERT_EQ(sc.dataset, sharp::tools::ScenarioDataset::kAv1);
+    auto w = std::make_unique<Av1Work<Av1Shape>>();
+    Report rep;
+    int cases = 0;
+    for (int c = 0; c < g.cases; ++c) {
+      if (g.world(c) != 0) continue;
+      ASSERT_TRUE(sharp::tools::BuildWindowAv1(sc, g.step(c), QuirkMode::kOfficialReplay, &w->scene, &why)) << why;
+      w->scene.target_ids[w->scene.num_targets++] = 0;
+      ASSERT_EQ(av1::PrepareScene(w->scene, w->prepared), Status::kOk);
+      ASSERT_EQ(av1::PreprocessTarget(w->prepared, 0, w->scratch, w->input, w->info), Status::kOk);
+      CompareCase(g, c, w->input, 20, false, &rep);
+      ++cases;
+    }
+    EXPECT_EQ(cases, 4);
+    rep.Check({"lane_angles", "x_angles[-1]", "x_angles[window]"});
+    sharp::scene::SceneInput av2;
+    EXPECT_FALSE(sharp::tools::BuildWindow(sc, 10, &av2, &why));  // not an AV2 file
+  }
+  {
+    Goldens g;
+    ASSERT_TRUE(g.Load(DataDir("nuscenes_preprocess_golden") + "/goldens.npz", &why)) << why;
+    sharp::tools::Scenario sc;
+    ASSERT_TRUE(
+        sharp::tools::ReadScenarioFile(DataDir("nuscenes_preprocess_golden") + "/world0.scenario", &sc, &why))
+        << why;
+    ASSERT_EQ(sc.dataset, sharp::tools::ScenarioDataset::kNuscenes);
+    auto w = std::make_unique<NusWork<NusShape>>();
+    Report rep;
+    int cases = 0;
+    for (int c = 0; c < g.cases; ++c) {
+      if (g.world(c) != 0) continue;
+      ASSERT_TRUE(sharp::tools::BuildWindowNuscenes(sc, g.step(c), QuirkMode::kOfficialReplay, &w->scene, &why))
+          << why;
+      w->scene.target_ids[w->scene.num_targets++] = 0;
+      ASSERT_EQ(nus::PrepareScene(w->scene, w->prepared), Status::kOk);
+      ASSERT_EQ(nus::PreprocessTarget(w->prepared, 0, w->scratch, w->input, w->info), Status::kOk);
+      CompareCase(g, c, w->input, 14, false, &rep);
+      ++cases;
+    }
+    EXPECT_GE(cases, 2);
+    rep.Check({"lane_angles"});
+  }
 }
 
 // ---------------------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""Strict reader of the sharp-scenario text format, version 1 (docs/scenario_format.md).
+"""Strict reader of the sharp-scenario text format, versions 1 and 2 (docs/scenario_format.md).
 
     sc = scenario_file.read("out.scenario")
     sc.tracks[0].x[3], sc.lanes[0].centerline[19]
@@ -13,6 +13,9 @@ from typing import List, Optional, Tuple
 
 FORMAT_NAME = "sharp-scenario"
 FORMAT_VERSION = 1
+FORMAT_VERSIONS = (1, 2)  # 2: a `dataset` line after the magic (av2, av1, nuscenes)
+DATASETS = ("av2", "av1", "nuscenes")
+AV1_OBJECT_TYPES = ("AGENT", "AV", "OTHERS")
 MAX_LINE = 255
 OBJECT_TYPES = ("vehicle", "pedestrian", "motorcyclist", "cyclist", "bus", "static",
                 "background", "construction", "riderless_bicycle", "unknown")
@@ -57,6 +60,8 @@ class Lane:
 
 @dataclass
 class Scenario:
+    version: int
+    dataset: str
     scenario_id: str
     city: str
     map_id: int
@@ -130,8 +135,14 @@ class _Lines:
 def parse(text: str, name: str = "<scenario>") -> Scenario:
     r = _Lines(text, name)
     f = r.next()
-    if f != [FORMAT_NAME, str(FORMAT_VERSION)]:
-        r.err(f"expected first line '{FORMAT_NAME} {FORMAT_VERSION}', got {' '.join(f)!r}")
+    if f not in ([FORMAT_NAME, str(v)] for v in FORMAT_VERSIONS):
+        r.err(f"expected first line '{FORMAT_NAME} 1' or '{FORMAT_NAME} 2', got {' '.join(f)!r}")
+    version = int(f[1])
+    dataset = "av2"
+    if version == 2:
+        dataset = r.fields("dataset", 1)[0]
+        if dataset not in DATASETS:
+            r.err(f"unknown dataset {dataset!r}")
     scenario_id = r.token(r.fields("scenario_id", 1)[0], "scenario_id")
     city = r.token(r.fields("city", 1)[0], "city")
     map_id = r.uint(r.fields("map_id", 1)[0], "map_id")
@@ -164,8 +175,8 @@ def parse(text: str, name: str = "<scenario>") -> Scenario:
         if track_int_id(tid) in seen:
             r.err(f"duplicate track id {tid}")
         seen.add(track_int_id(tid))
-        if otype not in OBJECT_TYPES:
-            r.err(f"unknown object type {otype!r}")
+        if (dataset == "av2" and otype not in OBJECT_TYPES) or (dataset == "av1" and otype not in AV1_OBJECT_TYPES):
+            r.err(f"unknown object type {otype!r}")  # nuscenes: any token (a category name)
         cat = r.uint(cat, "category")
         if cat > 3:
             r.err("category must be 0..3")
@@ -223,7 +234,7 @@ def parse(text: str, name: str = "<scenario>") -> Scenario:
     for s in scored:
         if s not in by_id:
             raise ScenarioFormatError(f"{name}: scored track {s} is not among the tracks")
-    return Scenario(scenario_id, city, map_id, num_timesteps, num_history, timestep_s,
+    return Scenario(version, dataset, scenario_id, city, map_id, num_timesteps, num_history, timestep_s,
                     start_ts, end_ts, focal, av, scored, tracks, lanes)
 
 
