@@ -1,10 +1,19 @@
-cmake_minimum_required(VERSION 3.20)
-project(sharp_embedded VERSION 0.1.0 LANGUAGES CXX)
+cmake_minimum_required(VERSION 3.21)  # PROJECT_IS_TOP_LEVEL
+# No VERSION in project(): CMake would cache CMAKE_PROJECT_VERSION (CPack's
+# default package version) for a parent project that has none.
+project(sharp_embedded LANGUAGES CXX)
+set(SHARP_VERSION 0.1.0)  # the package version (sharpConfigVersion.cmake); bump with releases
+
+# As a subproject (add_subdirectory, FetchContent) this file sets nothing in
+# the parent's scope or cache except SHARP_* options: no global flags, no
+# build type, tests/examples/benchmarks/install rules off unless asked for
+# (docs/packaging.md; tests/consumer/ checks it).
 
 # Tests, examples and benchmarks are on by default only when this is the top-level project.
 option(SHARP_BUILD_TESTS "Build the test suite" ${PROJECT_IS_TOP_LEVEL})
 option(SHARP_BUILD_EXAMPLES "Build the examples and tools" ${PROJECT_IS_TOP_LEVEL})
 option(SHARP_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ${PROJECT_IS_TOP_LEVEL})
+option(SHARP_INSTALL "Generate the install rules and the exported CMake package (sharp::sharp)" ${PROJECT_IS_TOP_LEVEL})
 # Kernel sets (sharp/ops/kernel_set.h): "auto" compiles SSE2, AVX2+FMA and
 # AVX-512 into one library and picks the best the CPU offers at run time;
 # sse2 / avx2 / avx512 compile only that set (certification builds: one set,
@@ -22,17 +31,17 @@ if(SHARP_FUZZ)
   include(tests/fuzz/sanitizer_flags.cmake)
 endif()
 
+# Directory-scoped: our own targets only (consumers get C++17 from sharp::sharp's
+# compile feature).
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
-if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+if(PROJECT_IS_TOP_LEVEL AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
 # Python tools (codegen/) always run with Debian's interpreter: it is the one with python3-torch.
 set(SHARP_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with torch and numpy for codegen/")
-
-find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 add_subdirectory(platform)
 add_subdirectory(core)
@@ -41,7 +50,12 @@ if(SHARP_BUILD_EXAMPLES)
   add_subdirectory(examples)
 endif()
 
+if(SHARP_INSTALL)
+  include(core/cmake/install.cmake)
+endif()
+
 if(SHARP_BUILD_TESTS)
+  enable_language(C)  # the C API test (tests/c_api/) is a C99 program
   enable_testing()
   add_subdirectory(tests)
 endif()

@@ -2,7 +2,7 @@
 # Installs what building, testing and the demo need, from Debian's packages.
 # Idempotent and quick when everything is there (no network then).
 set -euo pipefail
-pkgs=(cmake make g++ libeigen3-dev libgtest-dev libgmock-dev libbenchmark-dev
+pkgs=(cmake make g++ libgtest-dev libgmock-dev libbenchmark-dev
       python3 python3-numpy python3-torch libopenblas0-pthread parallel)
 missing=()
 for p in "${pkgs[@]}"; do

@@ -2,11 +2,16 @@
 file(GLOB_RECURSE SHARP_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(sharp_core STATIC ${SHARP_CORE_SOURCES})
 add_library(sharp::sharp ALIAS sharp_core)
-target_include_directories(sharp_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(sharp_core PUBLIC Eigen3::Eigen)
+set_target_properties(sharp_core PROPERTIES EXPORT_NAME sharp)  # installed as sharp::sharp too
+target_include_directories(sharp_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+                                             $<INSTALL_INTERFACE:include>)
+# The public headers are C++17 (the C API, sharp/c/sharp.h, is C99).
+target_compile_features(sharp_core PUBLIC cxx_std_17)
 target_compile_options(sharp_core PRIVATE -Wall -Wextra -Wpedantic -fno-exceptions -fno-rtti)
 # Determinism: no value-changing floating-point rewrites, no FMA contraction
 # (so results do not depend on whether the compiler fused a multiply-add).
+# PUBLIC: the model templates are compiled in the application's translation
+# units too, which must not contract either (sharp/build_fingerprint.h checks it at Init).
 target_compile_options(sharp_core PUBLIC -ffp-contract=off -fno-fast-math)
 # Kernel sets: core/src/ops/kernels/kernels_<set>.cpp each enable their own
 # instructions with a target pragma, for their functions only; no other file

@@ -2,7 +2,9 @@
 file(GLOB_RECURSE SHARP_PLATFORM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/posix/*.cpp)
 add_library(sharp_platform STATIC ${SHARP_PLATFORM_SOURCES})
 add_library(sharp::platform ALIAS sharp_platform)
-target_include_directories(sharp_platform PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+set_target_properties(sharp_platform PROPERTIES EXPORT_NAME platform)  # installed as sharp::platform
+target_include_directories(sharp_platform PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+                                                 $<INSTALL_INTERFACE:include>)
 target_compile_options(sharp_platform PRIVATE -Wall -Wextra)
 find_package(Threads REQUIRED)
 target_link_libraries(sharp_platform PUBLIC Threads::Threads)

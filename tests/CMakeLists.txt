@@ -31,6 +31,20 @@ gtest_discover_tests(sharp_tests
   PROPERTIES FIXTURES_REQUIRED test_blobs
              ENVIRONMENT "SHARP_TESTDATA=${SHARP_TESTDATA_DIR}")
 
+# The C API and ABI tests (tests/c_api/).
+add_subdirectory(c_api)
+
+# A separate project using the library as an integrator would (tests/consumer/):
+# against the installed package, through FetchContent (built and run), and
+# through add_subdirectory (configure only: the parent's cache and flags).
+foreach(mode package fetchcontent subdirectory)
+  add_test(NAME consumer_${mode}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.sh ${mode} ${CMAKE_BINARY_DIR}
+                   ${CMAKE_SOURCE_DIR} ${CMAKE_C_COMPILER} ${CMAKE_CXX_COMPILER})
+  set_tests_properties(consumer_${mode} PROPERTIES FIXTURES_REQUIRED test_blobs LABELS consumer
+                       ENVIRONMENT "SHARP_TESTDATA=${SHARP_TESTDATA_DIR}")
+endforeach()
+
 # Python tests: one ctest entry per file.
 file(GLOB SHARP_PY_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
 foreach(py ${SHARP_PY_TESTS})

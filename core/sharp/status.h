@@ -3,6 +3,8 @@
 // Nothing in core/ throws or aborts on bad input: each call returns one of
 // these (TfLiteStatus style, but specific enough that a log line names the
 // defect). Values are stable: new codes are appended within their group.
+// C programs use sharp/c/sharp.h, whose sharp_status holds the same values
+// (static_asserts in core/src/c/sharp_c_api.cpp; add a code in both).
 #pragma once
 
 #include <cstdint>
@@ -82,6 +84,11 @@ enum class Status : int32_t {
   kEngineResultTooSmall = 403,     // step-level: more targets than the WorldStepResult has rows
   kEngineClockJump = 404,          // step-level: time_s more than max_time_jump_s after the previous
                                    // accepted step (after a real discontinuity: Reset(), then step)
+
+  // Build configuration (sharp/build_fingerprint.h), at Init.
+  kBuildConfigMismatch = 500,  // the application was compiled with value-changing float flags
+                               // (-ffast-math, FMA contraction), another data model or the
+                               // headers of another release than the library it links
 };
 
 // Stable, human-readable name ("kBlobCrcMismatch"); never null.

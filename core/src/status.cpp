@@ -62,6 +62,7 @@ const char* StatusName(Status status) {
     SHARP_STATUS_CASE(kEngineBadOptions)
     SHARP_STATUS_CASE(kEngineResultTooSmall)
     SHARP_STATUS_CASE(kEngineClockJump)
+    SHARP_STATUS_CASE(kBuildConfigMismatch)
 #undef SHARP_STATUS_CASE
   }
   return "kUnknownStatus";

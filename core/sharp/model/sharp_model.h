@@ -57,12 +57,14 @@
 // Numerics: every float operation is a fixed IEEE-754 sequence (own
 // exp/erf/sin/cos/atan2 in sharp/ops/float_math.h, fixed-order GEMMs and sums),
 // so the same binary gives bit-identical outputs for the same inputs, run to
-// run and for any worker count. The GEMMs use FMA where the build targets it
-// (sharp/ops/gemm.h kGemmFusedMultiplyAdd): FMA builds (AVX2+FMA, AVX-512)
-// agree with each other bit for bit, non-FMA builds (the portable SSE2
-// default) with each other, and the two kinds differ by float rounding
-// (docs/determinism.md). Both match the official PyTorch model to float
-// rounding (about 1e-5 m on y_hat; tests/python parity).
+// run and for any worker count. The GEMMs use FMA when the active kernel set
+// has it (chosen at run time inside the library, sharp/ops/kernel_set.h; no
+// header depends on the application's ISA flags): the FMA sets (AVX2+FMA,
+// AVX-512) agree with each other bit for bit, and the SSE2 set differs from
+// them by float rounding (docs/determinism.md). Both match the official
+// PyTorch model to float rounding (about 1e-5 m on y_hat; tests/python parity).
+// Init refuses an application built with value-changing float flags
+// (kBuildConfigMismatch, sharp/build_fingerprint.h).
 //
 // Not thread-safe per object: Step/StepMany on one SharpModel must not run
 // concurrently with themselves (streams share the scratch); the model's own
@@ -77,6 +79,7 @@
 
 #include "sharp/blob/blob_loader.h"
 #include "sharp/blob/layout.generated.h"
+#include "sharp/build_fingerprint.h"
 #include "sharp/model/agent_encoder.h"
 #include "sharp/model/exec.h"
 #include "sharp/model/auxiliary_predictor.h"
@@ -192,11 +195,14 @@ class SharpModel {
   // model). kInvalidArgument: blob not loaded; kBlobTensorMissing /
   // kBlobTensorShapeMismatch: a tensor absent or of another size;
   // kBlobConfigMismatch: the blob's biased_interaction differs from Cfg's;
-  // kBlobVariantMismatch: a multi-agent blob for a single-agent Cfg or vice versa.
+  // kBlobVariantMismatch: a multi-agent blob for a single-agent Cfg or vice versa;
+  // kBuildConfigMismatch (checked first): this code was compiled with other
+  // float flags than the library (sharp/build_fingerprint.h).
   // On failure the model is not initialized (Step refuses). Stream states are
   // not touched.
   Status Init(const WeightBlob& blob) {
     initialized_ = false;
+    if (CheckBuildFingerprint() != Status::kOk) return Status::kBuildConfigMismatch;
     if (!blob.loaded()) return Status::kInvalidArgument;
     // A multi-agent blob carries the consistency module and new_mode_embed.
     if (model::HasMultiAgentTensors(blob) != detail::MultiAgentOf<Cfg>::value) return Status::kBlobVariantMismatch;

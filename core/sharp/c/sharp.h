@@ -1,0 +1,291 @@
+/* sharp/c/sharp.h: the C99 API of sharp-embedded over the world-frame engines.
+ *
+ * For C and AUTOSAR code bases that cannot include the C++ headers. It wraps
+ * the two world-frame engines at fixed, documented capacities (below):
+ *   sharp_world_engine: WorldEngine<Av2EngineConfig<64, 256, true, 16>>
+ *     (single-agent, 16 target streams, up to 16 targets per step);
+ *   sharp_ma_engine:    MultiAgentWorldEngine<Av2MaDefault> (8 rows).
+ * The scene and the results are plain C structs with fixed-width fields only
+ * (no bool, no enum-typed fields), so their layout does not depend on the
+ * application's compiler flags. Memory is the caller's: query the engine's
+ * size and alignment, hand in that block, and the engine lives there (no
+ * heap, no exceptions; no call allocates). The weight blob is the caller's
+ * too: 64-byte aligned, resident and unchanged while the engine is used.
+ *
+ *   size_t n = sharp_world_engine_size();            // tens of MB: static storage
+ *   sharp_world_engine* e;
+ *   sharp_status s = sharp_world_engine_init(memory, n, blob, blob_size, NULL, &e);
+ *   s = sharp_world_engine_step(e, &scene, &result); // every observation window
+ *
+ * Every call returns a sharp_status (the values of sharp::Status, C++
+ * sharp/status.h; sharp_status_name() names them). The statuses' meaning,
+ * which are step-level and which per target, and what a refused step leaves
+ * (nothing changed) are those of the C++ engines: sharp/engine/world_engine.h,
+ * sharp/engine/multi_agent_engine.h. docs/c_api.md is the guide.
+ * Not thread-safe per engine; different engines may step concurrently.
+ */
+#ifndef SHARP_C_SHARP_H_
+#define SHARP_C_SHARP_H_
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---------------------------------------------------------------- statuses */
+
+/* A status is an int32_t holding one of the enumerators below (not the enum
+ * type itself: -fshort-enums would change its size). */
+typedef int32_t sharp_status;
+
+enum sharp_status_code {
+  /* generic */
+  SHARP_STATUS_OK = 0,
+  SHARP_STATUS_INVALID_ARGUMENT = 1,
+  /* weight blob */
+  SHARP_STATUS_BLOB_MISALIGNED = 100,
+  SHARP_STATUS_BLOB_TRUNCATED = 101,
+  SHARP_STATUS_BLOB_BAD_MAGIC = 102,
+  SHARP_STATUS_BLOB_WRONG_ENDIANNESS = 103,
+  SHARP_STATUS_BLOB_BAD_HEADER = 104,
+  SHARP_STATUS_BLOB_UNSUPPORTED_VERSION = 105,
+  SHARP_STATUS_BLOB_CRC_MISMATCH = 106,
+  SHARP_STATUS_BLOB_CONFIG_MISMATCH = 107,
+  SHARP_STATUS_BLOB_BAD_TENSOR_ENTRY = 108,
+  SHARP_STATUS_BLOB_MISALIGNED_OFFSET = 109,
+  SHARP_STATUS_BLOB_OFFSET_OUT_OF_BOUNDS = 110,
+  SHARP_STATUS_BLOB_OFFSET_OVERLAP = 111,
+  SHARP_STATUS_BLOB_UNEXPECTED_TENSOR = 112,
+  SHARP_STATUS_BLOB_DUPLICATE_TENSOR = 113,
+  SHARP_STATUS_BLOB_TENSOR_DTYPE_MISMATCH = 114,
+  SHARP_STATUS_BLOB_TENSOR_SHAPE_MISMATCH = 115,
+  SHARP_STATUS_BLOB_TENSOR_MISSING = 116,
+  SHARP_STATUS_BLOB_LAYOUT_MISMATCH = 117,
+  SHARP_STATUS_BLOB_VARIANT_MISMATCH = 118,
+  SHARP_STATUS_BLOB_TRAILING_BYTES = 119,
+  /* model step */
+  SHARP_STATUS_STEP_NOT_INITIALIZED = 200,
+  SHARP_STATUS_STEP_BAD_STREAM = 201,
+  SHARP_STATUS_STEP_BAD_AGENT_COUNT = 202,
+  SHARP_STATUS_STEP_BAD_LANE_COUNT = 203,
+  SHARP_STATUS_STEP_FOCAL_AGENT_INVALID = 204,
+  SHARP_STATUS_STEP_NO_VALID_LANE = 205,
+  SHARP_STATUS_STEP_AGENT_WITHOUT_VALID_STEP = 206,
+  SHARP_STATUS_STEP_BAD_AGENT_TYPE = 207,
+  SHARP_STATUS_STEP_NON_FINITE_INPUT = 208,
+  SHARP_STATUS_STEP_TIMESTAMP_NOT_INCREASING = 209,
+  SHARP_STATUS_STEP_TIMESTAMP_GAP_TOO_LARGE = 210,
+  SHARP_STATUS_STEP_BAD_ROW_COUNT = 211,
+  SHARP_STATUS_STEP_NON_FINITE_OUTPUT = 212,
+  /* scene input and preprocessing */
+  SHARP_STATUS_SCENE_TOO_MANY_TRACKS = 300,
+  SHARP_STATUS_SCENE_TOO_MANY_LANES = 301,
+  SHARP_STATUS_SCENE_TOO_MANY_TARGETS = 302,
+  SHARP_STATUS_SCENE_NON_FINITE = 303,
+  SHARP_STATUS_SCENE_BAD_OBJECT_TYPE = 304,
+  SHARP_STATUS_SCENE_DUPLICATE_TRACK_ID = 305,
+  SHARP_STATUS_SCENE_DEGENERATE_LANE = 306,
+  SHARP_STATUS_SCENE_NO_LANES = 307,
+  SHARP_STATUS_SCENE_TARGET_NOT_FOUND = 308,
+  SHARP_STATUS_SCENE_TARGET_NOT_OBSERVED = 309,
+  SHARP_STATUS_SCENE_HEADING_OUT_OF_RANGE = 310,
+  SHARP_STATUS_SCENE_NOT_PREPARED = 311,
+  SHARP_STATUS_SCENE_TIME_OUT_OF_RANGE = 312,
+  SHARP_STATUS_SCENE_BAD_TRACK = 313,
+  SHARP_STATUS_SCENE_LANE_OUT_OF_RANGE = 314,
+  /* world-frame engines */
+  SHARP_STATUS_ENGINE_DUPLICATE_TARGET_ID = 400,
+  SHARP_STATUS_ENGINE_SLOTS_FULL = 401,
+  SHARP_STATUS_ENGINE_BAD_OPTIONS = 402,
+  SHARP_STATUS_ENGINE_RESULT_TOO_SMALL = 403,
+  SHARP_STATUS_ENGINE_CLOCK_JUMP = 404,
+  /* build configuration */
+  SHARP_STATUS_BUILD_CONFIG_MISMATCH = 500,
+};
+
+/* "SHARP_STATUS_BLOB_CRC_MISMATCH" for SHARP_STATUS_BLOB_CRC_MISMATCH, ...;
+ * "SHARP_STATUS_UNKNOWN" for a value that is none of them. Never NULL. */
+const char* sharp_status_name(sharp_status status);
+
+/* ------------------------------------------------------------- capacities */
+
+#define SHARP_HISTORY_FRAMES 10   /* frames of one observation window (1 s at 10 Hz) */
+#define SHARP_LANE_POINTS 20      /* centerline points of a lane segment */
+#define SHARP_MAX_TRACKS 128      /* tracks per scene */
+#define SHARP_MAX_LANES 512       /* lane segments per scene */
+#define SHARP_MAX_TARGETS 64      /* target ids per scene */
+#define SHARP_NUM_MODES 6         /* K: trajectories per target */
+#define SHARP_FUTURE_STEPS 100    /* T_f: points per trajectory (0.1 s apart) */
+#define SHARP_MAX_AGENTS 64       /* agent tokens per target, the target included */
+#define SHARP_MAX_OTHERS (SHARP_MAX_AGENTS - 1)
+#define SHARP_WORLD_SLOTS 16      /* target streams a sharp_world_engine keeps */
+#define SHARP_WORLD_MAX_TARGETS 16 /* targets per sharp_world_engine step (result rows) */
+#define SHARP_MA_MAX_ROWS 8       /* agents predicted jointly by a sharp_ma_engine */
+
+/* --------------------------------------------------------------- the scene */
+
+/* AV2 object types (sharp::scene::ObjectType). */
+enum sharp_object_type {
+  SHARP_OBJECT_VEHICLE = 0,
+  SHARP_OBJECT_PEDESTRIAN = 1,
+  SHARP_OBJECT_MOTORCYCLIST = 2,
+  SHARP_OBJECT_CYCLIST = 3,
+  SHARP_OBJECT_BUS = 4,
+  SHARP_OBJECT_STATIC = 5,
+  SHARP_OBJECT_BACKGROUND = 6,
+  SHARP_OBJECT_CONSTRUCTION = 7,
+  SHARP_OBJECT_RIDERLESS_BICYCLE = 8,
+  SHARP_OBJECT_UNKNOWN = 9
+};
+
+/* One frame of one track, world frame (sharp::scene::TrackFrame). Values of
+ * a frame with valid == 0 are never read. */
+typedef struct sharp_track_frame {
+  double x, y;      /* metres, box centre */
+  double heading;   /* radians, counter-clockwise from world +x */
+  double vx, vy;    /* m/s */
+  int32_t valid;    /* nonzero: observed in this frame */
+} sharp_track_frame;
+
+typedef struct sharp_track {
+  int64_t id;       /* unique in the scene, stable over time (0 for the ego, as AV2's "AV") */
+  int32_t type;     /* a sharp_object_type; another value refuses the step */
+  sharp_track_frame frames[SHARP_HISTORY_FRAMES]; /* [0] oldest, [9] current */
+} sharp_track;
+
+typedef struct sharp_lane_segment {
+  int64_t id;       /* the integrator's bookkeeping only */
+  double centerline[SHARP_LANE_POINTS][2]; /* world frame, direction of travel */
+} sharp_lane_segment;
+
+/* sharp::scene::SceneInput: about 230 KB, keep it in static storage. */
+typedef struct sharp_scene_input {
+  double time_s;    /* end of the window on the stream clock (keep it small: float32 inside) */
+  int32_t num_tracks;
+  sharp_track tracks[SHARP_MAX_TRACKS];
+  int32_t num_lanes;
+  sharp_lane_segment lanes[SHARP_MAX_LANES];
+  int32_t num_targets; /* world engine: targets; MA engine: rows, row 0 the reference agent */
+  int64_t target_ids[SHARP_MAX_TARGETS];
+} sharp_scene_input;
+
+/* -------------------------------------------------------------- options */
+
+/* sharp::engine::WorldEngineOptions / MultiAgentEngineOptions. */
+typedef struct sharp_engine_options {
+  double slot_retention_s; /* default 3 s, range [0, 10] */
+  double max_time_jump_s;  /* default 60 s, range (0, 262144] */
+} sharp_engine_options;
+
+sharp_engine_options sharp_engine_default_options(void);
+
+/* ------------------------------------------------ single-agent world engine */
+
+/* Per target (sharp::engine::WorldTargetResult at 64 agents). */
+typedef struct sharp_world_target_result {
+  int64_t track_id;
+  int32_t status;          /* sharp_status; SHARP_STATUS_OK: the fields below are valid */
+  int32_t slot;            /* its slot after the step, -1 if none */
+  int32_t new_stream;      /* this prediction was its stream's first */
+  int32_t evicted;         /* it took the slot of evicted_track_id */
+  int64_t evicted_track_id;
+  int32_t truncated;       /* more agents or lanes passed the official rules than the model holds */
+  double origin[2];        /* the focal frame the model used */
+  double theta;
+  double trajectories[SHARP_NUM_MODES][SHARP_FUTURE_STEPS][2]; /* world frame, metres */
+  float probabilities[SHARP_NUM_MODES];
+  int32_t num_others;      /* the other agents the model saw */
+  int64_t other_track_ids[SHARP_MAX_OTHERS];
+  double others[SHARP_MAX_OTHERS][SHARP_FUTURE_STEPS][2];
+} sharp_world_target_result;
+
+/* About 1.7 MB: static storage. */
+typedef struct sharp_world_step_result {
+  int32_t status;          /* step-level status (also the step call's return value) */
+  double time_s;
+  int32_t num_targets;     /* rows filled (0 when the step was refused) */
+  int32_t num_dropped;     /* tracks dropped as non-finite or implausible */
+  int64_t dropped_track_ids[SHARP_MAX_TRACKS];
+  sharp_world_target_result targets[SHARP_WORLD_MAX_TARGETS]; /* row i: target_ids[i] */
+} sharp_world_step_result;
+
+typedef struct sharp_world_engine sharp_world_engine; /* opaque; lives in the caller's memory */
+
+size_t sharp_world_engine_size(void);      /* bytes of memory sharp_world_engine_init needs */
+size_t sharp_world_engine_alignment(void); /* its alignment (a power of two) */
+
+/* Places an engine in `memory` and initialises it from the blob (a
+ * single-agent AV2 blob with the same-instance bias). `options` NULL: the
+ * defaults. SHARP_STATUS_INVALID_ARGUMENT when memory or engine is NULL,
+ * memory_size < sharp_world_engine_size() or memory misaligned: then
+ * *engine = NULL. Otherwise *engine is the engine, also when the blob is
+ * refused (SHARP_STATUS_BLOB_*, SHARP_STATUS_ENGINE_BAD_OPTIONS): it then
+ * refuses every step with SHARP_STATUS_STEP_NOT_INITIALIZED until an init
+ * succeeds. Calling init again on the same memory starts a fresh engine. */
+sharp_status sharp_world_engine_init(void* memory, size_t memory_size, const void* blob, size_t blob_size,
+                                     const sharp_engine_options* options, sharp_world_engine** engine);
+
+/* One step: the targets are scene->target_ids (at most SHARP_WORLD_MAX_TARGETS,
+ * else SHARP_STATUS_ENGINE_RESULT_TOO_SMALL). Returns result->status. A step
+ * can return SHARP_STATUS_OK while a target failed: check every row's status
+ * (e.g. SHARP_STATUS_ENGINE_SLOTS_FULL, SHARP_STATUS_SCENE_TARGET_NOT_FOUND). */
+sharp_status sharp_world_engine_step(sharp_world_engine* engine, const sharp_scene_input* scene,
+                                     sharp_world_step_result* result);
+
+/* Forgets every stream, slot and the clock (after a real clock discontinuity). */
+void sharp_world_engine_reset(sharp_world_engine* engine);
+
+/* ------------------------------------------------- multi-agent world engine */
+
+typedef struct sharp_ma_row_result {
+  int64_t track_id;
+  int32_t status;
+  int32_t slot;
+  int32_t new_stream;
+  int32_t evicted;
+  int64_t evicted_track_id;
+  int32_t truncated;
+  double origin[2];
+  double theta;
+  double trajectories[SHARP_NUM_MODES][SHARP_FUTURE_STEPS][2]; /* its single-agent modes */
+  float probabilities[SHARP_NUM_MODES];
+} sharp_ma_row_result;
+
+typedef struct sharp_ma_world {
+  float probability;       /* softmax over the K worlds */
+  float logit;
+  double trajectories[SHARP_MA_MAX_ROWS][SHARP_FUTURE_STEPS][2]; /* row r, world frame */
+} sharp_ma_world;
+
+typedef struct sharp_ma_step_result {
+  int32_t status;
+  double time_s;
+  int32_t num_rows;
+  int32_t bad_row;         /* first refused row, -1 if none */
+  int32_t num_dropped;
+  int64_t dropped_track_ids[SHARP_MAX_TRACKS];
+  sharp_ma_row_result rows[SHARP_MA_MAX_ROWS];
+  sharp_ma_world worlds[SHARP_NUM_MODES];
+} sharp_ma_step_result;
+
+typedef struct sharp_ma_engine sharp_ma_engine;
+
+size_t sharp_ma_engine_size(void);
+size_t sharp_ma_engine_alignment(void);
+/* As sharp_world_engine_init, for a multi-agent blob (a single-agent blob:
+ * SHARP_STATUS_BLOB_VARIANT_MISMATCH). */
+sharp_status sharp_ma_engine_init(void* memory, size_t memory_size, const void* blob, size_t blob_size,
+                                  const sharp_engine_options* options, sharp_ma_engine** engine);
+/* One step over the rows scene->target_ids[0 .. num_targets) (1..SHARP_MA_MAX_ROWS);
+ * a bad row refuses the whole step (result->bad_row names it). */
+sharp_status sharp_ma_engine_step(sharp_ma_engine* engine, const sharp_scene_input* scene,
+                                  sharp_ma_step_result* result);
+void sharp_ma_engine_reset(sharp_ma_engine* engine);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* SHARP_C_SHARP_H_ */

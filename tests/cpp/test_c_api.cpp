@@ -1,0 +1,50 @@
+// The C API's statuses are sharp::Status one for one (the values are
+// static_asserted in core/src/c/sharp_c_api.cpp; this catches a C++ status
+// without a C name), and the build fingerprint of a normal build matches.
+// The C program itself runs in ctest c_api (tests/c_api/).
+#include <gtest/gtest.h>
+
+#include <cctype>
+#include <string>
+
+#include "sharp/build_fingerprint.h"
+#include "sharp/c/sharp.h"
+#include "sharp/status.h"
+
+namespace {
+
+// "kBlobCrcMismatch" -> "SHARP_STATUS_BLOB_CRC_MISMATCH".
+std::string CName(const std::string& cpp) {
+  std::string out = "SHARP_STATUS";
+  for (size_t i = 1; i < cpp.size(); ++i) {
+    if (std::isupper(static_cast<unsigned char>(cpp[i]))) out += '_';
+    out += static_cast<char>(std::toupper(static_cast<unsigned char>(cpp[i])));
+  }
+  return out;
+}
+
+TEST(CApiStatus, EveryStatusHasItsCName) {
+  int named = 0;
+  for (int32_t v = -1000; v < 100000; ++v) {
+    const std::string cpp = sharp::StatusName(static_cast<sharp::Status>(v));
+    const std::string c = sharp_status_name(v);
+    if (cpp == "kUnknownStatus") {
+      EXPECT_EQ(c, "SHARP_STATUS_UNKNOWN") << v;
+    } else {
+      EXPECT_EQ(c, CName(cpp)) << v;
+      ++named;
+    }
+  }
+  EXPECT_GE(named, 56);  // every code of status.h when this test was written
+  EXPECT_EQ(CName("kBlobCrcMismatch"), "SHARP_STATUS_BLOB_CRC_MISMATCH");
+  EXPECT_EQ(SHARP_STATUS_BUILD_CONFIG_MISMATCH, static_cast<int32_t>(sharp::Status::kBuildConfigMismatch));
+}
+
+TEST(BuildFingerprint, ThisBuildMatchesTheLibrary) {
+  EXPECT_EQ(sharp::ThisBuildFingerprint(), sharp::LibraryBuildFingerprint());
+  EXPECT_EQ(sharp::CheckBuildFingerprint(), sharp::Status::kOk);
+  EXPECT_FALSE(sharp::ContractsMultiplyAdd());  // sharp::sharp passes -ffp-contract=off
+  EXPECT_EQ((sharp::LibraryBuildFingerprint() >> 16) & 0xFFu, sharp::kAbiVersion);
+}
+
+}  // namespace
