@@ -45,6 +45,11 @@ foreach(mode package fetchcontent subdirectory)
                        ENVIRONMENT "SHARP_TESTDATA=${SHARP_TESTDATA_DIR}")
 endforeach()
 
+# README.md's "Using the library" code blocks compile as written.
+add_test(NAME readme_snippets
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/readme/check_snippets.sh ${CMAKE_SOURCE_DIR} ${CMAKE_C_COMPILER}
+                 ${CMAKE_CXX_COMPILER} ${CMAKE_CURRENT_BINARY_DIR}/readme_snippets)
+
 # Python tests: one ctest entry per file.
 file(GLOB SHARP_PY_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
 foreach(py ${SHARP_PY_TESTS})

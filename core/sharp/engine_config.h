@@ -63,7 +63,18 @@ struct Av2EngineConfig {
 // and 180 lane segments (the sizing the customer gave); 64/256 leaves headroom
 // above it, with powers of two for the buffers. Larger scenes are truncated to
 // the tokens nearest the target (see docs/). The sizing is argued in docs/.
+// One stream: the model-level default (SharpModel, one focal agent). A
+// WorldEngine keeps one stream slot per target, so use Av2WorldDefault there:
+// with Av2Default a second target of a step gets kEngineSlotsFull in its row.
 using Av2Default = Av2EngineConfig<64, 256>;
+
+// The world-frame default (WorldEngine, the C API's sharp_world_engine): the
+// AV2 default with 16 target streams. Why 16: AV2 scenes score 1 focal + a
+// few agents, and an ECU predicts the tracks near its path; 16 leaves room
+// for both at ~170 KiB per extra stream. A 17th concurrent target gets
+// kEngineSlotsFull in its row (the step itself is kOk): size MaxStreams to
+// the integrator's target list.
+using Av2WorldDefault = Av2EngineConfig<64, 256, true, 16>;
 
 }  // namespace sharp
 

@@ -2,8 +2,8 @@
  *
  * For C and AUTOSAR code bases that cannot include the C++ headers. It wraps
  * the two world-frame engines at fixed, documented capacities (below):
- *   sharp_world_engine: WorldEngine<Av2EngineConfig<64, 256, true, 16>>
- *     (single-agent, 16 target streams, up to 16 targets per step);
+ *   sharp_world_engine: WorldEngine<Av2WorldDefault> (single-agent AV2,
+ *     64 agents / 256 lanes, 16 target streams, up to 16 targets per step);
  *   sharp_ma_engine:    MultiAgentWorldEngine<Av2MaDefault> (8 rows).
  * The scene and the results are plain C structs with fixed-width fields only
  * (no bool, no enum-typed fields), so their layout does not depend on the

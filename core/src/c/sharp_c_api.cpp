@@ -25,7 +25,7 @@ namespace scene = sharp::scene;
 namespace engine = sharp::engine;
 
 // The C engines' configurations (their capacities are sharp.h's macros).
-using CWorldCfg = sharp::Av2EngineConfig<64, 256, true, SHARP_WORLD_SLOTS>;
+using CWorldCfg = sharp::Av2WorldDefault;
 using CMaCfg = sharp::Av2MaDefault;
 
 // Every C status is the C++ one, one for one (and tests/cpp/test_c_api.cpp
@@ -100,7 +100,8 @@ static_assert(SHARP_NUM_MODES == CWorldCfg::kNumModes && SHARP_FUTURE_STEPS == C
                   SHARP_MAX_AGENTS == CWorldCfg::kMaxAgents && SHARP_NUM_MODES == CMaCfg::kNumModes &&
                   SHARP_FUTURE_STEPS == CMaCfg::kFutureSteps && SHARP_MA_MAX_ROWS == CMaCfg::kMaxRows,
               "sharp.h model sizes");
-static_assert(SHARP_WORLD_MAX_TARGETS <= scene::kMaxTargets, "result rows");
+static_assert(SHARP_WORLD_SLOTS == CWorldCfg::kMaxStreams && SHARP_WORLD_MAX_TARGETS <= scene::kMaxTargets,
+              "sharp.h world engine capacities");
 static_assert(SHARP_OBJECT_VEHICLE == static_cast<int>(scene::ObjectType::kVehicle) &&
                   SHARP_OBJECT_UNKNOWN == static_cast<int>(scene::ObjectType::kUnknown) &&
                   SHARP_OBJECT_UNKNOWN + 1 == scene::kNumObjectTypes,
