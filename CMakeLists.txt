@@ -17,9 +17,10 @@ option(SHARP_INSTALL "Generate the install rules and the exported CMake package 
 # Kernel sets (sharp/ops/kernel_set.h): "auto" compiles SSE2, AVX2+FMA and
 # AVX-512 into one library and picks the best the CPU offers at run time;
 # sse2 / avx2 / avx512 compile only that set (certification builds: one set,
-# one set of bits; the library traps on a CPU without it).
-set(SHARP_KERNELS auto CACHE STRING "Kernel sets: auto (all, chosen at run time) | sse2 | avx2 | avx512")
-set_property(CACHE SHARP_KERNELS PROPERTY STRINGS auto sse2 avx2 avx512)
+# one set of bits; the library traps on a CPU without it). On AArch64 "auto"
+# is the portable set plus NEON+FMA, "neon" that one only (docs/cross_builds.md).
+set(SHARP_KERNELS auto CACHE STRING "Kernel sets: auto (all, chosen at run time) | sse2 | avx2 | avx512 | neon")
+set_property(CACHE SHARP_KERNELS PROPERTY STRINGS auto sse2 avx2 avx512 neon)
 # Legacy: -march=native for the whole library and everything that links it (not
 # portable). Not needed for the fast kernels any more (SHARP_KERNELS=auto has
 # them); kept to measure what compiling the rest of the library for the host adds.

@@ -18,6 +18,8 @@ bool UseKernelSetFromEnvironment() {
     set = KernelSet::kAvx2Fma;
   } else if (std::strcmp(v, "avx512") == 0 || std::strcmp(v, "avx512-fma") == 0) {
     set = KernelSet::kAvx512Fma;
+  } else if (std::strcmp(v, "neon") == 0 || std::strcmp(v, "neon-fma") == 0) {
+    set = KernelSet::kNeonFma;
   } else {
     return false;
   }

@@ -7,7 +7,8 @@
 namespace sharp::platform {
 
 // Unset, empty or "auto": nothing changes, returns true. "sse2", "avx2",
-// "avx512" (or the set names "avx2-fma", "avx512-fma"): that set, returns
+// "avx512", "neon" (or the set names "generic", "avx2-fma", "avx512-fma",
+// "neon-fma"): that set, returns
 // false when the build or the CPU does not have it (the choice is unchanged).
 bool UseKernelSetFromEnvironment();
 

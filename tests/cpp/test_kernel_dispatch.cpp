@@ -2,7 +2,7 @@
 // set the CPU offers, can be forced to any supported set, and every set keeps
 // the GEMM contract (the naive ascending-k loop with its own step) bit for bit.
 //
-// SHARP_KERNELS=sse2|avx2|avx512 in the environment forces that set for the
+// SHARP_KERNELS=sse2|avx2|avx512|neon in the environment forces that set for the
 // whole test binary (so the full suite can run per set); the run fails when
 // the CPU does not offer it.
 #include <gtest/gtest.h>
@@ -37,6 +37,7 @@ bool ParseSet(const char* name, KernelSet* set) {
   if (s == "sse2" || s == "generic") *set = KernelSet::kSse2;
   else if (s == "avx2" || s == "avx2-fma") *set = KernelSet::kAvx2Fma;
   else if (s == "avx512" || s == "avx512-fma") *set = KernelSet::kAvx512Fma;
+  else if (s == "neon" || s == "neon-fma") *set = KernelSet::kNeonFma;
   else return false;
   return true;
 }
@@ -71,8 +72,11 @@ bool CpuOffers(KernelSet set) {
       return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
              __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl") &&
              __builtin_cpu_supports("fma");
+    case KernelSet::kNeonFma: return false;
   }
   return false;
+#elif defined(__aarch64__)
+  return set == KernelSet::kSse2 || set == KernelSet::kNeonFma;  // both in the base architecture
 #else
   return set == KernelSet::kSse2;
 #endif
@@ -105,6 +109,14 @@ TEST(KernelDispatchTest, PicksWhatTheCpuOffers) {
   if (KernelSetCompiled(KernelSet::kSse2) && KernelSetCompiled(KernelSet::kAvx2Fma)) {
     EXPECT_TRUE(KernelSetCompiled(KernelSet::kAvx512Fma));
   }
+#elif defined(__aarch64__)
+  // The default AArch64 build has the portable set and NEON+FMA; no x86 set anywhere.
+  if (KernelSetCompiled(KernelSet::kSse2)) EXPECT_TRUE(KernelSetCompiled(KernelSet::kNeonFma));
+  EXPECT_FALSE(KernelSetCompiled(KernelSet::kAvx2Fma));
+  EXPECT_FALSE(KernelSetCompiled(KernelSet::kAvx512Fma));
+#else
+  // 32-bit ARM and other targets: the portable set only (docs/cross_builds.md).
+  EXPECT_FALSE(KernelSetCompiled(KernelSet::kNeonFma));
 #endif
 }
 

@@ -426,9 +426,10 @@ TEST(MultiAgentDeterminismTest, GoldenBits) {
   REQUIRE_MA_BLOB(ma);
   constexpr uint32_t kBlobCrc = 0x811ae766u;  // rt_ma_seed4.bin the hashes were recorded with
   constexpr uint64_t kGoldenPortable = 0xff6e7b52d12a805eull;  // multiply then add (SSE2 set)
-  constexpr uint64_t kGoldenFma = 0xa17e141f351893c0ull;       // fused multiply-add (AVX2+FMA and AVX-512 sets)
-  // Per kernel set (sharp/ops/kernel_set.h order), each set this CPU runs.
-  constexpr uint64_t kGolden[ops::kKernelSetCount] = {kGoldenPortable, kGoldenFma, kGoldenFma};
+  constexpr uint64_t kGoldenFma = 0xa17e141f351893c0ull;       // fused multiply-add (AVX2+FMA, AVX-512, NEON+FMA)
+  // Per kernel set (sharp/ops/kernel_set.h order), each set this CPU runs
+  // (x86-64 and, under qemu in .ci/cross.sh, AArch64 and armhf).
+  constexpr uint64_t kGolden[ops::kKernelSetCount] = {kGoldenPortable, kGoldenFma, kGoldenFma, kGoldenFma};
   const ops::KernelSet active = ops::ActiveKernelSet();
   for (int set = 0; set < ops::kKernelSetCount; ++set) {
     if (!ops::UseKernelSet(static_cast<ops::KernelSet>(set))) continue;

@@ -2,15 +2,16 @@
 // GELU, LayerNorm) are compiled for, all in one library, chosen at run time.
 //
 // Why: one binary runs on any x86-64 and still uses AVX2+FMA or AVX-512 where
-// the CPU has them; a certification build fixes one set at configure time
-// (-DSHARP_KERNELS=sse2|avx2|avx512, core/CMakeLists.txt). Nothing in a public
+// the CPU has them (on AArch64: NEON with FMA); a certification build fixes
+// one set at configure time (-DSHARP_KERNELS=sse2|avx2|avx512|neon,
+// core/CMakeLists.txt). Nothing in a public
 // header depends on the set: layouts (packed weights, scratch) are the same
 // for every set, only the code behind the ops' calls differs.
 //
 // Bits: each set is deterministic on its own (any thread count, any run).
-// kSse2 multiplies then adds (two roundings per GEMM term); kAvx2Fma and
-// kAvx512Fma fuse them (one rounding) and give the same bits as each other
-// (docs/determinism.md).
+// kSse2 multiplies then adds (two roundings per GEMM term); kAvx2Fma,
+// kAvx512Fma and kNeonFma fuse them (one rounding) and give the same bits as
+// each other, on x86-64 and AArch64 alike (docs/determinism.md).
 #pragma once
 
 #include <cstdint>
@@ -21,10 +22,11 @@ enum class KernelSet : uint8_t {
   kSse2 = 0,       // x86-64 baseline (the portable vector-extension set on other targets)
   kAvx2Fma = 1,    // AVX2 + FMA
   kAvx512Fma = 2,  // AVX-512 F/DQ/BW/VL + FMA
+  kNeonFma = 3,    // AArch64 Advanced SIMD with FMLA (armhf: not built, docs/cross_builds.md)
 };
-inline constexpr int kKernelSetCount = 3;
+inline constexpr int kKernelSetCount = 4;
 
-// "sse2", "avx2-fma", "avx512-fma" ("generic" for kSse2 off x86-64).
+// "sse2", "avx2-fma", "avx512-fma", "neon-fma" ("generic" for kSse2 off x86-64).
 const char* KernelSetName(KernelSet set);
 
 // Whether the set's GEMM step is one fused multiply-add.

@@ -29,6 +29,9 @@ const KernelTable* TableOf(KernelSet set) {
 #if defined(SHARP_KERNELS_HAVE_AVX512)
     case KernelSet::kAvx512Fma: return &kset_avx512::kTable;
 #endif
+#if defined(SHARP_KERNELS_HAVE_NEON)
+    case KernelSet::kNeonFma: return &kset_neon::kTable;
+#endif
     default: return nullptr;
   }
 }
@@ -43,8 +46,13 @@ bool CpuHas(KernelSet set) {
       return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
              __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl") &&
              __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+    case KernelSet::kNeonFma: return false;
   }
   return false;
+#elif defined(__aarch64__)
+  // Advanced SIMD and its FMLA are part of the AArch64 base architecture
+  // (every Linux AArch64 CPU has them, as every x86-64 has SSE2).
+  return set == KernelSet::kSse2 || set == KernelSet::kNeonFma;
 #else
   return set == KernelSet::kSse2;  // the portable set runs anywhere
 #endif
@@ -79,6 +87,7 @@ const char* KernelSetName(KernelSet set) {
 #endif
     case KernelSet::kAvx2Fma: return "avx2-fma";
     case KernelSet::kAvx512Fma: return "avx512-fma";
+    case KernelSet::kNeonFma: return "neon-fma";
   }
   return "unknown";
 }
@@ -90,7 +99,8 @@ bool KernelSetCompiled(KernelSet set) { return TableOf(set) != nullptr; }
 bool KernelSetSupported(KernelSet set) { return KernelSetCompiled(set) && CpuHas(set); }
 
 KernelSet BestKernelSet() {
-  constexpr KernelSet kWidestFirst[] = {KernelSet::kAvx512Fma, KernelSet::kAvx2Fma, KernelSet::kSse2};
+  constexpr KernelSet kWidestFirst[] = {KernelSet::kAvx512Fma, KernelSet::kAvx2Fma, KernelSet::kNeonFma,
+                                        KernelSet::kSse2};
   for (KernelSet s : kWidestFirst) {
     if (KernelSetSupported(s)) return s;
   }

@@ -16,7 +16,8 @@
 // column n is read or written.
 //
 // Part of a kernel set: kernels_<set>.cpp includes it inside the set's
-// namespace; SHARP_KSET_AVX512 / SHARP_KSET_AVX2 say which instructions.
+// namespace; SHARP_KSET_AVX512 / SHARP_KSET_AVX2 / SHARP_KSET_NEON say which
+// instructions.
 namespace {
 
 #if defined(SHARP_KSET_AVX512)
@@ -58,6 +59,43 @@ struct Isa {
   }
 };
 constexpr int MaxRows(int nv) { return nv == 2 ? 6 : 8; }
+#elif defined(SHARP_KSET_NEON)
+// AArch64 NEON: 4 lanes, 32 vector registers, FMLA (one rounding: the step
+// of the x86 FMA sets, so the same bits). GCC turns Bcast + Step into a
+// scalar load of A and an FMLA by element, so a tile holds MR x NV
+// accumulators, NV B vectors and MR A values: 5 x 4 (29 registers), 6 x 3
+// (27), 8 x 2 (26), 8 x 1; one row more spills accumulators to the stack.
+// (A k loop unrolled by four with 4-float A loads and FMLA by lane needs a
+// quarter of the A loads, but GCC 12's scheduler then spills; not kept.)
+struct Isa {
+  using V = float32x4_t;
+  static constexpr int kW = 4;
+  static constexpr int kMaxNv = 4;
+  static V Zero() { return vdupq_n_f32(0.0f); }
+  static V Load(const float* p) { return vld1q_f32(p); }
+  // Lane loads and stores for a partial vector (1..3 floats): nothing past
+  // p[n - 1] is touched, and no stack buffer (which made GCC spill the tile).
+  static V LoadN(const float* p, int n) {
+    V v = vld1q_lane_f32(p, vdupq_n_f32(0.0f), 0);
+    if (n > 1) v = vld1q_lane_f32(p + 1, v, 1);
+    if (n > 2) v = vld1q_lane_f32(p + 2, v, 2);
+    return v;
+  }
+  static V Bcast(const float* p) { return vld1q_dup_f32(p); }
+  static V Step(V a, V b, V acc) { return vfmaq_f32(acc, a, b); }
+  static V Add(V a, V b) { return vaddq_f32(a, b); }
+  // t < 0 ? 0 : t (keeps -0 and NaN, as ReluInPlace): clear the lanes below zero.
+  static V Relu(V t) {
+    return vreinterpretq_f32_u32(vbicq_u32(vreinterpretq_u32_f32(t), vcltzq_f32(t)));
+  }
+  static void Store(float* p, V v) { vst1q_f32(p, v); }
+  static void StoreN(float* p, V v, int n) {
+    vst1q_lane_f32(p, v, 0);
+    if (n > 1) vst1q_lane_f32(p + 1, v, 1);
+    if (n > 2) vst1q_lane_f32(p + 2, v, 2);
+  }
+};
+constexpr int MaxRows(int nv) { return nv == 4 ? 5 : nv == 3 ? 6 : 8; }
 #elif defined(__SSE2__)
 // The x86-64 baseline. Intrinsics rather than vector extensions: with the
 // latter GCC 12 kept this tile's accumulators on the stack (a store and a
@@ -242,7 +280,7 @@ void RunSlice(int m, int cols, const TileArgs& base) {
     case 3: RunPanelNv<1, true>(m, t); break;
     case 4: RunPanelNv<2, false>(m, t); break;
     case 5: RunPanelNv<2, true>(m, t); break;
-#if defined(SHARP_KSET_AVX512)
+#if defined(SHARP_KSET_AVX512) || defined(SHARP_KSET_NEON)
     case 6: RunPanelNv<3, false>(m, t); break;
     case 7: RunPanelNv<3, true>(m, t); break;
     case 8: RunPanelNv<4, false>(m, t); break;

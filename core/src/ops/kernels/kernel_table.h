@@ -43,5 +43,8 @@ extern const KernelTable kTable;
 namespace kset_avx512 {
 extern const KernelTable kTable;
 }
+namespace kset_neon {
+extern const KernelTable kTable;
+}
 
 }  // namespace sharp::ops

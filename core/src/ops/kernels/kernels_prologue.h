@@ -22,6 +22,9 @@
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>  // all intrinsics are declared whatever the command-line target (GCC >= 4.9, Clang)
 #endif
+#if defined(__aarch64__)
+#include <arm_neon.h>  // Advanced SIMD: part of the base architecture, no target switch needed
+#endif
 
 // 16-float vector values cross no call between sets (inline code and the
 // set's own functions only): GCC's note that their ABI depends on AVX-512
