@@ -1,0 +1,80 @@
+#!/bin/bash
+# CI stage cross-aarch64 / cross-armhf: the whole C++ test suite (sharp_tests)
+# cross-built with Debian's toolchain (platform/toolchains/) and run under
+# qemu-user. GoogleTest is built from Debian's sources (/usr/src/googletest)
+# for the target. The Python tests are not run here (they need the host's
+# torch and run in tests/run_all.sh); the fixture blobs are made on the host
+# by the same tools (the blob format is byte-order-fixed little-endian).
+#
+#   bash .ci/cross.sh aarch64|armhf          (docs/cross_builds.md)
+#
+# Every kernel set the target has is tested: the test binary runs once per set
+# (SHARP_KERNELS), so aarch64 runs the suite on the portable set and on
+# NEON+FMA; the GoldenBits tests check each set's hash on every run.
+# Own build dir (SHARP_CROSS_BUILD_DIR, default build-cross-<arch>).
+# SHARP_CROSS_FILTER: a gtest filter for a partial run by hand (default: all).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+arch=${1:?usage: cross.sh aarch64|armhf}
+case "$arch" in
+  aarch64) triple=aarch64-linux-gnu; sets=(neon generic) ;;
+  armhf) triple=arm-linux-gnueabihf; sets=(generic) ;;
+  *) echo "cross.sh: unknown arch '$arch' (aarch64 or armhf)" >&2; exit 2 ;;
+esac
+start=$(date +%s)
+bash .ci/install-deps.sh
+bash .ci/install-cross-deps.sh
+build=${SHARP_CROSS_BUILD_DIR:-build-cross-$arch}
+toolchain=$PWD/platform/toolchains/$triple.cmake
+jobs=$(nproc)
+mkdir -p "$build"
+
+# GoogleTest for the target, installed into the build dir.
+gtest=$PWD/$build/gtest
+if [ ! -f "$gtest/lib/cmake/GTest/GTestConfig.cmake" ]; then
+  cmake -S /usr/src/googletest -B "$build/gtest-build" -DCMAKE_TOOLCHAIN_FILE="$toolchain" \
+    -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX="$gtest" -DBUILD_GMOCK=ON -DINSTALL_GTEST=ON >/dev/null
+  cmake --build "$build/gtest-build" -j"$jobs" >/dev/null
+  cmake --install "$build/gtest-build" >/dev/null
+fi
+
+# Eigen is header-only: the host's package config serves the target. Of the
+# benchmarks only sharp_count_steps (no Google Benchmark for the target) is
+# configured, for tests/bench/count_instructions.sh; the stage does not build it.
+cmake -S . -B "$build" -DCMAKE_TOOLCHAIN_FILE="$toolchain" -DCMAKE_BUILD_TYPE=Release \
+  -DGTest_DIR="$gtest/lib/cmake/GTest" -DEigen3_DIR=/usr/share/eigen3/cmake \
+  -DSHARP_BUILD_TESTS=ON -DSHARP_BUILD_EXAMPLES=OFF -DSHARP_BUILD_BENCHMARKS=ON -DSHARP_BENCH_COUNT_ONLY=ON \
+  >/dev/null
+cmake --build "$build" --target sharp_tests -j"$jobs"
+echo "cross-$arch: built sharp_tests in $(($(date +%s) - start)) s"
+
+SHARP_PYTHON=/usr/bin/python3 bash tests/make_test_blobs.sh "$build/testdata" >/dev/null
+built=$(date +%s)
+
+qemu=(qemu-"${arch/armhf/arm}" -L /usr/$triple)
+# Left out, by name, because the emulation makes them impossibly slow (each
+# runs natively in tests/run_all.sh):
+#   (none at present)
+exclude=""
+export SHARP_TESTDATA="$PWD/$build/testdata"
+filter="${SHARP_CROSS_FILTER:-*}${exclude:+-$exclude}"
+status=0
+for set in "${sets[@]}"; do
+  t0=$(date +%s)
+  # One gtest shard per core, each in its own qemu process and log.
+  pids=()
+  for ((i = 0; i < jobs; i++)); do
+    SHARP_KERNELS=$set GTEST_TOTAL_SHARDS=$jobs GTEST_SHARD_INDEX=$i "${qemu[@]}" "$build/tests/sharp_tests" \
+      --gtest_filter="$filter" >"$build/cross.$set.$i.log" 2>&1 &
+    pids+=($!)
+  done
+  for ((i = 0; i < jobs; i++)); do
+    wait "${pids[$i]}" || status=1
+  done
+  cat "$build"/cross."$set".*.log >"$build/cross.$set.log"
+  grep -E "^\[  (FAILED|PASSED|SKIPPED) |^\[==========\]" "$build/cross.$set.log" || true
+  echo "cross-$arch: kernel set $set: $(($(date +%s) - t0)) s"
+done
+end=$(date +%s)
+echo "cross-$arch: tests took $((end - built)) s; stage elapsed $((end - start)) s; status $status"
+exit "$status"
