@@ -1,5 +1,17 @@
 # Google Benchmark binaries (SHARP_BUILD_BENCHMARKS). Run from the build tree:
 #   <build>/tests/bench/sharp_bench_step [--sharp_blob=PATH] [--benchmark_filter=...]
+
+# sharp_count_steps: a fixed step sequence for instruction counters
+# (count_instructions.sh: qemu-user plugin for AArch64, callgrind for x86-64).
+# Needs no Google Benchmark: cross builds (docs/cross_builds.md) set
+# SHARP_BENCH_COUNT_ONLY=ON to build only this tool for the target.
+add_executable(sharp_count_steps sharp_count_steps.cpp)
+target_link_libraries(sharp_count_steps PRIVATE sharp::sharp sharp::platform)
+target_compile_options(sharp_count_steps PRIVATE -Wall -Wextra)
+if(SHARP_BENCH_COUNT_ONLY)
+  return()
+endif()
+
 find_package(benchmark REQUIRED)
 
 add_executable(sharp_bench_step bench_step.cpp)
