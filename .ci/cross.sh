@@ -8,9 +8,11 @@
 #
 #   bash .ci/cross.sh aarch64|armhf          (docs/cross_builds.md)
 #
-# Every kernel set the target has is tested: the test binary runs once per set
-# (SHARP_KERNELS), so aarch64 runs the suite on the portable set and on
-# NEON+FMA; the GoldenBits tests check each set's hash on every run.
+# Every kernel set the target has is tested. The whole suite runs on the set
+# the library picks (aarch64: neon-fma; armhf: generic, its only set); on
+# aarch64 the ops-level tests run a second time on the portable set
+# (SHARP_KERNELS=generic). The GoldenBits tests check every set's end-to-end
+# hash in every run, so the portable set's whole-step bits are checked too.
 # Own build dir (SHARP_CROSS_BUILD_DIR, default build-cross-<arch>).
 # SHARP_CROSS_FILTER: a gtest filter for a partial run by hand (default: all).
 set -euo pipefail
@@ -19,6 +21,12 @@ arch=${1:?usage: cross.sh aarch64|armhf}
 case "$arch" in
   aarch64) triple=aarch64-linux-gnu; sets=(neon generic) ;;
   armhf) triple=arm-linux-gnueabihf; sets=(generic) ;;
+esac
+# gtest filter per pass: the first set runs everything.
+ops_tests="KernelDispatchTest.*:GemmTest.*:Shapes/*:OpsLayersTest.*:OpsMathTest.*"
+case "$arch" in
+  aarch64) filters=("*" "$ops_tests") ;;
+  armhf) filters=("*") ;;
   *) echo "cross.sh: unknown arch '$arch' (aarch64 or armhf)" >&2; exit 2 ;;
 esac
 start=$(date +%s)
@@ -57,9 +65,10 @@ qemu=(qemu-"${arch/armhf/arm}" -L /usr/$triple)
 #   (none at present)
 exclude=""
 export SHARP_TESTDATA="$PWD/$build/testdata"
-filter="${SHARP_CROSS_FILTER:-*}${exclude:+-$exclude}"
 status=0
-for set in "${sets[@]}"; do
+for ((p = 0; p < ${#sets[@]}; p++)); do
+  set=${sets[$p]}
+  filter="${SHARP_CROSS_FILTER:-${filters[$p]}}${exclude:+-$exclude}"
   t0=$(date +%s)
   # One gtest shard per core, each in its own qemu process and log.
   pids=()
@@ -73,8 +82,11 @@ for set in "${sets[@]}"; do
   done
   cat "$build"/cross."$set".*.log >"$build/cross.$set.log"
   grep -E "^\[  (FAILED|PASSED|SKIPPED) |^\[==========\]" "$build/cross.$set.log" || true
-  echo "cross-$arch: kernel set $set: $(($(date +%s) - t0)) s"
+  echo "cross-$arch: kernel set $set ($filter): $(($(date +%s) - t0)) s"
 done
 end=$(date +%s)
 echo "cross-$arch: tests took $((end - built)) s; stage elapsed $((end - start)) s; status $status"
+# CPU time of the stage (user, system; this shell, then its children): on a
+# shared machine the load-independent figure.
+times
 exit "$status"

@@ -10,3 +10,6 @@ set(CMAKE_SYSTEM_NAME Linux)
 set(CMAKE_SYSTEM_PROCESSOR armv7l)
 set(SHARP_CROSS_TRIPLE arm-linux-gnueabihf)
 include(${CMAKE_CURRENT_LIST_DIR}/debian_cross.cmake)
+# GCC's notes that the AAPCS passing of some std::vector iterators changed in
+# GCC 7.1 concern mixing objects built by GCC < 7 only (none here).
+set(CMAKE_CXX_FLAGS_INIT "-Wno-psabi")

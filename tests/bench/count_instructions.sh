@@ -3,7 +3,7 @@
 # (64 agents / 256 lanes, sharp_count_steps), per kernel set, on the targets
 # this machine can run: AArch64 / armhf under qemu-user with the counting
 # plugin (qemu_insn_count.c), x86-64 natively under callgrind and, with the
-# same plugin as ARM, under qemu-x86_64. Instruction counts, NOT times: an
+# same plugin as ARM, under qemu-x86_64 (SHARP_COUNT_QEMU_X86=1). Instruction counts, NOT times: an
 # A53 and an A78AE execute the same count at very different speeds, and an
 # x86 instruction is not an ARM one (docs/performance.md, ARM section).
 #
@@ -30,6 +30,7 @@ gcc -shared -fPIC -O2 -Wall -Wextra -o "$PLUGIN" tests/bench/qemu_insn_count.c
 
 # count KIND TOOL FIRST N: whole-process instruction count of one run
 # (KIND: callgrind, or "qemu <emulator and its options>").
+count() {
   local kind=$1 tool=$2 first=$3 n=$4 log=$TMP/run.log
   case "$kind" in
     callgrind)
@@ -69,8 +70,11 @@ if command -v valgrind >/dev/null; then
   measure "x86-64 sse2 (callgrind)" callgrind "$H" sse2
   measure "x86-64 avx2-fma (callgrind)" callgrind "$H" avx2
 fi
-measure "x86-64 sse2 (qemu plugin)" "qemu qemu-x86_64 -cpu max" "$H" sse2
-measure "x86-64 avx2-fma (qemu plugin)" "qemu qemu-x86_64 -cpu max" "$H" avx2
+# The same plugin on x86-64 (a cross-check of the two counters; slow): SHARP_COUNT_QEMU_X86=1.
+if [ "${SHARP_COUNT_QEMU_X86:-0}" = 1 ]; then
+  measure "x86-64 sse2 (qemu plugin)" "qemu qemu-x86_64 -cpu max" "$H" sse2
+  measure "x86-64 avx2-fma (qemu plugin)" "qemu qemu-x86_64 -cpu max" "$H" avx2
+fi
 if [ -n "$A64" ]; then
   T=$A64/tests/bench/sharp_count_steps
   measure "aarch64 generic (qemu plugin)" "qemu qemu-aarch64 -L /usr/aarch64-linux-gnu" "$T" generic
