@@ -40,6 +40,16 @@ TEST(CApiStatus, EveryStatusHasItsCName) {
   EXPECT_EQ(SHARP_STATUS_BUILD_CONFIG_MISMATCH, static_cast<int32_t>(sharp::Status::kBuildConfigMismatch));
 }
 
+// docs/c_api.md states these sizes (fixed by sharp.h on LP64 targets).
+TEST(CApiStructs, SizesInTheDocs) {
+  if (sizeof(void*) != 8) GTEST_SKIP() << "figures are for LP64";
+  EXPECT_EQ(sizeof(sharp_scene_input), 231968u);
+  EXPECT_EQ(sizeof(sharp_world_step_result), 1777048u);
+  EXPECT_EQ(sizeof(sharp_ma_step_result), 155408u);
+  EXPECT_EQ(sharp_world_engine_alignment() & (sharp_world_engine_alignment() - 1), 0u);
+  EXPECT_GE(sharp_world_engine_size(), sizeof(sharp_world_step_result));
+}
+
 TEST(BuildFingerprint, ThisBuildMatchesTheLibrary) {
   EXPECT_EQ(sharp::ThisBuildFingerprint(), sharp::LibraryBuildFingerprint());
   EXPECT_EQ(sharp::CheckBuildFingerprint(), sharp::Status::kOk);
