@@ -14,8 +14,10 @@
 #   cmake -DCMAKE_TOOLCHAIN_FILE=platform/toolchains/<triple>.cmake -DSHARP_BENCH_COUNT_ONLY=ON ...
 # (target sharp_count_steps). Missing builds are skipped. Blob:
 # $SHARP_BENCH_BLOB or HOST_BUILD/testdata/rt_seed1.bin.
-# Per-step counts are differences of whole-process counts:
-#   first = C(first, 0 streaming) - C(Init only); streaming = (C(1, 3) - C(1, 1)) / 2.
+# Per-step counts are differences of whole-process counts C(FIRST, N):
+#   first = C(1, 0) - C(0, 0); streaming = C(1, 1) - C(1, 0) (the first
+#   streaming step, scene 2 one second after scene 1; later steps see other
+#   scenes, whose target sets and so counts differ slightly).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 HOST=${1:?usage: count_instructions.sh HOST_BUILD [AARCH64_BUILD] [ARMHF_BUILD]}
@@ -49,18 +51,17 @@ measure() {
   local label=$1 kind=$2 tool=$3 set=$4
   [ -x "$tool" ] || { echo "skip $label: $tool not built"; return 0; }
   export SHARP_KERNELS=$set
-  local c00 c10 c11 c13
+  local c00 c10 c11
   c00=$(count "$kind" "$tool" 0 0)
   c10=$(count "$kind" "$tool" 1 0)
   c11=$(count "$kind" "$tool" 1 1)
-  c13=$(count "$kind" "$tool" 1 3)
   unset SHARP_KERNELS
-  if [ -z "$c00" ] || [ -z "$c10" ] || [ -z "$c11" ] || [ -z "$c13" ]; then
+  if [ -z "$c00" ] || [ -z "$c10" ] || [ -z "$c11" ]; then
     echo "FAIL $label: no count"; tail -3 "$TMP/run.log"; return 1
   fi
-  awk -v l="$label" -v a="$c00" -v b="$c10" -v c="$c11" -v d="$c13" 'BEGIN {
+  awk -v l="$label" -v a="$c00" -v b="$c10" -v c="$c11" 'BEGIN {
     printf "%-34s first step %8.1f M instructions, streaming step %8.1f M (init+load %.1f M)\n",
-           l, (b - a) / 1e6, (d - c) / 2 / 1e6, a / 1e6 }'
+           l, (b - a) / 1e6, (c - b) / 1e6, a / 1e6 }'
 }
 
 start=$(date +%s)
