@@ -358,11 +358,12 @@ int Replay(const Options& opt, const Scenario& sc, const sharp::platform::Aligne
   // Large: static storage, one set per configuration.
   static sharp::WeightBlob blob;
   static Engine engine;
+  static sharp::model::PanelBuffer<Engine> panels;  // weights packed at Init into this buffer
   static sharp::scene::SceneInput scene;
   static Result result;
 
   Status st = sharp::LoadWeightBlob(blob_file.data(), blob_file.size(), Cfg::kModel, &blob);
-  if (st == Status::kOk) st = engine.Init(blob);
+  if (st == Status::kOk) st = engine.Init(blob, panels.panels());
   if (st != Status::kOk) {
     std::fprintf(stderr, "sharp_replay: %s: %s\n", opt.weights.c_str(), StatusName(st));
     return 1;

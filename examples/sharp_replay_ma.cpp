@@ -227,11 +227,12 @@ int Run(const ReplayOptions& opt, const Scenario& sc, const platform::AlignedFil
   constexpr int K = Engine::kK;
   static sharp::WeightBlob blob;
   static Engine engine;
+  static sharp::model::PanelBuffer<Engine> panels;  // weights packed at Init into this buffer
   static sharp::scene::SceneInput scene;
   static Result result;
 
   Status st = sharp::LoadWeightBlob(blob_file.data(), blob_file.size(), Cfg::kModel, &blob);
-  if (st == Status::kOk) st = engine.Init(blob);
+  if (st == Status::kOk) st = engine.Init(blob, panels.panels());
   if (st != Status::kOk) {
     std::fprintf(stderr, "sharp_replay: %s: %s\n", opt.weights.c_str(), StatusName(st));
     return 1;

@@ -159,6 +159,7 @@ int Replay(const Options& opt, const sharp::platform::AlignedFile& blob_file) {
   constexpr int Tf = Cfg::kFutureSteps;
   // The engine, its input and output are large: static storage, one set per configuration.
   static Engine engine;
+  static sharp::model::PanelBuffer<Engine> panels;  // weights packed at Init into this buffer
   static sharp::ModelInput<Cfg> input;
   static sharp::ModelOutput<Cfg> output;
   static sharp::WeightBlob blob;
@@ -166,7 +167,7 @@ int Replay(const Options& opt, const sharp::platform::AlignedFile& blob_file) {
 
   Status st = sharp::LoadWeightBlob(blob_file.data(), blob_file.size(), Cfg::kModel, &blob);
   if (!sharp::Ok(st)) return Fail(opt.weights + ": weight blob rejected: " + StatusName(st));
-  st = engine.Init(blob);
+  st = engine.Init(blob, panels.panels());
   if (!sharp::Ok(st)) return Fail(std::string("engine Init failed: ") + StatusName(st));
 
   // Read and validate every step before running any.
@@ -305,6 +306,7 @@ int ReplayMultiAgent(const Options& opt, const sharp::platform::AlignedFile& blo
   using Engine = sharp::MultiAgentModel<Cfg>;
   constexpr int K = Cfg::kNumModes, Tf = Cfg::kFutureSteps, D = Cfg::kEmbedDim, kR = Cfg::kMaxRows;
   static Engine engine;
+  static sharp::model::PanelBuffer<Engine> panels;  // weights packed at Init into this buffer
   static sharp::ModelInput<Cfg> inputs[kR];
   static sharp::MultiAgentOutput<Cfg> output;
   static sharp::ConsistencyTrace<Cfg> trace;
@@ -312,7 +314,7 @@ int ReplayMultiAgent(const Options& opt, const sharp::platform::AlignedFile& blo
 
   Status st = sharp::LoadWeightBlob(blob_file.data(), blob_file.size(), Cfg::kModel, &blob);
   if (!sharp::Ok(st)) return Fail(opt.weights + ": weight blob rejected: " + StatusName(st));
-  st = engine.Init(blob);
+  st = engine.Init(blob, panels.panels());
   if (!sharp::Ok(st)) return Fail(std::string("engine Init failed: ") + StatusName(st));
 
   // Read and validate every step before running any.

@@ -60,7 +60,7 @@ foreach(py ${SHARP_PY_TESTS})
   set_tests_properties(py_${name} PROPERTIES
     ENVIRONMENT "PYTHONPATH=${CMAKE_SOURCE_DIR}/codegen;SHARP_TESTDATA=${SHARP_TESTDATA_DIR};SHARP_BUILD_DIR=${CMAKE_BINARY_DIR}")
   # Tests of blobs and of the C++ executables need the fixture blobs and a build.
-  if(name MATCHES "^test_(blob|engine|ma_engine|tensor_replay|replay|ma_replay|sharp_eval)")
+  if(name MATCHES "^test_(blob|pack|engine|ma_engine|tensor_replay|replay|ma_replay|sharp_eval)")
     set_tests_properties(py_${name} PROPERTIES FIXTURES_REQUIRED test_blobs)
   endif()
   # These run the AV2 importer, whose first run installs its npm packages.

@@ -2,6 +2,7 @@
 # Test fixture: random official-format checkpoints, their blobs, and the
 # tensor values the blobs must hold (computed independently of the converter).
 # Usage: tests/make_test_blobs.sh OUT_DIR   (run from the repository root)
+# Each blob NAME.bin gets its companion NAME.pack (codegen/sharp-pack).
 # rt_seed1 (AV2), rt_seed2_unbiased (AV2 without the same-instance bias) and
 # rt_ma_seed4 (AV2 multi-agent). The C++ source of a blob (--emit-cpp, ~5x the
 # blob) is written for the single-agent ones only: one variant exercises it.
@@ -18,6 +19,7 @@ for spec in "1 rt_seed1 cpp" "2 rt_seed2_unbiased cpp --no-biased-interaction" "
   emit=()
   [[ $cpp == cpp ]] && emit=(--emit-cpp "$out/$name.cpp")
   "$py" codegen/sharp-convert "$out/$name.ckpt" "$out/$name.bin" "${emit[@]}"
+  "$py" codegen/sharp-pack "$out/$name.bin" "$out/$name.pack"  # its packed weight panels
   PYTHONPATH=codegen "$py" tests/python/expected_tensors.py "$out/$name.ckpt" "$out/$name.expected"
 done
 echo "test blobs ready in $out"

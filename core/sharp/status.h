@@ -89,6 +89,21 @@ enum class Status : int32_t {
   kBuildConfigMismatch = 500,  // the application was compiled with value-changing float flags
                                // (-ffast-math, FMA contraction), another data model or the
                                // headers of another release than the library it links
+
+  // Packed weight panels, the blob's companion file (sharp/blob/packed_weights.h,
+  // docs/packed_weights.md), and the integrator's packing buffer (Init).
+  kPackMisaligned = 600,          // base address not 64-byte aligned
+  kPackTruncated = 601,           // fewer bytes than the header or file_size says
+  kPackBadMagic = 602,
+  kPackWrongEndianness = 603,     // written on a machine of the other byte order
+  kPackBadHeader = 604,           // inconsistent sizes, counts or offsets, or trailing bytes
+  kPackUnsupportedVersion = 605,
+  kPackCrcMismatch = 606,
+  kPackBlobMismatch = 607,        // made from another blob (CRC, size or layout hash differ)
+  kPackPanelMismatch = 608,       // packed for another panel width than this build's kGemmPanel
+  kPackBadEntry = 609,            // malformed table entry (name, size, offset, overlap)
+  kPackTensorMissing = 610,       // a weight matrix the model multiplies with is absent or of another shape
+  kPackBufferTooSmall = 611,      // Init: the integrator's packing buffer is null or too small
 };
 
 // Stable, human-readable name ("kBlobCrcMismatch"); never null.

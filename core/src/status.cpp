@@ -63,6 +63,18 @@ const char* StatusName(Status status) {
     SHARP_STATUS_CASE(kEngineResultTooSmall)
     SHARP_STATUS_CASE(kEngineClockJump)
     SHARP_STATUS_CASE(kBuildConfigMismatch)
+    SHARP_STATUS_CASE(kPackMisaligned)
+    SHARP_STATUS_CASE(kPackTruncated)
+    SHARP_STATUS_CASE(kPackBadMagic)
+    SHARP_STATUS_CASE(kPackWrongEndianness)
+    SHARP_STATUS_CASE(kPackBadHeader)
+    SHARP_STATUS_CASE(kPackUnsupportedVersion)
+    SHARP_STATUS_CASE(kPackCrcMismatch)
+    SHARP_STATUS_CASE(kPackBlobMismatch)
+    SHARP_STATUS_CASE(kPackPanelMismatch)
+    SHARP_STATUS_CASE(kPackBadEntry)
+    SHARP_STATUS_CASE(kPackTensorMissing)
+    SHARP_STATUS_CASE(kPackBufferTooSmall)
 #undef SHARP_STATUS_CASE
   }
   return "kUnknownStatus";

@@ -32,7 +32,8 @@ struct StaticEngine {
   }
   static Status Init(const platform::AlignedFile& f) {
     Status s = LoadWeightBlob(f.data(), f.size(), Cfg::kModel, &blob());
-    if (s == Status::kOk) s = eng().Init(blob());
+    static model::PanelBuffer<Engine> panels;  // weights packed at Init into this buffer
+    if (s == Status::kOk) s = eng().Init(blob(), panels.panels());
     return s;
   }
 };

@@ -88,6 +88,7 @@ constexpr int kTf = Cfg::kFutureSteps;
 constexpr int kA = Cfg::kMaxAgents;
 
 Model g_model;
+sharp::model::PanelBuffer<Model> g_panels;  // packed at Init into this buffer
 Output g_output;
 Trace g_trace;
 sharp::WeightBlob g_blob;
@@ -515,7 +516,7 @@ void Register() {
 bool Setup(const std::string& flag) {
   const std::string path = LoadBenchBlob(flag, "sharp_bench_blocks", &g_blob_file, &g_blob);
   if (path.empty()) return false;
-  sharp::Status s = g_model.Init(g_blob);
+  sharp::Status s = g_model.Init(g_blob, g_panels.panels());
   model::WeightDims dims{kD, Cfg::kMlpHidden, kK, kTf, Cfg::kActorTypes, Cfg::kHistFeatures, Cfg::kPoseFeatures,
                          Cfg::kBiasedInteraction};
   if (s == sharp::Status::kOk) s = model::ResolveSharpWeights(g_blob, dims, &g_w);

@@ -39,6 +39,7 @@ constexpr int kRows = Cfg::kMaxRows;
 
 // Static storage: the model is tens of megabytes.
 Model g_model;
+sharp::model::PanelBuffer<Model> g_panels;  // packed at Init into this buffer
 sharp::ModelInput<Cfg> g_rows[kRows];
 const sharp::ModelInput<Cfg>* g_row_ptrs[kRows];
 int g_streams[kRows];
@@ -77,7 +78,7 @@ bool Setup(const std::string& flag) {
     return false;
   }
   sharp::Status s = sharp::LoadWeightBlob(g_blob_file.data(), g_blob_file.size(), Cfg::kModel, &g_blob);
-  if (s == sharp::Status::kOk) s = g_model.Init(g_blob);
+  if (s == sharp::Status::kOk) s = g_model.Init(g_blob, g_panels.panels());
   if (s != sharp::Status::kOk) {
     std::fprintf(stderr, "sharp_bench_ma_step: %s: %s\n", path.c_str(), sharp::StatusName(s));
     return false;

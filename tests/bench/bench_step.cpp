@@ -55,6 +55,7 @@ using Model = sharp::SharpModel<Cfg>;
 
 // Static storage: the model is megabytes.
 Model g_model;
+sharp::model::PanelBuffer<Model> g_panels;  // packed at Init, as before the companion file
 sharp::ModelInput<Cfg> g_input;
 sharp::ModelOutput<Cfg> g_output;
 sharp::WeightBlob g_blob;
@@ -68,14 +69,15 @@ using BatchCfg = sharp::Av2EngineConfig<64, 256, true, 16>;
 using BatchModel = sharp::SharpModel<BatchCfg>;
 constexpr int kMaxBatch = BatchCfg::kMaxStreams;
 BatchModel g_batch_model;
+sharp::model::PanelBuffer<BatchModel> g_batch_panels;
 sharp::ModelInput<BatchCfg> g_batch_input;
 sharp::ModelOutput<BatchCfg> g_batch_output[kMaxBatch];
 
 bool Setup(const std::string& flag) {
   const std::string path = sharp::bench::LoadBenchBlob(flag, "sharp_bench_step", &g_blob_file, &g_blob);
   if (path.empty()) return false;
-  sharp::Status s = g_model.Init(g_blob);
-  if (s == sharp::Status::kOk) s = g_batch_model.Init(g_blob);
+  sharp::Status s = g_model.Init(g_blob, g_panels.panels());
+  if (s == sharp::Status::kOk) s = g_batch_model.Init(g_blob, g_batch_panels.panels());
   if (s != sharp::Status::kOk) {
     std::fprintf(stderr, "sharp_bench_step: %s: Init: %s\n", path.c_str(), sharp::StatusName(s));
     return false;

@@ -89,6 +89,7 @@ namespace {
 using namespace sharp::bench;
 
 Model g_model;
+sharp::model::PanelBuffer<Model> g_panels;  // packed at Init into this buffer
 Input g_prev, g_cur;
 Output g_output;
 Trace g_trace;
@@ -149,7 +150,7 @@ int main(int argc, char** argv) {
     std::printf("FAIL: no usable weight blob (--weights, SHARP_BENCH_BLOB or SHARP_TESTDATA)\n");
     return 1;
   }
-  const sharp::Status s = g_model.Init(g_blob);
+  const sharp::Status s = g_model.Init(g_blob, g_panels.panels());
   if (s != sharp::Status::kOk) {
     std::printf("FAIL: %s: %s\n", path.c_str(), sharp::StatusName(s));
     return 1;

@@ -119,6 +119,7 @@ constexpr int MaxWorkers() {
 }
 
 Model g_model;
+sharp::model::PanelBuffer<Model> g_panels;  // packed at Init into this buffer
 Input g_input;
 Output g_output;
 Trace g_trace;
@@ -166,7 +167,7 @@ bool ParseScene(const std::string& s, SceneKind* k) {
 bool Load(const Options& o) {
   const std::string path = LoadBenchBlob(o.weights, "sharp_time_steps", &g_blob_file, &g_blob);
   if (path.empty()) return false;
-  const sharp::Status s = g_model.Init(g_blob);
+  const sharp::Status s = g_model.Init(g_blob, g_panels.panels());
   if (s != sharp::Status::kOk) {
     std::fprintf(stderr, "sharp_time_steps: %s: Init: %s\n", path.c_str(), sharp::StatusName(s));
     return false;

@@ -328,12 +328,21 @@ TEST(EngineDeterminismTest, GoldenBits) {
   // hash on x86-64 (SSE2), AArch64 and armhf (generic); the FMA sets share one
   // on x86-64 and AArch64 (.ci/cross.sh runs this test under qemu).
   constexpr uint64_t kGolden[ops::kKernelSetCount] = {kGoldenPortable, kGoldenFma, kGoldenFma, kGoldenFma};
+  // The same bits whichever way the weight panels come (model::WeightPanels):
+  // the companion file (codegen/sharp-pack), an Init-packed buffer, none.
+  const PackedWeights* pack = testing::BiasedFixturePack();
+  ASSERT_NE(pack, nullptr) << "rt_seed1.pack (make_test_blobs) missing or refused";
+  auto buffer = std::make_unique<model::PanelBuffer<SharpModel<SmallCfg>>>();
+  const model::WeightPanels panel_sources[3] = {model::WeightPanels{pack, nullptr, 0}, buffer->panels(),
+                                                model::WeightPanels()};
   const ops::KernelSet active = ops::ActiveKernelSet();
   for (int set = 0; set < ops::kKernelSetCount; ++set) {
+   for (int source = 0; source < 3; ++source) {
     if (!ops::UseKernelSet(static_cast<ops::KernelSet>(set))) continue;
     SCOPED_TRACE(ops::GemmIsaName());
+    SCOPED_TRACE(source == 0 ? "companion" : source == 1 ? "buffer" : "no panels");
     Harness<SmallCfg> h;
-    ASSERT_STATUS(h.model->Init(*blob), Status::kOk);
+    ASSERT_STATUS(h.model->Init(*blob, panel_sources[source]), Status::kOk);
     uint64_t hash = Fnv1a(nullptr, 0);
     for (int step : {10, 20, 40}) {
       MakeScene(11, step, 13, 41, h.in.get());
@@ -348,6 +357,7 @@ TEST(EngineDeterminismTest, GoldenBits) {
       GTEST_SKIP() << "fixture blob changed (crc " << std::hex << blob->header().crc32 << "); outputs hash 0x" << hash;
     }
     EXPECT_EQ(hash, kGolden[set]) << std::hex << "0x" << hash;
+   }
   }
   ASSERT_TRUE(ops::UseKernelSet(active));
 }

@@ -175,6 +175,13 @@ TEST(MultiAgentInitTest, SingleAgentModelRefusesAMultiAgentBlob) {
   Harness<SmallCfg> h;
   EXPECT_STATUS(h.model->Init(*ma), Status::kOk);
   EXPECT_TRUE(h.model->initialized());
+  EXPECT_EQ(h.model->packed_weight_floats(), 0u);  // no panels: nothing packed
+  auto buffer = std::make_unique<model::PanelBuffer<MultiAgentModel<SmallCfg>>>();
+  model::WeightPanels small = buffer->panels();
+  small.buffer_floats -= 1;
+  EXPECT_STATUS(h.model->Init(*ma, small), Status::kPackBufferTooSmall);
+  EXPECT_FALSE(h.model->initialized());
+  EXPECT_STATUS(h.model->Init(*ma, buffer->panels()), Status::kOk);
   EXPECT_EQ(h.model->packed_weight_floats(),
             SharpModel<SmallCfg>::kPackedWeightFloats + MultiAgentModel<SmallCfg>::kPackedConsistencyFloats);
 }
@@ -488,10 +495,10 @@ TEST(MultiAgentMemoryTest, SizeOfTheDefaultEngine) {
   RecordProperty("sizeof_multi_agent_model", std::to_string(bytes));
   std::printf("sizeof(MultiAgentModel<Av2MaDefault>) = %zu bytes (SharpModel part %zu)\n", bytes,
               sizeof(SharpModel<FullCfg>));
-  // The MA part: packed consistency weights, plus under 1 MiB of row outputs and consistency buffers.
-  const size_t packed = MultiAgentModel<FullCfg>::kPackedConsistencyFloats * sizeof(float);
-  ASSERT_GT(bytes, sizeof(SharpModel<FullCfg>) + packed);
-  EXPECT_LT(bytes - sizeof(SharpModel<FullCfg>) - packed, size_t{1} << 20);
+  // The MA part: under 1 MiB of row outputs and consistency buffers (the
+  // packed weights live outside the model: model::WeightPanels).
+  ASSERT_GT(bytes, sizeof(SharpModel<FullCfg>));
+  EXPECT_LT(bytes - sizeof(SharpModel<FullCfg>), size_t{1} << 20);
 }
 
 }  // namespace

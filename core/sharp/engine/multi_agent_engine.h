@@ -180,6 +180,7 @@ class MultiAgentWorldEngine {
   static constexpr int kSlots = Cfg::kMaxStreams;
   static constexpr int kMaxRows = Cfg::kMaxRows;
   static constexpr int kModelStreams = Slots::kStreams;
+  static constexpr size_t kPackedWeightFloats = Model::kPackedWeightFloats;  // a WeightPanels buffer
   static constexpr int kK = Cfg::kNumModes;
   static constexpr int kTf = Cfg::kFutureSteps;
   static constexpr double kMaxRetentionS = Cfg::kFutureSteps * 0.1;
@@ -197,6 +198,12 @@ class MultiAgentWorldEngine {
   // MultiAgentModel::Init statuses (kBlobVariantMismatch for a single-agent
   // blob) or kEngineBadOptions. Forgets every stream, slot and the clock.
   Status Init(const WeightBlob& blob, const MultiAgentEngineOptions& options = MultiAgentEngineOptions()) {
+    return Init(blob, model::WeightPanels(), options);
+  }
+  // As above, with the packed weight panels from `panels` (model::WeightPanels:
+  // a companion file made by codegen/sharp-pack, so Init copies nothing, or an
+  // integrator buffer of kPackedWeightFloats floats Init packs into).
+  Status Init(const WeightBlob& blob, const model::WeightPanels& panels, const MultiAgentEngineOptions& options = MultiAgentEngineOptions()) {
     Reset();
     initialized_ = false;
     if (!(options.slot_retention_s >= 0.0 && options.slot_retention_s <= kMaxRetentionS)) {
@@ -205,7 +212,7 @@ class MultiAgentWorldEngine {
     if (!(options.max_time_jump_s > 0.0 && options.max_time_jump_s <= 2.0 * scene::kMaxTimeS)) {
       return Status::kEngineBadOptions;
     }
-    const Status s = model_.Init(blob);
+    const Status s = model_.Init(blob, panels);
     if (s != Status::kOk) return s;
     options_ = options;
     initialized_ = true;

@@ -199,6 +199,7 @@ class WorldEngine {
 
   static constexpr int kSlots = Cfg::kMaxStreams;
   static constexpr int kModelStreams = kSlots + 1;  // the slots' streams and one spare
+  static constexpr size_t kPackedWeightFloats = Model::kPackedWeightFloats;  // a WeightPanels buffer
   static constexpr int kK = Cfg::kNumModes;
   static constexpr int kTf = Cfg::kFutureSteps;
   // The world-frame scene of Cfg's dataset (preset_scene.h): scene::SceneInput
@@ -215,6 +216,12 @@ class WorldEngine {
   // (kEngineBadOptions). Forgets every stream, slot and the clock, also on
   // failure (memory computed with other weights is meaningless).
   Status Init(const WeightBlob& blob, const WorldEngineOptions& options = WorldEngineOptions()) {
+    return Init(blob, model::WeightPanels(), options);
+  }
+  // As above, with the packed weight panels from `panels` (model::WeightPanels:
+  // a companion file made by codegen/sharp-pack, so Init copies nothing, or an
+  // integrator buffer of kPackedWeightFloats floats Init packs into).
+  Status Init(const WeightBlob& blob, const model::WeightPanels& panels, const WorldEngineOptions& options = WorldEngineOptions()) {
     Reset();
     initialized_ = false;
     if (!(options.slot_retention_s >= 0.0 && options.slot_retention_s <= kMaxRetentionS)) {
@@ -223,7 +230,7 @@ class WorldEngine {
     if (!(options.max_time_jump_s > 0.0 && options.max_time_jump_s <= 2.0 * scene::kMaxTimeS)) {
       return Status::kEngineBadOptions;
     }
-    const Status s = model_.Init(blob);
+    const Status s = model_.Init(blob, panels);
     if (s != Status::kOk) return s;
     options_ = options;
     initialized_ = true;

@@ -2,7 +2,8 @@
 // streaming step over one scene of R rows.
 //
 //   MultiAgentModel<Av2MaDefault> model;   // fixed size (megabytes): static storage
-//   Status s = model.Init(blob);           // an MA blob (config multi_agent == 1)
+//   Status s = model.Init(blob, panels);   // an MA blob (config multi_agent == 1); panels:
+//                                          // model::WeightPanels (as SharpModel::Init)
 //   int streams[] = {0, 3, 5};             // one stream per row, distinct
 //   const ModelInput<Cfg>* rows[] = {&ref, &a, &b};  // row 0: the reference agent
 //   s = model.Step(streams, rows, 3, &out);
@@ -68,6 +69,8 @@ class MultiAgentModel {
   static constexpr int kMaxWorkers = Rows::kMaxWorkers;
   static constexpr size_t kConsistencyArenaFloats = Consistency::ScratchFloats(kMaxWorkers);
   static constexpr size_t kPackedConsistencyFloats = model::PackedConsistencyWeightFloats(Rows::kDims);
+  // Floats of a WeightPanels buffer: the network's panels, then the consistency module's.
+  static constexpr size_t kPackedWeightFloats = Rows::kPackedWeightFloats + kPackedConsistencyFloats;
 
   static_assert(Cfg::kMultiAgent, "MultiAgentModel needs a multi-agent configuration (Av2MaEngineConfig)");
   static_assert(kMaxRows <= kStreams, "one stream per row");
@@ -78,17 +81,33 @@ class MultiAgentModel {
 
   // Resolves every tensor (the single-agent network, new_mode_embed and the
   // consistency module). kBlobVariantMismatch: a single-agent blob; otherwise
-  // the statuses of SharpModel::Init. Stream states are not touched.
-  Status Init(const WeightBlob& blob) {
+  // the statuses of SharpModel::Init. `panels` as SharpModel::Init (a buffer
+  // holds kPackedWeightFloats: the network's panels, then the consistency
+  // module's). Stream states are not touched.
+  Status Init(const WeightBlob& blob, const model::WeightPanels& panels = model::WeightPanels()) {
     initialized_ = false;
     if (!blob.loaded()) return Status::kInvalidArgument;
     if (!model::HasMultiAgentTensors(blob)) return Status::kBlobVariantMismatch;
-    const Status s = rows_.Init(blob);
+    const bool buffer = panels.companion == nullptr && (panels.buffer != nullptr || panels.buffer_floats != 0);
+    if (buffer && (panels.buffer == nullptr || panels.buffer_floats < kPackedWeightFloats)) {
+      return Status::kPackBufferTooSmall;
+    }
+    model::WeightPanels rows_panels = panels;
+    if (buffer) rows_panels.buffer_floats = Rows::kPackedWeightFloats;
+    const Status s = rows_.Init(blob, rows_panels);
     if (s != Status::kOk) return s;
     model::MultiAgentWeights w;
     const Status m = model::ResolveMultiAgentWeights(blob, Rows::kDims, &w);
     if (m != Status::kOk) return m;
-    packed_used_ = model::PackConsistencyWeights(&w.consistency, packed_, kPackedConsistencyFloats);
+    size_t packed = 0;
+    if (panels.companion != nullptr) {
+      const Status a = model::AttachPackedConsistencyWeights(blob, *panels.companion, &w.consistency);
+      if (a != Status::kOk) return a;
+    } else if (buffer) {
+      packed = model::PackConsistencyWeights(&w.consistency, panels.buffer + Rows::kPackedWeightFloats,
+                                             kPackedConsistencyFloats);
+    }
+    packed_used_ = packed;
     w_ = w;
     initialized_ = true;
     return Status::kOk;
@@ -262,7 +281,6 @@ class MultiAgentModel {
   float world_x_mode_[kK][kMaxRows][kD];
   float world_pi_[kK];
   alignas(64) float arena_[kConsistencyArenaFloats];
-  alignas(64) float packed_[kPackedConsistencyFloats];
 };
 
 }  // namespace sharp

@@ -4,8 +4,9 @@
 //   SharpModel<Cfg> model;                 // one object of compile-time size: all scratch
 //                                          // and Cfg::kMaxStreams stream states; place it in
 //                                          // static storage (it is megabytes)
-//   Status s = model.Init(blob);           // resolves tensor pointers; the only call that
-//                                          // can fail for weight reasons
+//   Status s = model.Init(blob, panels);   // resolves tensor pointers; the only call that
+//                                          // can fail for weight reasons; panels: where the
+//                                          // packed weights are (model::WeightPanels)
 //   s = model.Step(stream, input, &out);   // one step of one stream
 //   model.ResetStream(stream);             // forget the stream's memory
 //   model.SetTaskRunner(&runner);          // optional: threads (sharp/parallel.h)
@@ -168,7 +169,8 @@ class SharpModel {
                                              model::AuxiliaryPredictor<Cfg>::ScratchFloats(kMaxWorkers)),
                                 model::TrajectoryRelay<Cfg>::ScratchFloats(kMaxWorkers))));
 
-  // Floats of the GEMM weights packed at Init (sharp/ops/gemm.h PackWeights).
+  // Floats of the GEMM weights' packed panels (sharp/ops/gemm.h PackWeights):
+  // the size of a WeightPanels buffer.
   static constexpr model::WeightDims kDims{kD, Cfg::kMlpHidden, kK, kTf, Cfg::kActorTypes, Cfg::kHistFeatures,
                                            Cfg::kPoseFeatures, Cfg::kBiasedInteraction};
   static constexpr size_t kPackedWeightFloats = model::PackedSharpWeightFloats(kDims);
@@ -198,9 +200,14 @@ class SharpModel {
   // kBlobVariantMismatch: a multi-agent blob for a single-agent Cfg or vice versa;
   // kBuildConfigMismatch (checked first): this code was compiled with other
   // float flags than the library (sharp/build_fingerprint.h).
-  // On failure the model is not initialized (Step refuses). Stream states are
-  // not touched.
-  Status Init(const WeightBlob& blob) {
+  // `panels` says where the packed weight panels are (model::WeightPanels;
+  // the default: none, packed on the fly): kInvalidArgument for a companion
+  // that is not loaded, kPackTensorMissing for one without a matrix this
+  // model needs, kPackBufferTooSmall for a buffer under kPackedWeightFloats.
+  // The model keeps pointers into `blob` (and the companion or buffer), which
+  // must outlive it. On failure the model is not initialized (Step refuses).
+  // Stream states are not touched.
+  Status Init(const WeightBlob& blob, const model::WeightPanels& panels = model::WeightPanels()) {
     initialized_ = false;
     if (CheckBuildFingerprint() != Status::kOk) return Status::kBuildConfigMismatch;
     if (!blob.loaded()) return Status::kInvalidArgument;
@@ -214,7 +221,15 @@ class SharpModel {
     model::SharpWeights w;
     const Status s = model::ResolveSharpWeights(blob, kDims, &w);
     if (s != Status::kOk) return s;
-    packed_used_ = model::PackSharpWeights(&w, packed_, kPackedWeightFloats);
+    size_t packed = 0;
+    if (panels.companion != nullptr) {
+      const Status a = model::AttachPackedSharpWeights(blob, *panels.companion, &w);
+      if (a != Status::kOk) return a;
+    } else if (panels.buffer != nullptr || panels.buffer_floats != 0) {
+      if (panels.buffer == nullptr || panels.buffer_floats < kPackedWeightFloats) return Status::kPackBufferTooSmall;
+      packed = model::PackSharpWeights(&w, panels.buffer, kPackedWeightFloats);
+    }
+    packed_used_ = packed;
     w_ = w;
     initialized_ = true;
     return Status::kOk;
@@ -222,7 +237,8 @@ class SharpModel {
 
   bool initialized() const { return initialized_; }
 
-  // Floats of packed weights Init wrote (kPackedWeightFloats after a successful Init).
+  // Floats of packed weights Init wrote into a WeightPanels buffer
+  // (kPackedWeightFloats; 0 with a companion file or without panels).
   size_t packed_weight_floats() const { return packed_used_; }
 
   // Threads for Step and StepMany: `runner` (which must outlive its use) with
@@ -601,7 +617,6 @@ class SharpModel {
   State streams_[kStreams];
   Context ctx_[kMaxWorkers];
   ops::GemmScratch gemm_[kMaxWorkers];
-  alignas(64) float packed_[kPackedWeightFloats];
 };
 
 }  // namespace sharp

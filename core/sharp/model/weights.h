@@ -10,6 +10,7 @@
 
 #include "sharp/blob/blob_loader.h"
 #include "sharp/blob/layout.generated.h"
+#include "sharp/blob/packed_weights.h"
 #include "sharp/ops/attention.h"
 #include "sharp/ops/linear.h"
 #include "sharp/status.h"
@@ -163,12 +164,44 @@ constexpr size_t PackedSharpWeightFloats(const WeightDims& d) {
          blob::kArchTargetDepth * block;                                                             // target blocks
 }
 
+// Where Init finds the GEMMs' packed weight panels (sharp/ops/gemm.h), in
+// order of preference:
+//   * companion: the blob's companion file made at conversion time by
+//     codegen/sharp-pack and validated by LoadPackedWeights: Init copies
+//     nothing, the engine only points into it (read-only memory or flash);
+//   * buffer: Init packs the weights into this integrator-owned buffer of
+//     buffer_floats floats (at least the model's kPackedWeightFloats; 64-byte
+//     aligned is best for the cache), which must outlive the model;
+//   * neither: no panels; each GEMM packs the weight panel it needs on the
+//     fly into its scratch. The least memory, the slowest steps.
+// The three give bit-identical results (the per-element sums are the same).
+struct WeightPanels {
+  const PackedWeights* companion = nullptr;
+  float* buffer = nullptr;
+  size_t buffer_floats = 0;
+};
+
+// Static storage for the `buffer` form, sized for Model (a SharpModel,
+// MultiAgentModel or engine type with kPackedWeightFloats).
+template <class Model>
+struct PanelBuffer {
+  alignas(64) float floats[Model::kPackedWeightFloats];
+  WeightPanels panels() { return WeightPanels{nullptr, floats, Model::kPackedWeightFloats}; }
+};
+
 // Packs every GEMM weight of *w into `storage` (capacity floats) and points
 // the weights' `packed` fields at the panels. Returns the floats used
 // (PackedSharpWeightFloats of the dims *w was resolved with); more than
 // `capacity` is a programming error and traps. Results are the same with or
 // without packing; the packed GEMMs skip the per-call transposition.
 size_t PackSharpWeights(SharpWeights* w, float* storage, size_t capacity);
+
+// Points the `packed` fields of *w (resolved from `blob`) at the panels of
+// the blob's companion file `pack` (sharp/blob/packed_weights.h): nothing is
+// copied. kInvalidArgument: w null, blob or pack not loaded;
+// kPackTensorMissing: a matrix is absent from `pack` or has another shape
+// there. On failure *w is unchanged.
+Status AttachPackedSharpWeights(const WeightBlob& blob, const PackedWeights& pack, SharpWeights* w);
 
 // kInvalidArgument: `out` null or the blob not loaded; kBlobTensorMissing: a
 // tensor this configuration needs is absent; kBlobTensorShapeMismatch: a
@@ -191,6 +224,9 @@ constexpr size_t PackedConsistencyWeightFloats(const WeightDims& d) {
 
 // As PackSharpWeights, for the consistency module.
 size_t PackConsistencyWeights(ConsistencyWeights* w, float* storage, size_t capacity);
+
+// As AttachPackedSharpWeights, for the consistency module.
+Status AttachPackedConsistencyWeights(const WeightBlob& blob, const PackedWeights& pack, ConsistencyWeights* w);
 
 // True when the blob holds the multi-agent tensors (it was loaded with a
 // multi_agent == 1 configuration).

@@ -240,6 +240,39 @@ class Packer final : public WeightVisitor {
   size_t used_ = 0;
 };
 
+// Points each matrix at its panels in the companion file, found by the name
+// of the blob tensor the weight was resolved from.
+class Attacher final : public WeightVisitor {
+ public:
+  Attacher(const WeightBlob& blob, const PackedWeights& pack) : blob_(blob), pack_(pack) {}
+  void Matrix(const float* weight, int n, int k, const float** packed) override {
+    const char* name = nullptr;
+    for (size_t i = 0; i < blob::kTensorCount && name == nullptr; ++i) {
+      if (weight != nullptr && blob_.tensor(static_cast<blob::TensorId>(i)) == weight) name = blob::kTensorTable[i].name;
+    }
+    const float* p = pack_.Find(name, n, k);
+    if (p == nullptr) status_ = Status::kPackTensorMissing;
+    *packed = p;
+  }
+  Status status() const { return status_; }
+
+ private:
+  const WeightBlob& blob_;
+  const PackedWeights& pack_;
+  Status status_ = Status::kOk;
+};
+
+template <class W>
+Status Attach(const WeightBlob& blob, const PackedWeights& pack, W* w) {
+  if (w == nullptr || !blob.loaded() || !pack.loaded()) return Status::kInvalidArgument;
+  W copy = *w;
+  Attacher a(blob, pack);
+  a.All(copy);
+  if (a.status() != Status::kOk) return a.status();
+  *w = copy;
+  return Status::kOk;
+}
+
 }  // namespace
 
 size_t PackSharpWeights(SharpWeights* w, float* storage, size_t capacity) {
@@ -252,6 +285,14 @@ size_t PackConsistencyWeights(ConsistencyWeights* w, float* storage, size_t capa
   Packer p(storage, capacity);
   p.All(*w);
   return p.used();
+}
+
+Status AttachPackedSharpWeights(const WeightBlob& blob, const PackedWeights& pack, SharpWeights* w) {
+  return Attach(blob, pack, w);
+}
+
+Status AttachPackedConsistencyWeights(const WeightBlob& blob, const PackedWeights& pack, ConsistencyWeights* w) {
+  return Attach(blob, pack, w);
 }
 
 Status ResolveSharpWeights(const WeightBlob& blob, const WeightDims& dims, SharpWeights* out) {

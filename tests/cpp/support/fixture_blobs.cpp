@@ -1,6 +1,8 @@
 #include "support/fixture_blobs.h"
 
 #include <cstdlib>
+#include <cstring>
+#include <map>
 #include <string>
 
 #include "sharp/status.h"
@@ -39,6 +41,30 @@ const WeightBlob* BiasedFixtureBlob() {
 const WeightBlob* UnbiasedFixtureBlob() {
   static LoadedBlob b;
   return LoadOnce(&b, "rt_seed2_unbiased.bin", kAv2UnbiasedModelConfig);
+}
+
+const platform::AlignedFile& FixtureFile(const char* name) {
+  static std::map<std::string, platform::AlignedFile> files;
+  auto it = files.find(name);
+  if (it == files.end()) {
+    it = files.try_emplace(name).first;
+    const char* dir = std::getenv("SHARP_TESTDATA");
+    if (dir != nullptr) platform::ReadFileAligned((std::string(dir) + "/" + name).c_str(), &it->second);
+  }
+  return it->second;
+}
+
+const PackedWeights* FixturePack(const char* name, const WeightBlob* blob) {
+  static std::map<std::string, PackedWeights> packs;
+  if (blob == nullptr) return nullptr;
+  const std::string key = std::string(name) + "@" + std::to_string(reinterpret_cast<uintptr_t>(blob));
+  auto it = packs.find(key);
+  if (it == packs.end()) {
+    it = packs.try_emplace(key).first;
+    const platform::AlignedFile& f = FixtureFile(name);
+    if (f.size() > 0) LoadPackedWeights(f.data(), f.size(), *blob, &it->second);
+  }
+  return it->second.loaded() ? &it->second : nullptr;
 }
 
 }  // namespace sharp::testing

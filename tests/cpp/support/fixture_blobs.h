@@ -3,7 +3,9 @@
 #pragma once
 
 #include "sharp/blob/blob_loader.h"
+#include "sharp/blob/packed_weights.h"
 #include "sharp/model_config.h"
+#include "sharp_platform/file.h"
 
 namespace sharp::testing {
 
@@ -12,6 +14,17 @@ namespace sharp::testing {
 const WeightBlob* BiasedFixtureBlob();
 // rt_seed2_unbiased.bin (seed 2, unbiased interaction), or null.
 const WeightBlob* UnbiasedFixtureBlob();
+
+// The companion file of a fixture blob (NAME.pack, made by codegen/sharp-pack
+// in make_test_blobs), validated against `blob`; null when missing or refused.
+const PackedWeights* FixturePack(const char* name, const WeightBlob* blob);
+inline const PackedWeights* BiasedFixturePack() { return FixturePack("rt_seed1.pack", BiasedFixtureBlob()); }
+inline const PackedWeights* UnbiasedFixturePack() {
+  return FixturePack("rt_seed2_unbiased.pack", UnbiasedFixtureBlob());
+}
+
+// The bytes of a fixture file (SHARP_TESTDATA/name), 64-byte aligned; empty if missing.
+const platform::AlignedFile& FixtureFile(const char* name);
 
 }  // namespace sharp::testing
 
