@@ -224,6 +224,9 @@ class MultiAgentWorldEngine {
 
   // Threads (MultiAgentModel::SetTaskRunner): the same bits for every count.
   Status SetTaskRunner(TaskRunner* runner) { return model_.SetTaskRunner(runner); }
+  // Per-block timing marks (sharp/timing_hook.h): the rows' model blocks and
+  // the consistency module. mark null: off (the default).
+  void SetTimingHook(const TimingHook& hook) { model_.SetTimingHook(hook); }
 
   // Forgets every stream, every slot and the previous step's time (the
   // recovery after a real clock discontinuity, as WorldEngine::Reset).

@@ -2,13 +2,17 @@
 //
 //   static WorldEngine<Cfg> engine;           // one object of compile-time size (megabytes):
 //                                             // the model, Cfg::kMaxStreams stream slots (+1
-//                                             // spare stream), all scratch; static storage
-//   static WorldEngine<Cfg>::SceneInput scene;  // filled by the integrator every step
+//                                             // spare stream per batch row), all scratch
+//   static WorldEngine<Cfg>::SceneInput scene;  // filled by the integrator every step (.bss)
 //                                             // (scene::SceneInput for AV2; preset_scene.h)
 //   static WorldStepResult<Cfg, 16> result;   // written by Step: 16 target rows here (default
-//                                             // scene::kMaxTargets = 64); 108 KiB per row with
-//                                             // 64 agents, mostly the others' trajectories
-//   Status s = engine.Init(blob);             // once; options: WorldEngineOptions
+//                                             // scene::kMaxTargets = 64: 6.8 MB); 111 kB per
+//                                             // row with 64 agents, 101 kB of it the others'
+//                                             // trajectories (docs/integration.md)
+//   Status s = engine.Init(blob, panels);     // once; panels: where the packed weights are
+//                                             // (model::WeightPanels); options: WorldEngineOptions
+//   engine.SetTaskRunner(&runner);            // optional: targets and blocks on worker threads
+//   engine.SetTimingHook(hook);               // optional: per-block marks (sharp/timing_hook.h)
 //   s = engine.Step(scene, &result);          // every observation window (e.g. 1 s)
 //
 // One Step prepares the scene once (scene/preprocess.h: PrepareScene), then for
@@ -116,7 +120,9 @@
 #include "sharp/model/stream_state.h"
 #include "sharp/scene/preprocess.h"
 #include "sharp/scene/scene_input.h"
+#include "sharp/parallel.h"
 #include "sharp/status.h"
+#include "sharp/timing_hook.h"
 
 namespace sharp::engine {
 
@@ -181,10 +187,11 @@ struct WorldStepResult {
 };
 
 namespace detail {
-// The model configuration of a WorldEngine<Cfg>: Cfg with one spare stream.
+// The model configuration of a WorldEngine<Cfg>: Cfg with one spare stream
+// per target of a batch (the model's kMaxWorkers).
 template <class Cfg>
 struct WithSpareStream : Cfg {
-  static constexpr int kMaxStreams = Cfg::kMaxStreams + 1;
+  static constexpr int kMaxStreams = Cfg::kMaxStreams + ::sharp::detail::MaxWorkersOf<Cfg>::value;
 };
 }  // namespace detail
 
@@ -198,7 +205,10 @@ class WorldEngine {
   using TargetResult = WorldTargetResult<Cfg>;
 
   static constexpr int kSlots = Cfg::kMaxStreams;
-  static constexpr int kModelStreams = kSlots + 1;  // the slots' streams and one spare
+  // Targets whose model steps run together (SharpModel::StepMany): one per
+  // worker of the largest TaskRunner (Cfg::kMaxWorkers, default 2).
+  static constexpr int kBatch = Model::kMaxWorkers;
+  static constexpr int kModelStreams = kSlots + kBatch;  // the slots' streams and one spare per batch row
   static constexpr size_t kPackedWeightFloats = Model::kPackedWeightFloats;  // a WeightPanels buffer
   static constexpr int kK = Cfg::kNumModes;
   static constexpr int kTf = Cfg::kFutureSteps;
@@ -240,6 +250,25 @@ class WorldEngine {
   bool initialized() const { return initialized_; }
   const WorldEngineOptions& options() const { return options_; }
 
+  // Threads: `runner` (1..kBatch workers, outliving its use) runs the model
+  // steps of up to kBatch targets at once, one per worker, and a batch of one
+  // target (or a step with one target) block by block on all workers. Results,
+  // streams and slots are bit-identical for every runner and worker count
+  // (the slot decisions are made in target order after each batch, exactly as
+  // one target after another would make them). kInvalidArgument (no change)
+  // for more than kBatch workers. Null: serial (the default).
+  Status SetTaskRunner(TaskRunner* runner) { return model_.SetTaskRunner(runner); }
+  TaskRunner* task_runner() const { return model_.task_runner(); }
+
+  // Per-block timing marks (sharp/timing_hook.h) of every step: kWorldStep,
+  // kPrepareScene, per target kPreprocessTarget and kWorldFrame (row = the
+  // target's result row), per batch kTargetBatch, and inside it the model's
+  // blocks (stream, worker). mark null: off (the default).
+  void SetTimingHook(const TimingHook& hook) {
+    hook_ = hook;
+    model_.SetTimingHook(hook);
+  }
+
   // Forgets every stream, every slot and the previous step's time; the
   // weights and options stay. The documented recovery after a real clock
   // discontinuity (kEngineClockJump on every step, step_clock.h) and after
@@ -253,6 +282,28 @@ class WorldEngine {
   // One step (see the top of this file).
   template <int MaxRows>
   Status Step(const SceneInput& scene, WorldStepResult<Cfg, MaxRows>* result) {
+    detail_mark(TimedBlock::kWorldStep, false, -1);
+    const Status s = StepRows(scene, result);
+    detail_mark(TimedBlock::kWorldStep, true, -1);
+    return s;
+  }
+
+  // Introspection (tests, tools).
+  const WorldSlot& slot(int i) const { return slots_.slot(i); }
+  int FindSlot(int64_t track_id) const { return slots_.Find(track_id); }
+  const State* slot_state(int i) const {
+    return i >= 0 && i < kSlots ? model_.stream_state(slots_.slot(i).stream) : nullptr;
+  }
+  int spare_stream(int j = 0) const { return slots_.spare(j); }
+  const Model& model() const { return model_; }
+  bool has_previous_step() const { return clock_.has_previous(); }
+  double previous_time_s() const { return clock_.previous_s(); }
+
+ private:
+  void detail_mark(TimedBlock b, bool end, int row) const { ::sharp::detail::Mark(hook_, b, end, row, -1, 0); }
+
+  template <int MaxRows>
+  Status StepRows(const SceneInput& scene, WorldStepResult<Cfg, MaxRows>* result) {
     if (result == nullptr) return Status::kInvalidArgument;
     bool prepared = false;
     const Status accepted = Accept(scene, MaxRows, &prepared);
@@ -275,26 +326,36 @@ class WorldEngine {
       const int slot = FindSlot(scene.target_ids[t]);
       if (slot >= 0) slots_.Protect(slot);
     }
-    for (int t = 0; t < scene.num_targets; ++t) RunTarget(scene.target_ids[t], scene.time_s, &result->targets[t]);
+    // Targets in batches of kBatch, in target order: preprocess each (serial),
+    // run the batch's model steps together (StepMany: one target per worker),
+    // then decide slots and fill rows in target order. The slot table is
+    // only read and changed in that last, serial phase, in the order one
+    // target after another would use, so the batching changes no decision:
+    // Choose() depends on the free and unprotected slots only, and every
+    // slot a batch's targets step on is protected.
+    for (int t = 0; t < scene.num_targets;) {
+      int nb = 0, spares = 0;
+      for (; t < scene.num_targets && nb < kBatch; ++t) {
+        const int stream = BeginTarget(scene.target_ids[t], t, nb, spares, &result->targets[t]);
+        if (stream < 0) continue;
+        requests_[nb] = typename Model::StepRequest{stream, &inputs_[nb], &outputs_[nb], Status::kOk};
+        rows_[nb++] = t;
+      }
+      detail_mark(TimedBlock::kTargetBatch, false, -1);
+      model_.StepMany(requests_, nb);
+      detail_mark(TimedBlock::kTargetBatch, true, -1);
+      spares = 0;
+      for (int b = 0; b < nb; ++b) CommitTarget(b, rows_[b], scene.time_s, &spares, &result->targets[rows_[b]]);
+    }
     return Status::kOk;
   }
 
-  // Introspection (tests, tools).
-  const WorldSlot& slot(int i) const { return slots_.slot(i); }
-  int FindSlot(int64_t track_id) const { return slots_.Find(track_id); }
-  const State* slot_state(int i) const {
-    return i >= 0 && i < kSlots ? model_.stream_state(slots_.slot(i).stream) : nullptr;
-  }
-  int spare_stream() const { return slots_.spare(0); }
-  const Model& model() const { return model_; }
-  bool has_previous_step() const { return clock_.has_previous(); }
-  double previous_time_s() const { return clock_.previous_s(); }
-
- private:
   // Step-level validation; on kOk prepared_ holds the scene. *prepared: PrepareScene accepted it.
   Status Accept(const SceneInput& scene, int max_rows, bool* prepared) {
     if (!initialized_) return Status::kStepNotInitialized;
+    detail_mark(TimedBlock::kPrepareScene, false, -1);
     const Status s = Scene::Prepare(scene, prepared_);
+    detail_mark(TimedBlock::kPrepareScene, true, -1);
     if (s != Status::kOk) return s;
     *prepared = true;
     if (scene.num_targets > max_rows) return Status::kEngineResultTooSmall;
@@ -321,7 +382,10 @@ class WorldEngine {
     r->num_others = 0;
   }
 
-  void RunTarget(int64_t id, double time_s, TargetResult* r) {
+  // A target's row before its model step; preprocesses it into batch row b.
+  // Returns the stream to step (its slot's, or the next spare for a new
+  // target), or -1 when the row is final already (an error).
+  int BeginTarget(int64_t id, int row, int b, int& spares, TargetResult* r) {
     r->track_id = id;
     r->slot = FindSlot(id);
     r->new_stream = false;
@@ -329,46 +393,62 @@ class WorldEngine {
     r->evicted_track_id = 0;
     r->truncated = false;
     Poison(r);
-
-    Status s = Scene::Preprocess(prepared_, id, scratch_, input_, info_);
+    detail_mark(TimedBlock::kPreprocessTarget, false, row);
+    const Status s = Scene::Preprocess(prepared_, id, scratch_, inputs_[b], infos_[b]);
+    detail_mark(TimedBlock::kPreprocessTarget, true, row);
     if (s != Status::kOk) {
       r->status = s;
-      return;
+      return -1;
     }
-    r->truncated = info_.truncated;
+    r->truncated = infos_[b].truncated;
+    if (r->slot >= 0) return slots_.slot(r->slot).stream;
+    // No slot can be had now: none later in this step either (slots only get
+    // protected), so do not run it.
+    if (slots_.Choose() < 0) {
+      r->status = Status::kEngineSlotsFull;
+      return -1;
+    }
+    return slots_.spare(spares++);  // spares are always reset: a fresh stream
+  }
+
+  // After the batch's model steps, in target order: the slot decision and the row.
+  void CommitTarget(int b, int row, double time_s, int* spares, TargetResult* r) {
+    const Status s = requests_[b].status;
     int slot = r->slot;
     if (slot >= 0) {
-      s = model_.Step(slots_.slot(slot).stream, input_, &output_);
       if (s != Status::kOk) {
         r->status = s;
         return;
       }
       slots_.Touch(slot, time_s);
     } else {
+      const int spare = (*spares)++;
       slot = slots_.Choose();
-      if (slot < 0) {
-        r->status = Status::kEngineSlotsFull;
-        return;
-      }
-      // The spare stream is always reset: a fresh stream. Commit only on success.
-      s = model_.Step(slots_.spare(0), input_, &output_);
-      if (s != Status::kOk) {
-        r->status = s;
+      if (slot < 0 || s != Status::kOk) {
+        // Taken by an earlier target of this batch; the spare's step (if it
+        // succeeded) is undone. A failed step left the spare untouched.
+        if (s == Status::kOk) model_.ResetStream(slots_.spare(spare));
+        r->status = slot < 0 ? Status::kEngineSlotsFull : s;
         return;
       }
       if (slots_.slot(slot).used) {
         r->evicted = true;
         r->evicted_track_id = slots_.slot(slot).track_id;
       }
-      model_.ResetStream(slots_.Adopt(slot, id, time_s, 0));
+      // Commit only on success: the spare and the slot swap streams.
+      model_.ResetStream(slots_.Adopt(slot, r->track_id, time_s, spare));
       r->slot = slot;
       r->new_stream = true;
     }
     r->status = Status::kOk;
-    Fill(r);
+    detail_mark(TimedBlock::kWorldFrame, false, row);
+    Fill(r, b);
+    detail_mark(TimedBlock::kWorldFrame, true, row);
   }
 
-  void Fill(TargetResult* r) const {
+  void Fill(TargetResult* r, int b) const {
+    const ModelInput<ModelCfg>& input_ = inputs_[b];
+    const ModelOutput<ModelCfg>& output_ = outputs_[b];
     r->origin[0] = static_cast<double>(input_.origin[0]);
     r->origin[1] = static_cast<double>(input_.origin[1]);
     r->theta = static_cast<double>(input_.theta);
@@ -387,10 +467,14 @@ class WorldEngine {
   Model model_;
   typename Scene::Prepared prepared_;
   typename Scene::Scratch scratch_;
-  ModelInput<ModelCfg> input_;
-  scene::PreprocessInfo<ModelCfg> info_;
-  ModelOutput<ModelCfg> output_;
-  StreamSlots<kSlots, 1> slots_;
+  // One per batch row.
+  ModelInput<ModelCfg> inputs_[kBatch];
+  scene::PreprocessInfo<ModelCfg> infos_[kBatch];
+  ModelOutput<ModelCfg> outputs_[kBatch];
+  typename Model::StepRequest requests_[kBatch];
+  int rows_[kBatch] = {};
+  TimingHook hook_{};
+  StreamSlots<kSlots, kBatch> slots_;
   StepClock clock_;
   bool initialized_ = false;
   WorldEngineOptions options_;

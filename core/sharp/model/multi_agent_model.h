@@ -119,6 +119,10 @@ class MultiAgentModel {
   Status SetTaskRunner(TaskRunner* runner) { return rows_.SetTaskRunner(runner); }
   TaskRunner* task_runner() const { return rows_.task_runner(); }
 
+  // Per-block timing marks (sharp/timing_hook.h): every row's model blocks
+  // and the consistency module.
+  void SetTimingHook(const TimingHook& hook) { rows_.SetTimingHook(hook); }
+
   // Forgets a stream's memory (out of range: ignored).
   void ResetStream(int stream) { rows_.ResetStream(stream); }
   const State* stream_state(int stream) const { return rows_.stream_state(stream); }
@@ -165,9 +169,11 @@ class MultiAgentModel {
       origin_[i][1] = rows[i]->origin[1];
       theta_[i] = rows[i]->theta;
     }
+    detail::Mark(rows_.timing_hook(), TimedBlock::kConsistencyModule, false, -1, -1, 0);
     Consistency::Forward(w_.consistency, num_rows, &x_modes_[0][0][0], origin_, theta_, &sa_y_hat_[0][0][0][0],
                          &world_y_hat_[0][0][0][0], &world_x_mode_[0][0][0], world_pi_,
                          model::Scratch(arena_, kConsistencyArenaFloats), rows_.StepExec(), trace);
+    detail::Mark(rows_.timing_hook(), TimedBlock::kConsistencyModule, true, -1, -1, 0);
     for (int k = 0; k < kK; ++k) {
       if (!Rows::AllFinite(&world_y_hat_[k][0][0][0], num_rows * kTf * 2) ||
           !Rows::AllFinite(&world_x_mode_[k][0][0], num_rows * kD)) {

@@ -103,6 +103,7 @@
 #include "sharp/ops/gemm.h"
 #include "sharp/parallel.h"
 #include "sharp/status.h"
+#include "sharp/timing_hook.h"
 
 namespace sharp {
 
@@ -252,6 +253,11 @@ class SharpModel {
     return Status::kOk;
   }
   TaskRunner* task_runner() const { return runner_; }
+
+  // Per-block timing marks (sharp/timing_hook.h): every model step reports
+  // its blocks to `hook` (mark null: off, the default).
+  void SetTimingHook(const TimingHook& hook) { hook_ = hook; }
+  const TimingHook& timing_hook() const { return hook_; }
 
   // Forgets the stream's memory: the next Step is that stream's first. Out of
   // range streams are ignored.
@@ -442,6 +448,23 @@ class SharpModel {
   // kStepNonFiniteOutput (out and state untouched) when the network overflowed.
   Status Run(const Input& in, State& state, Output* out, Trace* trace, Context& c, const model::Exec& ex,
              const float* mode_queries = nullptr) {
+    const Marker mark{hook_, static_cast<int>(&state - streams_), static_cast<int>(&c - ctx_)};
+    mark(TimedBlock::kModelStep, false);
+    const Status s = RunBlocks(in, state, out, trace, c, ex, mode_queries, mark);
+    mark(TimedBlock::kModelStep, true);
+    return s;
+  }
+
+  // Marks of one model step (a no-op without a hook).
+  struct Marker {
+    const TimingHook& hook;
+    int stream;
+    int worker;
+    void operator()(TimedBlock b, bool end) const { detail::Mark(hook, b, end, -1, stream, worker); }
+  };
+
+  Status RunBlocks(const Input& in, State& state, Output* out, Trace* trace, Context& c, const model::Exec& ex,
+                   const float* mode_queries, const Marker& mark) {
     model::Scratch arena(c.arena, kArenaFloats);
     ops::GemmScratch* gs = ex.gemm;
     model::SceneTokens<Cfg>& tok = c.tokens;
@@ -475,6 +498,7 @@ class SharpModel {
     if (trace != nullptr) BeginTrace(in, trace);
 
     // Encoders, positional embedding, type embeddings.
+    mark(TimedBlock::kEncoders, false);
     Encode(w_, in, tok, &c.pos[0][0], c.arena, ex);
     if (trace != nullptr) {
       for (int i = 0; i < na; ++i) std::memcpy(trace->agent_encoder[tok.row[i]], tok.embed[i], sizeof(float) * kD);
@@ -482,6 +506,7 @@ class SharpModel {
     }
     for (int i = 0; i < na; ++i) model::AddActorTypeEmbedding(w_, kD, in.x_type[tok.row[i]], tok.embed[i]);
     for (int i = na; i < n; ++i) model::AddLaneTypeEmbedding(w_, kD, tok.embed[i]);
+    mark(TimedBlock::kEncoders, true);
     if (trace != nullptr) {
       ScatterTokens(tok, &tok.embed[0][0], &trace->tokens[0][0]);
       ScatterTokens(tok, &c.pos[0][0], &trace->pos_embed[0][0]);
@@ -494,7 +519,9 @@ class SharpModel {
       const int idx = model::RelayIndex(in.timestamp, state.timestamp, Cfg::kFrameRate);
       model::ReprojectPrevious(&state.glo_y_hat[0][0][0], kK, kTf, idx, in.theta, &c.previous[0][0]);
       model::MemoryPose(in.timestamp, in.theta, in.origin, state.timestamp, state.theta, state.origin, pose);
+      mark(TimedBlock::kTargetCentricEncoder, false);
       model::TargetCentricEncoder<Cfg>::Forward(w_, tok, &c.previous[0][0], &c.sets, arena, ex);
+      mark(TimedBlock::kTargetCentricEncoder, true);
       if (trace != nullptr) {
         trace->has_previous = true;
         trace->relay_index = idx;
@@ -520,30 +547,41 @@ class SharpModel {
       memory.count = state.num_tokens;
       memory.num_agents = state.num_agents;
     }
+    mark(TimedBlock::kContextStreamer, false);
     model::ContextStreamer<Cfg>::Forward(w_, &c.x[0][0], tok.id, na, nl, memory, pose, arena, ex);
+    mark(TimedBlock::kContextStreamer, true);
     if (trace != nullptr) ScatterTokens(tok, &c.x[0][0], &trace->streamed[0][0]);
 
     // Scene encoder.
+    mark(TimedBlock::kSceneEncoder, false);
     model::SceneEncoder<Cfg>::Forward(w_, &c.x[0][0], n, arena, ex);
+    mark(TimedBlock::kSceneEncoder, true);
     if (trace != nullptr) ScatterTokens(tok, &c.x[0][0], &trace->scene_encoded[0][0]);
 
     // Decoder and auxiliary predictor.
+    mark(TimedBlock::kMultimodalDecoder, false);
     model::MultimodalDecoder<Cfg>::Forward(w_, &c.x[0][0], n, has_prev ? &c.sets : nullptr, &c.modes[0][0],
                                            &c.y_hat[0][0], c.pi, arena, ex, mode_queries);
+    mark(TimedBlock::kMultimodalDecoder, true);
     if (trace != nullptr) {
       std::memcpy(trace->decoder_modes, c.modes, sizeof c.modes);
       std::memcpy(trace->y_hat_decoder, c.y_hat, sizeof c.y_hat);
       std::memcpy(trace->pi_decoder, c.pi, sizeof c.pi);
     }
+    mark(TimedBlock::kAuxiliaryPredictor, false);
     if (na > 1) model::AuxiliaryPredictor<Cfg>::Forward(w_, &c.x[1][0], na - 1, &c.others[0][0], arena, gs);
+    mark(TimedBlock::kAuxiliaryPredictor, true);
 
     // Trajectory relay.
     if (has_prev) {
+      mark(TimedBlock::kTrajectoryRelay, false);
       model::TrajectoryRelay<Cfg>::Forward(w_, &c.modes[0][0], &c.y_hat[0][0], &state.x_mode[0][0],
                                            &c.previous[0][0], pose, arena, ex);
+      mark(TimedBlock::kTrajectoryRelay, true);
     }
     if (trace != nullptr) std::memcpy(trace->modes_relayed, c.modes, sizeof c.modes);
 
+    mark(TimedBlock::kOutputs, false);
     // Finite-output check before anything is written: an overflow (inputs far
     // outside what the model was trained on) must neither reach the caller as
     // kOk nor poison the stream's memory. The previous predictions are no
@@ -552,6 +590,7 @@ class SharpModel {
     if (!AllFinite(&c.y_hat[0][0], kK * 2 * kTf) || !AllFinite(c.pi, kK) || !AllFinite(&c.modes[0][0], kK * kD) ||
         !AllFinite(&c.previous[0][0], kK * 2 * kTf) || !AllFinite(&c.x[0][0], n * kD) ||
         !AllFinite(&c.others[0][0], (na - 1) * 2 * kTf)) {
+      mark(TimedBlock::kOutputs, true);
       return Status::kStepNonFiniteOutput;
     }
 
@@ -591,6 +630,7 @@ class SharpModel {
       std::memset(state.source_index + n, 0, sizeof(int16_t) * (kS - n));
       std::memset(&state.x_encoder[n][0], 0, sizeof(float) * static_cast<size_t>(kS - n) * kD);
     }
+    mark(TimedBlock::kOutputs, true);
     return Status::kOk;
   }
 
@@ -613,6 +653,7 @@ class SharpModel {
   model::SharpWeights w_{};
   bool initialized_ = false;
   TaskRunner* runner_ = nullptr;
+  TimingHook hook_{};
   size_t packed_used_ = 0;
   State streams_[kStreams];
   Context ctx_[kMaxWorkers];
