@@ -120,7 +120,9 @@ struct Track {
   // for the AV ("AV" in AV2). Unique within a SceneInput. The model compares
   // ids across steps (same instance), so keep a track's id stable over time.
   int64_t id = 0;
-  ObjectType type = ObjectType::kUnknown;
+  // Default kVehicle (0), not kUnknown: every default value of SceneInput is
+  // zero, so a static SceneInput is zero-initialised (.bss, no image bytes).
+  ObjectType type = ObjectType::kVehicle;
   // frames[0] is the oldest frame of the window, frames[kHistoryFrames - 1] the
   // current one (the frame the prediction starts from).
   TrackFrame frames[kHistoryFrames];
