@@ -169,16 +169,18 @@ uint64_t RunSchedule(Engine* e, Counts* c) {
         return 0;
       }
     }
-    ++seen[e->spare_stream()];
+    for (int j = 0; j < Engine::kBatch; ++j) ++seen[e->spare_stream(j)];  // one spare per batch row
     for (int i = 0; i < Engine::kModelStreams; ++i) {
       if (seen[i] != 1) {
         ADD_FAILURE() << "step " << step << ": stream " << i << " held " << seen[i] << " times";
         return 0;
       }
     }
-    if (!IsReset(*e, e->spare_stream())) {
-      ADD_FAILURE() << "step " << step << ": spare stream not reset";
-      return 0;
+    for (int j = 0; j < Engine::kBatch; ++j) {
+      if (!IsReset(*e, e->spare_stream(j))) {
+        ADD_FAILURE() << "step " << step << ": spare stream " << j << " not reset";
+        return 0;
+      }
     }
   }
   for (int i = 0; i < Engine::kSlots; ++i) h = Fnv(h, &e->slot(i), sizeof(sharp::engine::WorldSlot));
@@ -188,8 +190,13 @@ uint64_t RunSchedule(Engine* e, Counts* c) {
 TEST(HardeningLongStream, OneHourOfStepsNoLeaksFiniteSameHashTwice) {
   const sharp::WeightBlob* blob = sharp::testing::BiasedFixtureBlob();
   SHARP_REQUIRE_FIXTURE_BLOB(blob);
-  ASSERT_EQ(g_run1.Init(*blob), Status::kOk);
-  ASSERT_EQ(g_run2.Init(*blob), Status::kOk);
+  // Packed panels from the companion file (as an integrator would run it;
+  // the same bits as without: GoldenBits), so 3,600 steps stay cheap.
+  sharp::model::WeightPanels panels;
+  panels.companion = sharp::testing::BiasedFixturePack();
+  ASSERT_NE(panels.companion, nullptr);
+  ASSERT_EQ(g_run1.Init(*blob, panels), Status::kOk);
+  ASSERT_EQ(g_run2.Init(*blob, panels), Status::kOk);
 
   Counts c1, c2;
   const auto t0 = std::chrono::steady_clock::now();

@@ -238,7 +238,10 @@ Table Sweep(bool streaming, StepFn&& bad_then_normal) {
 TEST(HardeningSweep, WorldEngineEveryFieldEveryMagnitude) {
   const sharp::WeightBlob* blob = sharp::testing::BiasedFixtureBlob();
   SHARP_REQUIRE_FIXTURE_BLOB(blob);
-  ASSERT_EQ(g_sa.Init(*blob), Status::kOk);
+  sharp::model::WeightPanels panels;  // packed panels from the companion file: cheaper steps, same bits
+  panels.companion = sharp::testing::BiasedFixturePack();
+  ASSERT_NE(panels.companion, nullptr);
+  ASSERT_EQ(g_sa.Init(*blob, panels), Status::kOk);
   for (bool streaming : {false, true}) {
     g_sa.Reset();
     NormalSa(false, "warm-up");  // a first step

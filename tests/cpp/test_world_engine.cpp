@@ -150,10 +150,12 @@ std::vector<uint8_t> EngineBytes(const Engine& e) {
   std::vector<uint8_t> out;
   for (int i = 0; i < Engine::kModelStreams; ++i) Append(&out, e.model().stream_state(i), sizeof(Engine::State));
   for (int i = 0; i < Engine::kSlots; ++i) Append(&out, &e.slot(i), sizeof(WorldSlot));
-  const int32_t spare = e.spare_stream();
+  for (int j = 0; j < Engine::kBatch; ++j) {
+    const int32_t spare = e.spare_stream(j);
+    Append(&out, &spare, sizeof spare);
+  }
   const uint8_t has = e.has_previous_step();
   const double t = e.previous_time_s();
-  Append(&out, &spare, sizeof spare);
   Append(&out, &has, sizeof has);
   Append(&out, &t, sizeof t);
   return out;
@@ -373,7 +375,7 @@ void ExpectTargetsRejected(const SceneInput& sc, const std::vector<int>& bad_row
       EXPECT_EQ(g_engine.FindSlot(r.track_id), -1);
     }
   }
-  EXPECT_TRUE(StreamIsReset(g_engine, g_engine.spare_stream()));
+  for (int j = 0; j < Engine::kBatch; ++j) EXPECT_TRUE(StreamIsReset(g_engine, g_engine.spare_stream(j)));
   for (int i = 0; i < Engine::kSlots; ++i) {  // nobody evicted
     EXPECT_EQ(g_engine.slot(i).used, slots_before[i].used);
     EXPECT_EQ(g_engine.slot(i).track_id, slots_before[i].track_id);
@@ -457,7 +459,7 @@ TEST(WorldEngineSlots, NewIdGetsAFreshStreamThenContinues) {
   EXPECT_EQ(g_engine.slot(0).track_id, 101);
   EXPECT_EQ(g_engine.slot(0).last_step_s, 1.0);
   EXPECT_TRUE(g_engine.slot_state(0)->has_previous);
-  EXPECT_TRUE(StreamIsReset(g_engine, g_engine.spare_stream()));
+  for (int j = 0; j < Engine::kBatch; ++j) EXPECT_TRUE(StreamIsReset(g_engine, g_engine.spare_stream(j)));
   MakeScene(&g_scene, 20, {101});
   ASSERT_EQ(g_engine.Step(g_scene, &g_result), Status::kOk);
   EXPECT_FALSE(g_result.targets[0].new_stream);
@@ -555,7 +557,7 @@ TEST(WorldEngineSlots, FullSlotsEvictTheLeastRecentAbsentTrackNeverAPresentOne) 
   EXPECT_EQ(r104.evicted_track_id, 103);
   EXPECT_EQ(r104.slot, 2);
   EXPECT_EQ(g_engine.FindSlot(103), -1);
-  EXPECT_TRUE(StreamIsReset(g_engine, g_engine.spare_stream()));
+  for (int j = 0; j < Engine::kBatch; ++j) EXPECT_TRUE(StreamIsReset(g_engine, g_engine.spare_stream(j)));
 
   // Every slot belongs to a target of this step: the new 105 is not predicted,
   // and nobody loses a stream.
