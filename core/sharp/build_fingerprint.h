@@ -33,7 +33,7 @@
 
 namespace sharp {
 
-inline constexpr uint32_t kAbiVersion = 1;
+inline constexpr uint32_t kAbiVersion = 2;  // 2: packed weights out of the engines (issue 11 item 4)
 
 // The library's fingerprint (this file compiled with the library's flags).
 uint32_t LibraryBuildFingerprint();

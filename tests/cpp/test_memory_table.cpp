@@ -47,6 +47,8 @@ std::map<std::string, size_t> Expected() {
       {"scene::SceneInput", sizeof(scene::SceneInput)},
       {"scene::PreparedScene", sizeof(scene::PreparedScene)},
       {"scene::PreprocessScratch", sizeof(scene::PreprocessScratch)},
+      {"WorldEngine<Av2WorldDefault>", sizeof(engine::WorldEngine<Av2WorldDefault>)},
+      {"WorldStepResult<Av2WorldDefault, 16>", sizeof(engine::WorldStepResult<Av2WorldDefault, 16>)},
       {"WorldEngine<Av2EngineConfig<64, 256, true, 8>>", sizeof(Slots8)},
       {"WorldEngine<Av2EngineConfig<32, 128, true, 4>>", sizeof(Small4)},
       {"WorldStepResult<Av2EngineConfig<32, 128, true, 4>, 4>",

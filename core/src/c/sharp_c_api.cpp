@@ -86,7 +86,19 @@ using CMaCfg = sharp::Av2MaDefault;
   X(SHARP_STATUS_ENGINE_BAD_OPTIONS, kEngineBadOptions) \
   X(SHARP_STATUS_ENGINE_RESULT_TOO_SMALL, kEngineResultTooSmall) \
   X(SHARP_STATUS_ENGINE_CLOCK_JUMP, kEngineClockJump) \
-  X(SHARP_STATUS_BUILD_CONFIG_MISMATCH, kBuildConfigMismatch)
+  X(SHARP_STATUS_BUILD_CONFIG_MISMATCH, kBuildConfigMismatch) \
+  X(SHARP_STATUS_PACK_MISALIGNED, kPackMisaligned) \
+  X(SHARP_STATUS_PACK_TRUNCATED, kPackTruncated) \
+  X(SHARP_STATUS_PACK_BAD_MAGIC, kPackBadMagic) \
+  X(SHARP_STATUS_PACK_WRONG_ENDIANNESS, kPackWrongEndianness) \
+  X(SHARP_STATUS_PACK_BAD_HEADER, kPackBadHeader) \
+  X(SHARP_STATUS_PACK_UNSUPPORTED_VERSION, kPackUnsupportedVersion) \
+  X(SHARP_STATUS_PACK_CRC_MISMATCH, kPackCrcMismatch) \
+  X(SHARP_STATUS_PACK_BLOB_MISMATCH, kPackBlobMismatch) \
+  X(SHARP_STATUS_PACK_PANEL_MISMATCH, kPackPanelMismatch) \
+  X(SHARP_STATUS_PACK_BAD_ENTRY, kPackBadEntry) \
+  X(SHARP_STATUS_PACK_TENSOR_MISSING, kPackTensorMissing) \
+  X(SHARP_STATUS_PACK_BUFFER_TOO_SMALL, kPackBufferTooSmall)
 
 #define SHARP_C_SAME(c, cpp) static_assert(c == static_cast<int32_t>(Status::cpp), #c " != sharp::Status::" #cpp);
 SHARP_C_STATUSES(SHARP_C_SAME)
