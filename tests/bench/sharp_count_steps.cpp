@@ -23,6 +23,7 @@ using namespace sharp::bench;
 constexpr int kCycle = 4;  // streaming steps cycle through these scenes
 
 Model g_model;
+sharp::model::PanelBuffer<Model> g_panels;  // weights packed at Init into this buffer
 Input g_scenes[kCycle];
 Output g_output;
 sharp::WeightBlob g_blob;
@@ -43,7 +44,7 @@ int main(int argc, char** argv) {
   const bool first = std::atoi(argv[2]) != 0;
   const int steps = std::atoi(argv[3]);
   if (LoadBenchBlob(argv[1], "sharp_count_steps", &g_blob_file, &g_blob).empty()) return 1;
-  if (g_model.Init(g_blob) != sharp::Status::kOk) {
+  if (g_model.Init(g_blob, g_panels.panels()) != sharp::Status::kOk) {
     std::fprintf(stderr, "sharp_count_steps: Init failed\n");
     return 1;
   }
