@@ -82,12 +82,15 @@ def _torch_load_tolerant(path: str):
         ts.pickle = saved
 
 
-def load_checkpoint_state(path: str) -> Dict[str, np.ndarray]:
+def load_checkpoint_state(path: str, hyper_parameters_out: dict = None) -> Dict[str, np.ndarray]:
     """The network tensors of a checkpoint, as numpy, keyed by blob name:
     `model.*` without the prefix, `consitency_module.*` as they are. Other
-    entries of the state dict (none in official checkpoints) are ignored."""
+    entries of the state dict (none in official checkpoints) are ignored.
+    `hyper_parameters_out` (a dict) receives the checkpoint's hyper_parameters."""
     import torch
     ckpt = _torch_load_tolerant(path)
+    if hyper_parameters_out is not None and isinstance(ckpt, dict) and isinstance(ckpt.get("hyper_parameters"), dict):
+        hyper_parameters_out.update(ckpt["hyper_parameters"])
     if not isinstance(ckpt, dict) or not isinstance(ckpt.get("state_dict"), dict):
         raise ConvertError(f"{path}: not a Lightning checkpoint (no 'state_dict' dict)")
     out: Dict[str, np.ndarray] = {}
@@ -119,8 +122,43 @@ def variant_name(config: Dict[str, object]) -> str:
     return "multi-agent" if config["multi_agent"] else "single-agent"
 
 
-def infer_config(state: Dict[str, np.ndarray]) -> Dict[str, object]:
-    """Configuration implied by the tensor shapes (preset from h_proj/actor types)."""
+# Sizes a checkpoint's shapes cannot tell: the heads (in_proj is [3D, D] for
+# any head count) and the data sizes (T_h, lane points, frame, radius). They
+# come from --preset / --num-heads, else from the checkpoint's Lightning
+# hyper_parameters (model.num_heads, model.dm) when present, else from the
+# preset the shapes point to.
+_DATASET_BY_DM = {"av2": "av2", "av1": "av1", "nus": "nus"}
+
+
+def _count_blocks(state: Dict[str, np.ndarray], prefix: str) -> int:
+    n = 0
+    while any(k.startswith(f"{prefix}.{n}.") for k in state):
+        n += 1
+    return n
+
+
+def detect_dataset(hin: int, actors: int) -> str:
+    """The official preset whose data a checkpoint was trained on, from the shapes:
+    h_proj input 5 -> av2 (speed feature); 4 with 7 actor types -> nus; 4 with 4 -> av1."""
+    if hin == 5 and actors == 4:
+        return "av2"
+    if hin == 4 and actors == 7:
+        return "nus"
+    if hin == 4 and actors == 4:
+        return "av1"
+    raise ConvertError(f"no preset for h_proj input {hin} / {actors} actor types "
+                       "(av2: 5 / 4, av1: 4 / 4, nus: 4 / 7); pass --preset")
+
+
+def infer_config(state: Dict[str, np.ndarray], preset: str = None, num_heads: int = None,
+                 hyper_parameters: dict = None) -> Dict[str, object]:
+    """Configuration implied by the tensor shapes and key counts.
+
+    The dataset preset (av2/av1/nus) follows from h_proj's input width and the
+    actor-type rows unless `preset` names it; every size the shapes give (D,
+    K, T_f, MLP width, actor types, depths) is taken from them. A checkpoint
+    whose sizes all equal its preset's is that preset; any other is
+    "custom" over that preset's data."""
     try:
         d = state["h_proj.weight"].shape[0]
         hin = state["h_proj.weight"].shape[1]
@@ -135,15 +173,43 @@ def infer_config(state: Dict[str, np.ndarray]) -> Dict[str, object]:
         raise ConvertError("cannot infer the configuration: a tensor of h_proj, actor_type_embed, "
                            "decoder.mode_embed, decoder.loc.2, blocks.0.mlp.fc1 or "
                            "scene_interact.mln.reduce.0 has too few dimensions") from None
-    if hin == 5 and actors == 4:
-        preset = dict(L.AV2)
-    else:
-        raise ConvertError(f"no preset for h_proj input {hin} / {actors} actor types (only av2 is supported)")
-    preset.update(embed_dim=d, hist_features=hin, actor_types=actors, num_modes=k, future_steps=tf,
+    hp = (hyper_parameters or {}).get("model", {}) if isinstance(hyper_parameters, dict) else {}
+    if not isinstance(hp, dict):
+        hp = {}
+    if preset is None and hp.get("dm") in _DATASET_BY_DM:
+        preset = _DATASET_BY_DM[hp["dm"]]
+    dataset = preset if preset is not None else detect_dataset(hin, actors)
+    if dataset not in ("av2", "av1", "nus"):
+        raise ConvertError(f"--preset {dataset}: one of av2, av1, nus (the data a custom network was trained on)")
+    if num_heads is None and isinstance(hp.get("num_heads"), int):
+        num_heads = hp["num_heads"]
+    official = L.PRESETS[dataset]
+    config = dict(official)
+    config.update(embed_dim=d, hist_features=hin, actor_types=actors, num_modes=k, future_steps=tf,
                   mlp_hidden=hid, pose_features=pose,
+                  encoder_depth=_count_blocks(state, "h_embed"),
+                  decoder_depth=_count_blocks(state, "decoder.lane_blks"),
+                  target_depth=_count_blocks(state, "target_blocks"),
+                  interaction_depth=_count_blocks(state, "scene_interact.inter_blocks"),
                   biased_interaction=int("scene_interact.inter_blocks.0.id_bias_logit" in state),
                   multi_agent=int(is_multi_agent(state)))
-    return preset
+    if num_heads is not None:
+        if num_heads < 1 or d % num_heads != 0:
+            raise ConvertError(f"num_heads {num_heads} does not divide embed_dim {d}")
+        config["num_heads"] = num_heads
+    try:
+        L.check_depths(config)
+    except ValueError as e:
+        raise ConvertError(str(e)) from None
+    if hin != official["hist_features"]:
+        raise ConvertError(f"h_proj input {hin} does not match preset {dataset} "
+                           f"({official['hist_features']} history features)")
+    if not 4 <= config["target_offset"] < tf:
+        raise ConvertError(f"future_steps {tf} leaves no endpoint {config['target_offset']} "
+                           f"(preset {dataset} uses it as the target offset)")
+    sizes = [kk for kk in L.SIZE_KEYS]
+    config["preset"] = dataset if all(config[kk] == official[kk] for kk in sizes) else "custom"
+    return config
 
 
 def expected_state_keys(config: Dict[str, object]) -> Dict[str, Tuple[int, ...]]:
@@ -177,9 +243,10 @@ def _first_non_finite(a: np.ndarray) -> str:
     return f"{int(bad.sum())} non-finite value(s), the first {a[idx]} at index {tuple(int(i) for i in idx)}"
 
 
-def convert_state(state: Dict[str, np.ndarray]):
+def convert_state(state: Dict[str, np.ndarray], preset: str = None, num_heads: int = None,
+                  hyper_parameters: dict = None):
     """(config, tensors) for the blob, after strict key and shape checks."""
-    config = infer_config(state)
+    config = infer_config(state, preset, num_heads, hyper_parameters)
     expected = expected_state_keys(config)
     missing = sorted(set(expected) - set(state))
     unexpected = sorted(set(state) - set(expected))
@@ -212,6 +279,8 @@ def convert_state(state: Dict[str, np.ndarray]):
     return config, tensors
 
 
-def convert_file(ckpt_path: str) -> Tuple[bytes, Dict[str, object]]:
-    config, tensors = convert_state(load_checkpoint_state(ckpt_path))
+def convert_file(ckpt_path: str, preset: str = None, num_heads: int = None) -> Tuple[bytes, Dict[str, object]]:
+    hp: dict = {}
+    state = load_checkpoint_state(ckpt_path, hp)
+    config, tensors = convert_state(state, preset, num_heads, hp)
     return B.write_blob(tensors, config), config

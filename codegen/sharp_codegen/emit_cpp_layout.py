@@ -16,6 +16,8 @@ _SYMBOL_ENUM = {
 }
 _FEATURE_ENUM = {L.FEATURE_ALWAYS: "kAlways", L.FEATURE_BIASED_INTERACTION: "kBiasedInteraction",
                  L.FEATURE_MULTI_AGENT: "kMultiAgent"}
+_DEPTH_ENUM = {None: "kNone", "encoder_depth": "kEncoder", "decoder_depth": "kDecoder",
+               "target_depth": "kTarget", "interaction_depth": "kInteraction"}
 _TYPE_ENUM = {L.TYPE_INT: "kInt", L.TYPE_FLOAT: "kFloat", L.TYPE_STRING: "kString"}
 
 
@@ -51,7 +53,8 @@ def render(arch: L.Architecture = L.SINGLE_AGENT) -> str:
     w(f"inline constexpr uint32_t kMaxTensors = {L.MAX_TENSORS};")
     w(f"inline constexpr uint32_t kDtypeF32 = {L.DTYPE_F32};")
     w("")
-    w("// The architecture this table was generated for: its depths fix which tensors exist.")
+    w("// The depths this table was generated for: the most a configuration may have")
+    w("// (a shallower one uses the first blocks; DepthKey below).")
     w(f"inline constexpr int kArchEncoderDepth = {arch.encoder_depth};")
     w(f"inline constexpr int kArchDecoderDepth = {arch.decoder_depth};")
     w(f"inline constexpr int kArchTargetDepth = {arch.target_depth};")
@@ -88,11 +91,16 @@ def render(arch: L.Architecture = L.SINGLE_AGENT) -> str:
     w("// Which configuration switch a tensor needs to exist.")
     w("enum class Feature : uint8_t { " + ", ".join(_FEATURE_ENUM[f] for f in sorted(L.FEATURES)) + " };")
     w("")
+    w("// Which depth key counts a tensor's block: it exists when that depth > layer.")
+    w("enum class DepthKey : uint8_t { kNone, " + ", ".join(_DEPTH_ENUM[k] for k in L.DEPTH_KEYS) + " };")
+    w("")
     w("struct TensorSpec {")
     w("  const char* name;")
     w("  uint8_t ndim;")
     w("  DimExpr dims[kMaxDims];")
     w("  Feature feature;")
+    w("  DepthKey depth;")
+    w("  uint8_t layer;")
     w("};")
     w("")
     w("// One enumerator per tensor, named after its state-dict key ('.' -> '_').")
@@ -106,7 +114,9 @@ def render(arch: L.Architecture = L.SINGLE_AGENT) -> str:
     for s in table:
         dims = [f"{{DimSymbol::{_SYMBOL_ENUM[sym]}, {mul}}}" for sym, mul in s.dims]
         dims += ["{DimSymbol::kOne, 0}"] * (L.MAX_DIMS - len(dims))
-        w(f"    {{\"{s.name}\", {len(s.dims)}, {{{', '.join(dims)}}}, Feature::{_FEATURE_ENUM[s.feature]}}},")
+        key, layer = s.depth if s.depth is not None else (None, 0)
+        w(f"    {{\"{s.name}\", {len(s.dims)}, {{{', '.join(dims)}}}, Feature::{_FEATURE_ENUM[s.feature]}, "
+          f"DepthKey::{_DEPTH_ENUM[key]}, {layer}}},")
     w("};")
     w("")
     w("}  // namespace sharp::blob")

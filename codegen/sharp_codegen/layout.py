@@ -19,10 +19,19 @@ module, whose names keep their official `consitency_module.` prefix, sic)
 carry FEATURE_MULTI_AGENT and exist only when `multi_agent` is 1. Tensors
 switched off are not part of a blob or of its layout signature, so SA blobs
 are byte for byte what they were before the MA tensors were added.
+
+Depths work the same way: the table lists the blocks of the layout's depths
+(`SINGLE_AGENT`, the official ones, which are the most a configuration may
+have), and a block's tensors carry `depth` = (config key, layer index): they
+exist only when the configuration's depth is above the index. A shallower
+custom network's blob therefore holds exactly its own blocks, and the AV2,
+AV1 and nuScenes blobs hold every block. To allow deeper networks, raise the
+depths of SINGLE_AGENT and regenerate the C++ header.
 """
 from __future__ import annotations
 
 import dataclasses
+import re
 from typing import Dict, List, Optional, Sequence, Tuple
 
 FORMAT_VERSION = 1
@@ -111,6 +120,7 @@ class TensorSpec:
     dims: Tuple[Dim, ...]
     feature: int = FEATURE_ALWAYS
     folded_from: Optional[str] = None  # BatchNorm prefix folded into this tensor
+    depth: Optional[Tuple[str, int]] = None  # (depth config key, layer index): exists if depth > index
 
 
 def _lit(n: int) -> Dim:
@@ -209,6 +219,27 @@ class Architecture:
 SINGLE_AGENT = Architecture()  # the official depths; the MA tensors are feature-gated in it
 
 
+# Depth config keys, in the order of the C++ enum DepthKey (after kNone).
+DEPTH_KEYS = ("encoder_depth", "decoder_depth", "target_depth", "interaction_depth")
+
+# Which blocks each depth counts (name prefix -> depth key). The consistency
+# module's depths are not configuration keys: its blocks are always there.
+_DEPTH_PATTERNS = (
+    (re.compile(r"^(?:h_embed|blocks)\.(\d+)\."), "encoder_depth"),
+    (re.compile(r"^decoder\.(?:lane_blks|target_blks)\.(\d+)\."), "decoder_depth"),
+    (re.compile(r"^target_blocks\.(\d+)\."), "target_depth"),
+    (re.compile(r"^(?:scene_interact|traj_interact)\.inter_blocks\.(\d+)\."), "interaction_depth"),
+)
+
+
+def _with_depth(spec: TensorSpec) -> TensorSpec:
+    for pattern, key in _DEPTH_PATTERNS:
+        m = pattern.match(spec.name)
+        if m:
+            return dataclasses.replace(spec, depth=(key, int(m.group(1))))
+    return spec
+
+
 def _ma(specs: List[TensorSpec]) -> List[TensorSpec]:
     return [dataclasses.replace(s, feature=FEATURE_MULTI_AGENT) for s in specs]
 
@@ -265,6 +296,7 @@ def tensor_table(arch: Architecture = SINGLE_AGENT) -> List[TensorSpec]:
     t += (_linear("stream_loc.0", _lit(256), D) + _linear("stream_loc.2", D, _lit(256))
           + _linear("stream_loc.4", _sym("TF", 2), D))
     t += _consistency_module(CONSISTENCY_PREFIX, arch)
+    t = [_with_depth(s) for s in t]
     names = [s.name for s in t]
     assert len(names) == len(set(names)), "duplicate tensor names in layout"
     assert all(len(n) < TENSOR_NAME_CAPACITY for n in names)
@@ -290,6 +322,8 @@ def resolve_dims(dims: Sequence[Dim], config: Dict[str, object]) -> Tuple[int, .
 
 
 def enabled(spec: TensorSpec, config: Dict[str, object]) -> bool:
+    if spec.depth is not None and not int(config[spec.depth[0]]) > spec.depth[1]:
+        return False
     if spec.feature == FEATURE_BIASED_INTERACTION:
         return bool(config["biased_interaction"])
     if spec.feature == FEATURE_MULTI_AGENT:
@@ -297,8 +331,18 @@ def enabled(spec: TensorSpec, config: Dict[str, object]) -> bool:
     return True
 
 
+def check_depths(config: Dict[str, object], arch: Architecture = SINGLE_AGENT) -> None:
+    """ValueError unless every depth of `config` is 1 .. the layout's."""
+    for key in DEPTH_KEYS:
+        v, most = int(config[key]), getattr(arch, key)
+        if not 1 <= v <= most:
+            raise ValueError(f"{key} = {v}: the blob layout allows 1 .. {most} "
+                             f"(raise it in layout.SINGLE_AGENT and regenerate)")
+
+
 def resolved_table(config: Dict[str, object], arch: Architecture = SINGLE_AGENT):
     """[(name, shape)] of the tensors a blob for `config` holds, in order."""
+    check_depths(config, arch)
     return [(s.name, resolve_dims(s.dims, config)) for s in tensor_table(arch) if enabled(s, config)]
 
 
@@ -313,7 +357,21 @@ AV2 = {
 # The official AV2 multi-agent model (conf/model/Sharp_ma.yaml): the AV2 Sharp
 # plus new_mode_embed and the consistency module.
 AV2_MA = dict(AV2, multi_agent=1)
-PRESETS = {"av2": AV2, "av2_ma": AV2_MA}
+# conf/model/Sharp_av1.yaml (dm = av1) with av1_stream.yaml: 5-step windows,
+# 45 future steps, no speed feature, 10-point AV1 centerlines.
+AV1 = dict(AV2, preset="av1", future_steps=45, history_steps=5, hist_features=4, lane_points=10,
+           target_offset=29)
+# conf/model/Sharp_nus.yaml (dm = nus) with nus_stream.yaml: 2-step windows at
+# 2 Hz, 16 future steps, K = 5, 7 actor-type rows, 100 m.
+NUS = dict(AV2, preset="nus", num_modes=5, future_steps=16, history_steps=2, actor_types=7, hist_features=4,
+           target_offset=11, frame_rate=0.5, radius=100.0)
+PRESETS = {"av2": AV2, "av2_ma": AV2_MA, "av1": AV1, "nus": NUS}
+
+# Keys whose values are network or data sizes (a blob whose sizes differ from
+# the engine's is refused with kBlobSizeMismatch, before other differences).
+SIZE_KEYS = ("embed_dim", "num_heads", "mlp_hidden", "num_modes", "future_steps", "history_steps",
+             "actor_types", "hist_features", "pose_features", "lane_points", "encoder_depth",
+             "decoder_depth", "target_depth", "interaction_depth", "target_offset")
 
 
 def fnv1a64(data: bytes) -> int:

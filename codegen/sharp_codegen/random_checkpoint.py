@@ -202,6 +202,15 @@ def state_dict_sha256(state_dict) -> str:
     return h.hexdigest()
 
 
+def dataset_of(config: SharpConfig) -> str:
+    """The official `dm` whose data a configuration uses (a custom one: its dataset preset's)."""
+    if config.preset in ("av2", "av1", "nus"):
+        return config.preset
+    if config.history_features == 5:
+        return "av2"
+    return "nus" if config.num_actor_types == 7 else "av1"
+
+
 def hyper_parameters(seed: int, biased_interaction: bool, config: SharpConfig = AV2,
                      multi_agent: bool = False) -> dict:
     hp = {
@@ -211,11 +220,15 @@ def hyper_parameters(seed: int, biased_interaction: bool, config: SharpConfig = 
             "encoder_depth": config.encoder_depth, "num_heads": config.num_heads,
             "mlp_ratio": config.mlp_ratio, "qkv_bias": False, "drop_path": 0.2,
             "use_stream_encoder": True, "use_stream_decoder": True, "use_target_context": True,
-            "dual": True, "biased_interaction": biased_interaction, "dm": "av2", "k": config.num_modes,
+            "dual": True, "biased_interaction": biased_interaction, "dm": dataset_of(config), "k": config.num_modes,
         },
         "random_checkpoint": {"seed": seed, "generator": "sharp_codegen.random_checkpoint",
                               "generator_version": GENERATOR_VERSION},
     }
+    if config.preset == "custom":
+        # Sizes the official Sharp cannot take as arguments (its decoder fixes
+        # D = 128, 8 heads, 3 rounds; target and interaction depths are fixed).
+        hp["sharp_embedded_sizes"] = config.blob_config()
     if multi_agent:
         hp["model"]["ma"] = True
         hp["ma"] = True
@@ -225,14 +238,14 @@ def hyper_parameters(seed: int, biased_interaction: bool, config: SharpConfig = 
     return hp
 
 
-def random_checkpoint(seed: int, biased_interaction: bool = True) -> dict:
-    sd = random_state_dict(seed, biased_interaction)
+def random_checkpoint(seed: int, biased_interaction: bool = True, config: SharpConfig = AV2) -> dict:
+    sd = random_state_dict(seed, biased_interaction, config)
     return {
         "state_dict": OrderedDict(("model." + k, v) for k, v in sd.items()),
         "epoch": 0,
         "global_step": 0,
         "pytorch-lightning_version": "2.4.0",
-        "hyper_parameters": hyper_parameters(seed, biased_interaction),
+        "hyper_parameters": hyper_parameters(seed, biased_interaction, config),
     }
 
 
@@ -247,8 +260,14 @@ def random_ma_checkpoint(seed: int, biased_interaction: bool = True) -> dict:
 
 
 def write_random_checkpoint(path: str, seed: int, biased_interaction: bool = True,
-                            multi_agent: bool = False) -> str:
-    """Write the checkpoint; returns the sha256 of its weights (state_dict_sha256)."""
-    ckpt = (random_ma_checkpoint if multi_agent else random_checkpoint)(seed, biased_interaction)
+                            multi_agent: bool = False, config: SharpConfig = AV2) -> str:
+    """Write the checkpoint; returns the sha256 of its weights (state_dict_sha256).
+    `config`: the preset or size set (single-agent; multi-agent is AV2 only)."""
+    if multi_agent:
+        if config != AV2:
+            raise ValueError("multi-agent checkpoints exist for the AV2 preset only")
+        ckpt = random_ma_checkpoint(seed, biased_interaction)
+    else:
+        ckpt = random_checkpoint(seed, biased_interaction, config)
     torch.save(ckpt, path)
     return state_dict_sha256(ckpt["state_dict"])

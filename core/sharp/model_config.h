@@ -1,4 +1,4 @@
-// The model configuration a weight blob must match.
+// The model configuration a weight blob must match, and the dataset presets.
 //
 // A plain value type so that the same check serves compile-time engine
 // configurations (which expose theirs as a constexpr ModelConfig) and tools
@@ -9,6 +9,15 @@
 #include <cstdint>
 
 namespace sharp {
+
+// The official model families (conf/model/Sharp_{av2,av1,nus}.yaml) and any
+// other size set (a smaller network trained by an integrator).
+enum class Preset { kAv2, kAv1, kNuscenes, kCustom };
+
+// The blob's `preset` string of each preset.
+constexpr const char* PresetName(Preset p) {
+  return p == Preset::kAv2 ? "av2" : p == Preset::kAv1 ? "av1" : p == Preset::kNuscenes ? "nus" : "custom";
+}
 
 struct ModelConfig {
   const char* preset;
@@ -49,5 +58,15 @@ inline constexpr ModelConfig kAv2MaModelConfig = {
 // The multi-agent network without the learned same-instance bias.
 inline constexpr ModelConfig kAv2MaUnbiasedModelConfig = {
     "av2", 128, 8, 512, 6, 100, 10, 4, 5, 48, 20, 4, 3, 2, 2, 59, 0, 1, 0.1, 150.0};
+
+// The official Argoverse 1 model (conf/model/Sharp_av1.yaml, dm = av1):
+// 5-step windows at 10 Hz, 45 future steps, no speed feature, 10-point lanes.
+inline constexpr ModelConfig kAv1ModelConfig = {
+    "av1", 128, 8, 512, 6, 45, 5, 4, 4, 48, 10, 4, 3, 2, 2, 29, 1, 0, 0.1, 150.0};
+
+// The official nuScenes model (conf/model/Sharp_nus.yaml, dm = nus): 2-step
+// windows at 2 Hz, 16 future steps, K = 5, 7 actor-type rows, 100 m radius.
+inline constexpr ModelConfig kNuscenesModelConfig = {
+    "nus", 128, 8, 512, 5, 16, 2, 7, 4, 48, 20, 4, 3, 2, 2, 11, 1, 0, 0.5, 100.0};
 
 }  // namespace sharp

@@ -36,6 +36,8 @@ enum class Status : int32_t {
   kBlobLayoutMismatch = 117,    // layout hash differs although every entry matched
   kBlobVariantMismatch = 118,   // single-agent blob for a multi-agent engine or vice versa
   kBlobTrailingBytes = 119,     // more bytes than file_size says (pass the blob's exact size)
+  kBlobSizeMismatch = 120,      // blob's model sizes (D, heads, K, T_f, T_h, depths, ... a size
+                                // key) differ from the engine's: a blob of another preset or size set
 
   // Model step (SharpModel::Step, sharp/model/sharp_model.h). A step that
   // returns any of these changed nothing: outputs and stream state untouched.

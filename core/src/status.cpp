@@ -29,6 +29,7 @@ const char* StatusName(Status status) {
     SHARP_STATUS_CASE(kBlobLayoutMismatch)
     SHARP_STATUS_CASE(kBlobVariantMismatch)
     SHARP_STATUS_CASE(kBlobTrailingBytes)
+    SHARP_STATUS_CASE(kBlobSizeMismatch)
     SHARP_STATUS_CASE(kStepNotInitialized)
     SHARP_STATUS_CASE(kStepBadStream)
     SHARP_STATUS_CASE(kStepBadAgentCount)

@@ -518,7 +518,8 @@ bool Setup(const std::string& flag) {
   if (path.empty()) return false;
   sharp::Status s = g_model.Init(g_blob, g_panels.panels());
   model::WeightDims dims{kD, Cfg::kMlpHidden, kK, kTf, Cfg::kActorTypes, Cfg::kHistFeatures, Cfg::kPoseFeatures,
-                         Cfg::kBiasedInteraction};
+                         Cfg::kBiasedInteraction, Cfg::kEncoderDepth, Cfg::kDecoderDepth, Cfg::kTargetDepth,
+                         Cfg::kInteractionDepth};
   if (s == sharp::Status::kOk) s = model::ResolveSharpWeights(g_blob, dims, &g_w);
   if (s != sharp::Status::kOk) {
     std::fprintf(stderr, "sharp_bench_blocks: %s: %s\n", path.c_str(), sharp::StatusName(s));

@@ -267,7 +267,7 @@ TEST(BlobLoader, LoadsTinyConfigBlob) {
 TEST(BlobLoader, BiasedAndUnbiasedBlobsAreNotInterchangeable) {
   EXPECT_STATUS(Load(Av2Blob(), sharp::kAv2UnbiasedModelConfig), Status::kBlobConfigMismatch);
   EXPECT_STATUS(Load(Av2UnbiasedBlob(), sharp::kAv2ModelConfig), Status::kBlobConfigMismatch);
-  EXPECT_STATUS(Load(TinyBlob(), sharp::kAv2ModelConfig), Status::kBlobConfigMismatch);
+  EXPECT_STATUS(Load(TinyBlob(), sharp::kAv2ModelConfig), Status::kBlobSizeMismatch);
 }
 
 // The buffer must be exactly file_size bytes: bytes after the CRC trailer
@@ -565,7 +565,7 @@ TEST(BlobLoaderVariant, EngineOfTheOtherVariantRefusesTheBlob) {
   EXPECT_STATUS(Load(Av2UnbiasedBlob(), sharp::kAv2MaModelConfig), Status::kBlobVariantMismatch);
   // Same variant, other config: still kBlobConfigMismatch.
   EXPECT_STATUS(Load(Av2MaBlob(), sharp::kAv2MaUnbiasedModelConfig), Status::kBlobConfigMismatch);
-  EXPECT_STATUS(Load(TinyMaBlob(), sharp::kAv2MaModelConfig), Status::kBlobConfigMismatch);
+  EXPECT_STATUS(Load(TinyMaBlob(), sharp::kAv2MaModelConfig), Status::kBlobSizeMismatch);
   // multi_agent is compared as a variant (zero / non-zero) first, then exactly.
   BlobSpec two = TinyMaSpec();
   two.config[two.FindConfig("multi_agent")] = ConfigEntrySpec::Int("multi_agent", 2);
@@ -671,10 +671,13 @@ TEST(BlobLoaderStatus, InvalidArgument) {
   c.preset = nullptr;
   EXPECT_STATUS(Load(b, c, &w), Status::kInvalidArgument);
   c = kTinyConfig;
-  c.encoder_depth = 5;
+  c.encoder_depth = 5;  // deeper than the generated layout
   EXPECT_STATUS(Load(b, c, &w), Status::kInvalidArgument);
   c = kTinyConfig;
-  c.interaction_depth = 1;
+  c.interaction_depth = 0;
+  EXPECT_STATUS(Load(b, c, &w), Status::kInvalidArgument);
+  c = kTinyConfig;
+  c.decoder_depth = -1;
   EXPECT_STATUS(Load(b, c, &w), Status::kInvalidArgument);
   c = kTinyConfig;
   c.embed_dim = 0;
@@ -852,7 +855,7 @@ TEST(BlobLoaderStatus, BadHeaderConfigHashAndEntryStructure) {
     EXPECT_STATUS(Load(b, kTinyConfig), Status::kBlobBadHeader);
     RecomputeConfigHash(&b);
     RecomputeCrc(&b);
-    EXPECT_STATUS(Load(b, kTinyConfig), Status::kBlobConfigMismatch);
+    EXPECT_STATUS(Load(b, kTinyConfig), Status::kBlobSizeMismatch);  // embed_dim is a size key
   }
   struct Edit {
     const char* what;
@@ -918,7 +921,6 @@ TEST(BlobLoaderStatus, ConfigMismatch) {
     void (*apply)(BlobSpec*);
   };
   const Edit edits[] = {
-      {"wrong int value", [](BlobSpec* s) { s->config[1] = ConfigEntrySpec::Int("embed_dim", 16); }},
       {"wrong int value, last int key before multi_agent",
        [](BlobSpec* s) { s->config[16] = ConfigEntrySpec::Int("biased_interaction", 0); }},
       {"multi_agent 1 given as float (the variant check needs an int)",
@@ -954,12 +956,13 @@ TEST(BlobLoaderStatus, ConfigMismatch) {
     EXPECT_STATUS(Load(Serialize(spec), kTinyConfig), Status::kBlobConfigMismatch);
   }
   // Config comes before every tensor check: a blob for a config with other
-  // dims (its shapes all differ) is named a config mismatch.
+  // dims (its shapes all differ) is named a size mismatch.
   ModelConfig other = kTinyConfig;
   other.embed_dim = 16;
   EXPECT_STATUS(Load(Serialize(sharp::testing::MakeValidSpec(other)), kTinyConfig),
-                Status::kBlobConfigMismatch);
-  // Every field of ModelConfig is compared.
+                Status::kBlobSizeMismatch);
+  // Every field of ModelConfig is compared: sizes with kBlobSizeMismatch,
+  // the rest with kBlobConfigMismatch.
   for (int field = 0; field < 20; ++field) {
     SCOPED_TRACE(field);
     ModelConfig c = kTinyConfig;
@@ -975,18 +978,85 @@ TEST(BlobLoaderStatus, ConfigMismatch) {
       case 8: c.hist_features = 6; break;
       case 9: c.pose_features = 7; break;
       case 10: c.lane_points = 21; break;
-      case 11: continue;  // depths: fixed by the table (kInvalidArgument, tested above)
-      case 12: continue;
-      case 13: continue;
-      case 14: continue;
+      case 11: c.encoder_depth = 3; break;  // shallower than the blob: a size
+      case 12: c.decoder_depth = 2; break;
+      case 13: c.target_depth = 1; break;
+      case 14: c.interaction_depth = 1; break;
       case 15: c.target_offset = 0; break;
       case 16: c.biased_interaction = 0; break;
       case 17: continue;  // the variant: kBlobVariantMismatch (BlobLoaderVariant)
       case 18: c.frame_rate = 0.2; break;
       case 19: c.radius = 150.5; break;
     }
-    EXPECT_STATUS(Load(TinyBlob(), c), Status::kBlobConfigMismatch);
+    const bool size_key = field >= 1 && field <= 15;
+    EXPECT_STATUS(Load(TinyBlob(), c), size_key ? Status::kBlobSizeMismatch : Status::kBlobConfigMismatch);
   }
+}
+
+// Sizes are named before the other keys (preset, biased, frame, radius) and
+// after the variant; a size key of another type is a plain config mismatch.
+TEST(BlobLoaderStatus, SizeMismatch) {
+  BlobSpec both = TinySpec();
+  both.config[0] = ConfigEntrySpec::String("preset", "av2");
+  both.config[1] = ConfigEntrySpec::Int("embed_dim", 16);
+  EXPECT_STATUS(Load(Serialize(both), kTinyConfig), Status::kBlobSizeMismatch);
+  BlobSpec radius = TinySpec();
+  radius.config[19] = ConfigEntrySpec::Float("radius", 100.0);
+  radius.config[4] = ConfigEntrySpec::Int("num_modes", 5);
+  EXPECT_STATUS(Load(Serialize(radius), kTinyConfig), Status::kBlobSizeMismatch);
+  BlobSpec as_float = TinySpec();
+  as_float.config[1] = ConfigEntrySpec::Float("embed_dim", 8.0);
+  EXPECT_STATUS(Load(Serialize(as_float), kTinyConfig), Status::kBlobConfigMismatch);
+  BlobSpec variant = TinyMaSpec();
+  variant.config[1] = ConfigEntrySpec::Int("embed_dim", 16);
+  EXPECT_STATUS(Load(Serialize(variant), kTinyConfig), Status::kBlobVariantMismatch);
+  // The official presets' blobs refuse each other's engines.
+  const ModelConfig* presets[] = {&sharp::kAv2ModelConfig, &sharp::kAv1ModelConfig, &sharp::kNuscenesModelConfig};
+  for (const ModelConfig* blob_cfg : presets) {
+    const AlignedBuffer b = Serialize(sharp::testing::MakeValidSpec(*blob_cfg, 3));
+    for (const ModelConfig* engine_cfg : presets) {
+      SCOPED_TRACE(std::string(blob_cfg->preset) + " blob, " + engine_cfg->preset + " engine");
+      EXPECT_STATUS(Load(b, *engine_cfg), blob_cfg == engine_cfg ? Status::kOk : Status::kBlobSizeMismatch);
+    }
+  }
+}
+
+// A shallower network's blob holds exactly its own blocks (the first ones of
+// the generated layout); the loader finds each and no other.
+TEST(BlobLoaderDepth, ShallowConfigurationHoldsItsFirstBlocks) {
+  ModelConfig c = kTinyConfig;
+  c.preset = "custom";
+  c.encoder_depth = 2;
+  c.decoder_depth = 1;
+  c.target_depth = 1;
+  c.interaction_depth = 1;
+  const BlobSpec spec = sharp::testing::MakeValidSpec(c, 4);
+  EXPECT_EQ(spec.FindTensor("h_embed.1.norm1.weight") >= 0, true);
+  EXPECT_EQ(spec.FindTensor("h_embed.2.norm1.weight"), -1);
+  EXPECT_EQ(spec.FindTensor("blocks.2.norm1.weight"), -1);
+  EXPECT_EQ(spec.FindTensor("decoder.lane_blks.1.norm1.weight"), -1);
+  EXPECT_EQ(spec.FindTensor("target_blocks.1.norm1.weight"), -1);
+  EXPECT_EQ(spec.FindTensor("scene_interact.inter_blocks.1.norm1.weight"), -1);
+  const AlignedBuffer b = Serialize(spec);
+  WeightBlob w;
+  ASSERT_STATUS(Load(b, c, &w), Status::kOk);
+  EXPECT_NE(w.tensor(sharp::blob::TensorId::h_embed_1_norm1_weight), nullptr);
+  EXPECT_EQ(w.tensor(sharp::blob::TensorId::h_embed_2_norm1_weight), nullptr);
+  EXPECT_EQ(w.tensor(sharp::blob::TensorId::decoder_target_blks_1_mlp_fc2_bias), nullptr);
+  EXPECT_NE(w.tensor(sharp::blob::TensorId::decoder_target_blks_0_mlp_fc2_bias), nullptr);
+  // The full-depth blob's extra blocks are unexpected for the shallow engine;
+  // the shallow blob lacks blocks the full-depth one needs: both are sizes.
+  ModelConfig full = kTinyConfig;
+  full.preset = "custom";
+  EXPECT_STATUS(Load(Serialize(sharp::testing::MakeValidSpec(full, 4)), c), Status::kBlobSizeMismatch);
+  EXPECT_STATUS(Load(b, full), Status::kBlobSizeMismatch);
+  // With the depth keys edited to match, the tensor table decides.
+  BlobSpec lying = sharp::testing::MakeValidSpec(full, 4);
+  lying.config[11] = ConfigEntrySpec::Int("encoder_depth", 2);
+  lying.config[12] = ConfigEntrySpec::Int("decoder_depth", 1);
+  lying.config[13] = ConfigEntrySpec::Int("target_depth", 1);
+  lying.config[14] = ConfigEntrySpec::Int("interaction_depth", 1);
+  EXPECT_STATUS(Load(Serialize(lying), c), Status::kBlobUnexpectedTensor);
 }
 
 TEST(BlobLoaderStatus, BadTensorEntry) {

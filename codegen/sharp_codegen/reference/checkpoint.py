@@ -23,7 +23,12 @@ def load_reference_checkpoint(path: str, config: Optional[SharpConfig] = None) -
     """
     ckpt = torch.load(path, map_location="cpu")
     sd = model_state_dict(ckpt)
-    config = (config or AV2).with_(biased_interaction=ID_BIAS_KEY in sd)
+    if config is None:  # the sizes the converter detects (preset from shapes / hyper_parameters)
+        from ..convert import infer_config
+        from .config import from_blob_config
+        config = from_blob_config(infer_config({k: v.detach().numpy() for k, v in sd.items()},
+                                               hyper_parameters=ckpt.get("hyper_parameters")))
+    config = config.with_(biased_interaction=ID_BIAS_KEY in sd)
     model = SharpReference(config)
     model.load_state_dict(sd, strict=True)
     return model.eval()

@@ -10,10 +10,12 @@ from dataclasses import dataclass, replace
 
 @dataclass(frozen=True)
 class SharpConfig:
+    preset: str = "av2"             # blob preset key: av2, av1, nus or custom
     embed_dim: int = 128            # D
     num_modes: int = 6              # K
     future_steps: int = 100         # T_f
     history_steps: int = 10         # T_h (steps per history window; fixed by the data, not a weight shape)
+    lane_points: int = 20           # points per lane centerline (data; AV1: 10)
     num_heads: int = 8
     mlp_ratio: float = 4.0
     encoder_depth: int = 4          # agent encoder (h_embed) and scene encoder (blocks)
@@ -52,9 +54,63 @@ class SharpConfig:
     def with_(self, **changes) -> "SharpConfig":
         return replace(self, **changes)
 
+    def blob_config(self) -> dict:
+        """The blob's config keys (layout.CONFIG_KEYS) of this configuration."""
+        return {
+            "preset": self.preset, "embed_dim": self.embed_dim, "num_heads": self.num_heads,
+            "mlp_hidden": self.mlp_hidden, "num_modes": self.num_modes, "future_steps": self.future_steps,
+            "history_steps": self.history_steps, "actor_types": self.num_actor_types,
+            "hist_features": self.history_features, "pose_features": self.nerf_dim,
+            "lane_points": self.lane_points, "encoder_depth": self.encoder_depth,
+            "decoder_depth": self.decoder_depth, "target_depth": self.target_blocks,
+            "interaction_depth": self.interaction_blocks, "target_offset": self.target_offset,
+            "biased_interaction": int(self.biased_interaction), "multi_agent": int(self.multi_agent),
+            "frame_rate": self.frame_rate, "radius": self.radius,
+        }
+
+
+def from_blob_config(c: dict) -> SharpConfig:
+    """The SharpConfig of a blob configuration (layout.CONFIG_KEYS values)."""
+    if int(c["pose_features"]) != 48:
+        raise ValueError("pose_features must be 48 (NeRF of 4 values, 6 frequencies)")
+    if int(c["mlp_hidden"]) % int(c["embed_dim"]) != 0:
+        raise ValueError("mlp_hidden must be a multiple of embed_dim (mlp_ratio)")
+    return SharpConfig(
+        preset=str(c["preset"]), embed_dim=int(c["embed_dim"]), num_heads=int(c["num_heads"]),
+        mlp_ratio=int(c["mlp_hidden"]) / int(c["embed_dim"]), num_modes=int(c["num_modes"]),
+        future_steps=int(c["future_steps"]), history_steps=int(c["history_steps"]),
+        num_actor_types=int(c["actor_types"]), history_features=int(c["hist_features"]),
+        lane_points=int(c["lane_points"]), encoder_depth=int(c["encoder_depth"]),
+        decoder_depth=int(c["decoder_depth"]), target_blocks=int(c["target_depth"]),
+        interaction_blocks=int(c["interaction_depth"]), target_offset=int(c["target_offset"]),
+        biased_interaction=bool(int(c["biased_interaction"])), multi_agent=bool(int(c["multi_agent"])),
+        frame_rate=float(c["frame_rate"]), radius=float(c["radius"]))
+
 
 AV2 = SharpConfig()
 """Argoverse 2 single-agent preset (conf/model/Sharp_av2.yaml)."""
 
 AV2_MA = AV2.with_(multi_agent=True)
 """Argoverse 2 multi-agent preset (conf/model/Sharp_ma.yaml = Sharp_av2.yaml + ma)."""
+
+AV1 = AV2.with_(preset="av1", future_steps=45, history_steps=5, lane_points=10, history_features=4,
+                target_offset=29)
+"""Argoverse 1 preset (conf/model/Sharp_av1.yaml, dm = av1; av1_stream.yaml: 5 steps, 10-point lanes)."""
+
+NUS = AV2.with_(preset="nus", num_modes=5, future_steps=16, history_steps=2, num_actor_types=7,
+                history_features=4, target_offset=11, frame_rate=0.5, radius=100.0)
+"""nuScenes preset (conf/model/Sharp_nus.yaml, dm = nus; nus_stream.yaml: 2 steps at 2 Hz, 100 m)."""
+
+PRESETS = {"av2": AV2, "av1": AV1, "nus": NUS}
+"""The official single-agent presets by blob preset name."""
+
+
+def custom(dataset: SharpConfig = AV2, **sizes) -> SharpConfig:
+    """Another network (sizes: embed_dim, num_heads, num_modes, depths, mlp_ratio...) over the data of
+    an official preset; its blob preset is "custom". As CustomModel<Dataset, ...> in engine_config.h."""
+    return dataset.with_(preset="custom", **sizes)
+
+
+CUSTOM_SMALL = custom(AV2, embed_dim=64, num_heads=4, num_modes=4, encoder_depth=2, decoder_depth=2,
+                      target_blocks=1, interaction_blocks=1)
+"""The non-official size set the tests use: D = 64, 4 heads, K = 4, fewer layers, over AV2 data."""

@@ -38,7 +38,7 @@ class AgentEncoder {
                                                 Pad16(static_cast<size_t>(kRows) * kD) +
                                                 SelfAttentionBlockScratchFloats(kRows, kT, kDims, 1);
   static constexpr size_t ScratchFloats(int workers) { return static_cast<size_t>(workers) * kChunkScratchFloats; }
-  static_assert(kF == 5, "AV2 history features: dx, dy, dspeed, valid, t");
+  static_assert(kF == (Cfg::kHasSpeedFeature ? 5 : 4), "history features: dx, dy, (dspeed,) valid, t");
 
   static int Chunks(int n) { return (n + kChunk - 1) / kChunk; }
 
@@ -65,15 +65,16 @@ class AgentEncoder {
           const bool valid = in.x_valid_mask[r][t];
           f[0] = in.x_positions_diff[r][t][0];
           f[1] = in.x_positions_diff[r][t][1];
-          f[2] = in.x_velocity_diff[r][t];
-          f[3] = valid ? 1.0f : 0.0f;
-          f[4] = static_cast<float>(t);
+          int c = 2;
+          if (Cfg::kHasSpeedFeature) f[c++] = in.x_velocity_diff[r][t];  // AV2 only (sharp.py L126-142)
+          f[c++] = valid ? 1.0f : 0.0f;
+          f[c] = static_cast<float>(t);
           padding[a * kT + t] = valid ? 0 : 1;
         }
       }
       ops::Linear(w.h_proj, feat, kF, na * kT, x, kD, ex.gemm);
-      for (const TransformerBlockWeights& blk : w.h_embed) {
-        SelfAttentionBlock(blk, kDims, x, na, kT, padding, s.Rest(), ex);
+      for (int i = 0; i < Cfg::kEncoderDepth; ++i) {
+        SelfAttentionBlock(w.h_embed[i], kDims, x, na, kT, padding, s.Rest(), ex);
       }
       for (int a = 0; a < na; ++a) {
         float* o = out + static_cast<size_t>(a0 + a) * kD;

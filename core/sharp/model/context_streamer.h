@@ -75,7 +75,8 @@ class ContextStreamer {
       MlnApply(gamma_mem, beta_mem, kD, memory.tokens, nm, mem);
       MlnApply(gamma_cur, beta_cur, kD, x, n, x);
     }
-    for (const InterBlockWeights& blk : iw.blocks) {
+    for (int i_blk = 0; i_blk < Cfg::kInteractionDepth; ++i_blk) {
+      const InterBlockWeights& blk = iw.blocks[i_blk];
       AttentionSegment seg[2];
       seg[0].q_begin = 0;
       seg[0].q_count = na;

@@ -16,17 +16,18 @@ struct ModelInput {
   static constexpr int kM = Cfg::kMaxLanes;
   static constexpr int kT = Cfg::kHistorySteps;
   static constexpr int kP = Cfg::kLanePoints;
+  static constexpr int kA = Cfg::kAngleSteps;
 
   int num_agents = 0;  // rows in use (N of the batch, padding included); agent 0 is the focal agent
   int num_lanes = 0;   // rows in use (M of the batch)
 
   float x_positions_diff[kN][kT][2];
-  float x_velocity_diff[kN][kT];
+  float x_velocity_diff[kN][kT];  // read only when Cfg::kHasSpeedFeature (AV2)
   bool x_valid_mask[kN][kT];
   bool x_key_valid_mask[kN];
   int32_t x_type[kN];  // x_attr[..., 2]: combined type 0..actor_types-1
   float x_centers[kN][2];
-  float x_angles[kN][kT];  // the model uses the last step
+  float x_angles[kN][kA];  // the model reads the last entry (AV1: 20 copies, nuScenes: 14 window frames)
   int64_t agent_ids[kN];
 
   float lane_positions[kM][kP][2];
@@ -38,7 +39,7 @@ struct ModelInput {
 
   float origin[2];  // focal position at the last history step, world frame
   float theta;      // focal heading there
-  float timestamp;  // seconds (step index * 0.1 on AV2)
+  float timestamp;  // seconds (AV2/AV1 step * 0.1, nuScenes (step - 1) * 0.5)
 };
 
 template <class Cfg>

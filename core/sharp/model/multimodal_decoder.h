@@ -39,7 +39,7 @@ class MultimodalDecoder {
     ops::GemmScratch* gs = ex.gemm;
     const DecoderWeights& dw = w.decoder;
     std::memcpy(modes, queries != nullptr ? queries : dw.mode_embed, sizeof(float) * kK * kD);
-    for (int r = 0; r < blob::kArchDecoderDepth; ++r) {
+    for (int r = 0; r < Cfg::kDecoderDepth; ++r) {
       CrossAttentionBlock(dw.lane_blks[r], kDims, modes, kK, scene, n, scratch, ex);
       if (sets != nullptr) {
         // Each mode's query attends its own set (one task per mode).

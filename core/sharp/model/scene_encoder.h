@@ -20,7 +20,7 @@ class SceneEncoder {
 
   // x [n x D] in place (rows and heads split between ex's workers).
   static void Forward(const SharpWeights& w, float* x, int n, Scratch scratch, const Exec& ex) {
-    for (const TransformerBlockWeights& blk : w.blocks) SelfAttentionBlock(blk, kDims, x, 1, n, nullptr, scratch, ex);
+    for (int i = 0; i < Cfg::kEncoderDepth; ++i) SelfAttentionBlock(w.blocks[i], kDims, x, 1, n, nullptr, scratch, ex);
     ops::LayerNorm(x, kD, n, kD, w.norm.weight, w.norm.bias, x, kD);
   }
 };

@@ -172,8 +172,18 @@ class SharpModel {
 
   // Floats of the GEMM weights' packed panels (sharp/ops/gemm.h PackWeights):
   // the size of a WeightPanels buffer.
-  static constexpr model::WeightDims kDims{kD, Cfg::kMlpHidden, kK, kTf, Cfg::kActorTypes, Cfg::kHistFeatures,
-                                           Cfg::kPoseFeatures, Cfg::kBiasedInteraction};
+  static constexpr model::WeightDims kDims{kD,
+                                           Cfg::kMlpHidden,
+                                           kK,
+                                           kTf,
+                                           Cfg::kActorTypes,
+                                           Cfg::kHistFeatures,
+                                           Cfg::kPoseFeatures,
+                                           Cfg::kBiasedInteraction,
+                                           Cfg::kEncoderDepth,
+                                           Cfg::kDecoderDepth,
+                                           Cfg::kTargetDepth,
+                                           Cfg::kInteractionDepth};
   static constexpr size_t kPackedWeightFloats = model::PackedSharpWeightFloats(kDims);
 
   // One stream's step in a batch (StepMany); `status` is set by the call.
@@ -371,8 +381,9 @@ class SharpModel {
       for (int t = 0; t < kT; ++t) any = any || in.x_valid_mask[r][t];
       if (!any) return Status::kStepAgentWithoutValidStep;
       if (in.x_type[r] < 0 || in.x_type[r] >= Cfg::kActorTypes) return Status::kStepBadAgentType;
-      if (!AllFinite(&in.x_positions_diff[r][0][0], kT * 2) || !AllFinite(in.x_velocity_diff[r], kT) ||
-          !AllFinite(in.x_centers[r], 2) || !Finite(in.x_angles[r][kT - 1])) {
+      if (!AllFinite(&in.x_positions_diff[r][0][0], kT * 2) ||
+          (Cfg::kHasSpeedFeature && !AllFinite(in.x_velocity_diff[r], kT)) || !AllFinite(in.x_centers[r], 2) ||
+          !Finite(in.x_angles[r][Cfg::kAngleSteps - 1])) {
         return Status::kStepNonFiniteInput;
       }
     }
@@ -477,7 +488,7 @@ class SharpModel {
       tok.source[na] = static_cast<int16_t>(r);
       tok.center[na][0] = in.x_centers[r][0];
       tok.center[na][1] = in.x_centers[r][1];
-      tok.angle[na] = in.x_angles[r][kT - 1];
+      tok.angle[na] = in.x_angles[r][Cfg::kAngleSteps - 1];
       tok.id[na] = static_cast<float>(in.agent_ids[r]);
       ++na;
     }

@@ -115,7 +115,8 @@ class TargetCentricEncoder {
       }
       out->count[k] = count;
       const int rows = k == 0 ? 1 : count;  // mode 0: all rows equal (see above)
-      for (const TransformerBlockWeights& blk : w.target_blocks) {
+      for (int i_blk = 0; i_blk < Cfg::kTargetDepth; ++i_blk) {
+        const TransformerBlockWeights& blk = w.target_blocks[i_blk];
         SelfAttentionBlock(blk, kDims, feat, 1, rows, nullptr, keep.Rest(), exec);
       }
       ops::LayerNorm(feat, kD, rows, kD, w.target_norm.weight, w.target_norm.bias, feat, kD);

@@ -60,7 +60,9 @@ class TrajectoryRelay {
     AttentionSegment seg;
     seg.q_count = kK;
     seg.k_count = kK;
-    for (const InterBlockWeights& blk : iw.blocks) InterBlock(blk.block, kDims, modes, kK, mem, kK, &seg, 1, s.Rest(), ex);
+    for (int i = 0; i < Cfg::kInteractionDepth; ++i) {
+      InterBlock(iw.blocks[i].block, kDims, modes, kK, mem, kK, &seg, 1, s.Rest(), ex);
+    }
 
     ops::Linear(w.stream_loc[0], modes, kD, kK, hidden, 256, gs, ops::Activation::kRelu);
     ops::Linear(w.stream_loc[1], hidden, 256, kK, h, kD, gs, ops::Activation::kRelu);

@@ -59,9 +59,12 @@ struct MlnWeights {
   ops::LinearWeights beta;
 };
 
+// Arrays of blocks hold the layout's depth (blob::kArch*Depth); the first
+// `depth` entries are resolved, the rest stay null (a custom, shallower net).
 struct InteractionWeights {
   MlnWeights mln;
   InterBlockWeights blocks[blob::kArchInteractionDepth];
+  int depth = 0;
 };
 
 // nn.Sequential(Linear, act, Linear): keys `.0` and `.2`.
@@ -86,6 +89,9 @@ struct DecoderWeights {
 };
 
 struct SharpWeights {
+  int encoder_depth = 0;  // resolved h_embed and blocks entries
+  int decoder_depth = 0;  // resolved lane_blks and target_blks entries
+  int target_depth = 0;   // resolved target_blocks entries
   const float* actor_type_embed = nullptr;  // [actor_types x D]
   const float* lane_type_embed = nullptr;   // [D]
   ops::LinearWeights h_proj;
@@ -136,6 +142,10 @@ struct WeightDims {
   int hist_features;
   int pose_features;
   bool biased_interaction;
+  int encoder_depth;      // 1 .. blob::kArchEncoderDepth, and so on
+  int decoder_depth;
+  int target_depth;
+  int interaction_depth;
 };
 
 // Floats of the packed panels (sharp/ops/gemm.h PackWeights) of every GEMM
@@ -146,13 +156,13 @@ constexpr size_t PackedSharpWeightFloats(const WeightDims& d) {
   const size_t block = PackedWeightFloats(3 * dm, dm) + PackedWeightFloats(dm, dm) + PackedWeightFloats(f, dm) +
                        PackedWeightFloats(dm, f);
   const size_t interaction = PackedWeightFloats(dm, d.pose_features) + 2 * PackedWeightFloats(dm, dm) +
-                             blob::kArchInteractionDepth * block;
-  return PackedWeightFloats(dm, d.hist_features) + blob::kArchEncoderDepth * block +             // agent encoder
+                             d.interaction_depth * block;
+  return PackedWeightFloats(dm, d.hist_features) + d.encoder_depth * block +                     // agent encoder
          PackedWeightFloats(128, 3) + PackedWeightFloats(256, 128) + PackedWeightFloats(256, 512) +  // lane encoder
          PackedWeightFloats(dm, 256) +                                                               //
          PackedWeightFloats(dm, 4) + PackedWeightFloats(dm, dm) +                                    // pos_embed
-         blob::kArchEncoderDepth * block +                                                           // scene encoder
-         2 * blob::kArchDecoderDepth * block +                                                       // decoder blocks
+         d.encoder_depth * block +                                                                   // scene encoder
+         2 * d.decoder_depth * block +                                                               // decoder blocks
          PackedWeightFloats(2 * dm, dm) + PackedWeightFloats(1, 2 * dm) +                            // decoder.pi
          PackedWeightFloats(2 * dm, dm) + PackedWeightFloats(2 * tf, 2 * dm) +                       // decoder.loc
          PackedWeightFloats(256, dm) + PackedWeightFloats(2 * tf, 256) +                             // dense_predictor
@@ -161,7 +171,7 @@ constexpr size_t PackedSharpWeightFloats(const WeightDims& d) {
          PackedWeightFloats(dm, 2 * tf) + PackedWeightFloats(dm, dm) +                               // traj_embed
          PackedWeightFloats(dm, 4) + PackedWeightFloats(dm, dm) +                                    // target_pos_embed
          PackedWeightFloats(dm, 2) + PackedWeightFloats(dm, dm) +                                    // target_center_embed
-         blob::kArchTargetDepth * block;                                                             // target blocks
+         d.target_depth * block;                                                                     // target blocks
 }
 
 // Where Init finds the GEMMs' packed weight panels (sharp/ops/gemm.h), in

@@ -19,6 +19,7 @@ namespace {
 using blob::ConfigType;
 using blob::DimExpr;
 using blob::DimSymbol;
+using blob::DepthKey;
 using blob::Feature;
 using blob::TensorSpec;
 
@@ -206,15 +207,37 @@ bool FeatureEnabled(Feature feature, const ModelConfig& config) {
   return false;  // an enumerator this loader does not know: treat as off
 }
 
+// A block's tensors exist when the configuration's depth is above its layer
+// (a shallower custom network uses the first blocks of the layout).
+bool DepthEnabled(DepthKey key, uint8_t layer, const ModelConfig& config) {
+  switch (key) {
+    case DepthKey::kNone:
+      return true;
+    case DepthKey::kEncoder:
+      return config.encoder_depth > layer;
+    case DepthKey::kDecoder:
+      return config.decoder_depth > layer;
+    case DepthKey::kTarget:
+      return config.target_depth > layer;
+    case DepthKey::kInteraction:
+      return config.interaction_depth > layer;
+  }
+  return false;
+}
+
+bool TensorEnabled(const TensorSpec& spec, const ModelConfig& config) {
+  return FeatureEnabled(spec.feature, config) && DepthEnabled(spec.depth, spec.layer, config);
+}
+
 // Checks that the generated table can describe `config` and fills the size of
 // each dimension symbol. Every resolved dimension then fits uint32 and every
 // tensor's byte count fits uint64.
 Status ResolveSymbols(const ModelConfig& config, uint32_t symbols[kSymbolCount]) {
   if (config.preset == nullptr) return Status::kInvalidArgument;
-  if (config.encoder_depth != blob::kArchEncoderDepth ||
-      config.decoder_depth != blob::kArchDecoderDepth ||
-      config.target_depth != blob::kArchTargetDepth ||
-      config.interaction_depth != blob::kArchInteractionDepth) {
+  if (config.encoder_depth < 1 || config.encoder_depth > blob::kArchEncoderDepth ||
+      config.decoder_depth < 1 || config.decoder_depth > blob::kArchDecoderDepth ||
+      config.target_depth < 1 || config.target_depth > blob::kArchTargetDepth ||
+      config.interaction_depth < 1 || config.interaction_depth > blob::kArchInteractionDepth) {
     return Status::kInvalidArgument;
   }
   const int64_t values[kSymbolCount] = {
@@ -266,7 +289,7 @@ uint32_t ResolveDim(const DimExpr& d, const uint32_t symbols[kSymbolCount]) {
 uint64_t LayoutHash(const ModelConfig& config, const uint32_t symbols[kSymbolCount]) {
   blob::Fnv1a64Accumulator h;
   for (const TensorSpec& spec : blob::kTensorTable) {
-    if (!FeatureEnabled(spec.feature, config)) continue;
+    if (!TensorEnabled(spec, config)) continue;
     h.UpdateCString(spec.name);
     h.UpdateCString(":f32:");
     for (uint32_t k = 0; k < spec.ndim; ++k) {
@@ -420,9 +443,34 @@ bool VariantDiffers(const uint8_t* b, const BlobHeaderInfo& info, const ModelCon
   return false;
 }
 
+// Integer keys that are sizes of the network or of its input windows (D, K,
+// T_f, T_h, depths, ...; layout.py SIZE_KEYS): a blob for another size set is
+// named kBlobSizeMismatch (an AV1 blob given to an AV2 engine, a custom
+// D = 64 blob to a D = 128 one), after the variant and before any other
+// difference. Entries of another type are left to the full comparison.
+bool IsSizeKey(size_t key) {
+  const char* name = kConfigFields[key].name;
+  return kConfigFields[key].type == ConfigType::kInt && !ConstexprStrEqual(name, "biased_interaction") &&
+         !ConstexprStrEqual(name, "multi_agent");
+}
+
+bool SizesDiffer(const uint8_t* b, const BlobHeaderInfo& info, const ModelConfig& config) {
+  for (uint32_t i = 0; i < info.config_count; ++i) {
+    const uint8_t* e = b + blob::kHeaderSize + size_t{blob::kConfigEntrySize} * i;
+    for (size_t k = 0; k < blob::kConfigKeyCount; ++k) {
+      if (!IsSizeKey(k) || !FieldEquals(e + cfg::kKey, blob::kConfigKeyCapacity, kConfigFields[k].name)) continue;
+      if (LoadU32(e + cfg::kType) != static_cast<uint32_t>(ConfigType::kInt)) break;
+      if (LoadI64(e + cfg::kValue) != config.*(kConfigFields[k].int_field)) return true;
+      break;
+    }
+  }
+  return false;
+}
+
 Status CheckConfigAgainstCompiled(const uint8_t* b, const BlobHeaderInfo& info,
                                   const ModelConfig& config) {
   if (VariantDiffers(b, info, config)) return Status::kBlobVariantMismatch;
+  if (SizesDiffer(b, info, config)) return Status::kBlobSizeMismatch;
   bool seen[blob::kConfigKeyCount] = {};
   for (uint32_t i = 0; i < info.config_count; ++i) {
     const uint8_t* e = b + blob::kHeaderSize + size_t{blob::kConfigEntrySize} * i;
@@ -591,7 +639,7 @@ Status CheckTensorTable(const uint8_t* b, const BlobHeaderInfo& info, const Mode
   size_t hint = 0;
   for (uint32_t i = 0; i < n; ++i) {
     const size_t t = FindTensor(entry(i) + ten::kName, hint);
-    if (t == blob::kTensorCount || !FeatureEnabled(blob::kTensorTable[t].feature, config)) {
+    if (t == blob::kTensorCount || !TensorEnabled(blob::kTensorTable[t], config)) {
       return Status::kBlobUnexpectedTensor;
     }
     hint = t + 1;
@@ -620,7 +668,7 @@ Status CheckTensorTable(const uint8_t* b, const BlobHeaderInfo& info, const Mode
     hint = t + 1;
   }
   for (size_t t = 0; t < blob::kTensorCount; ++t) {
-    if (FeatureEnabled(blob::kTensorTable[t].feature, config) && ptrs[t] == nullptr) {
+    if (TensorEnabled(blob::kTensorTable[t], config) && ptrs[t] == nullptr) {
       return Status::kBlobTensorMissing;
     }
   }

@@ -130,7 +130,7 @@ class Resolver {
     return t;
   }
 
-  InteractionWeights Interaction(const char* prefix, int d, int hidden, int pose, bool biased) {
+  InteractionWeights Interaction(const char* prefix, int d, int hidden, int pose, bool biased, int depth) {
     char n[blob::kTensorNameCapacity + 1];
     InteractionWeights w;
     Name(n, "%s.mln.reduce.0", prefix);
@@ -139,7 +139,8 @@ class Resolver {
     w.mln.gamma = Linear(n, d, d);
     Name(n, "%s.mln.beta", prefix);
     w.mln.beta = Linear(n, d, d);
-    for (int i = 0; i < blob::kArchInteractionDepth; ++i) {
+    w.depth = depth;
+    for (int i = 0; i < depth; ++i) {
       Name(n, "%s.inter_blocks.%d", prefix, i);
       w.blocks[i].block = Block(n, d, hidden);
       if (biased) {
@@ -183,20 +184,20 @@ class WeightVisitor {
     Linear(w.mln.reduce);
     Linear(w.mln.gamma);
     Linear(w.mln.beta);
-    for (InterBlockWeights& b : w.blocks) Block(b.block, d);
+    for (int i = 0; i < w.depth; ++i) Block(w.blocks[i].block, d);
   }
   void All(SharpWeights& w) {
     const int d = w.h_proj.out;
     Linear(w.h_proj);
-    for (TransformerBlockWeights& b : w.h_embed) Block(b, d);
+    for (int i = 0; i < w.encoder_depth; ++i) Block(w.h_embed[i], d);
     Linear(w.lane_embed.first0);
     Linear(w.lane_embed.first3);
     Linear(w.lane_embed.second0);
     Linear(w.lane_embed.second3);
     TwoLayer(w.pos_embed);
-    for (TransformerBlockWeights& b : w.blocks) Block(b, d);
-    for (CrossBlockWeights& b : w.decoder.lane_blks) Cross(b, d);
-    for (CrossBlockWeights& b : w.decoder.target_blks) Cross(b, d);
+    for (int i = 0; i < w.encoder_depth; ++i) Block(w.blocks[i], d);
+    for (int i = 0; i < w.decoder_depth; ++i) Cross(w.decoder.lane_blks[i], d);
+    for (int i = 0; i < w.decoder_depth; ++i) Cross(w.decoder.target_blks[i], d);
     TwoLayer(w.decoder.pi);
     TwoLayer(w.decoder.loc);
     TwoLayer(w.dense_predictor);
@@ -206,7 +207,7 @@ class WeightVisitor {
     TwoLayer(w.traj_embed);
     TwoLayer(w.target_pos_embed);
     TwoLayer(w.target_center_embed);
-    for (TransformerBlockWeights& b : w.target_blocks) Block(b, d);
+    for (int i = 0; i < w.target_depth; ++i) Block(w.target_blocks[i], d);
   }
   void All(ConsistencyWeights& w) {
     const int d = w.pos_embed.l2.out;
@@ -297,14 +298,23 @@ Status AttachPackedConsistencyWeights(const WeightBlob& blob, const PackedWeight
 
 Status ResolveSharpWeights(const WeightBlob& blob, const WeightDims& dims, SharpWeights* out) {
   if (out == nullptr || !blob.loaded()) return Status::kInvalidArgument;
+  if (dims.encoder_depth < 1 || dims.encoder_depth > blob::kArchEncoderDepth || dims.decoder_depth < 1 ||
+      dims.decoder_depth > blob::kArchDecoderDepth || dims.target_depth < 1 ||
+      dims.target_depth > blob::kArchTargetDepth || dims.interaction_depth < 1 ||
+      dims.interaction_depth > blob::kArchInteractionDepth) {
+    return Status::kInvalidArgument;
+  }
   const int d = dims.embed_dim, f = dims.mlp_hidden, k = dims.num_modes, tf = dims.future_steps;
   Resolver r(blob);
   SharpWeights w;
+  w.encoder_depth = dims.encoder_depth;
+  w.decoder_depth = dims.decoder_depth;
+  w.target_depth = dims.target_depth;
   char n[blob::kTensorNameCapacity + 1];
   w.actor_type_embed = r.Get("actor_type_embed", static_cast<uint64_t>(dims.actor_types) * d);
   w.lane_type_embed = r.Get("lane_type_embed", static_cast<uint64_t>(d));
   w.h_proj = r.Linear("h_proj", d, dims.hist_features);
-  for (int i = 0; i < blob::kArchEncoderDepth; ++i) {
+  for (int i = 0; i < dims.encoder_depth; ++i) {
     r.Name(n, "h_embed.%d", i);
     w.h_embed[i] = r.Block(n, d, f);
   }
@@ -313,12 +323,12 @@ Status ResolveSharpWeights(const WeightBlob& blob, const WeightDims& dims, Sharp
   w.lane_embed.second0 = r.Linear("lane_embed.second_conv.0", 256, 512);
   w.lane_embed.second3 = r.Linear("lane_embed.second_conv.3", d, 256);
   w.pos_embed = r.TwoLayer("pos_embed", 4, d, d);
-  for (int i = 0; i < blob::kArchEncoderDepth; ++i) {
+  for (int i = 0; i < dims.encoder_depth; ++i) {
     r.Name(n, "blocks.%d", i);
     w.blocks[i] = r.Block(n, d, f);
   }
   w.norm = r.Norm("norm", d);
-  for (int i = 0; i < blob::kArchDecoderDepth; ++i) {
+  for (int i = 0; i < dims.decoder_depth; ++i) {
     r.Name(n, "decoder.lane_blks.%d", i);
     w.decoder.lane_blks[i] = r.CrossBlock(n, d, f);
     r.Name(n, "decoder.target_blks.%d", i);
@@ -328,15 +338,16 @@ Status ResolveSharpWeights(const WeightBlob& blob, const WeightDims& dims, Sharp
   w.decoder.loc = r.TwoLayer("decoder.loc", d, 2 * d, 2 * tf);
   w.decoder.mode_embed = r.Get("decoder.mode_embed.weight", static_cast<uint64_t>(k) * d);
   w.dense_predictor = r.TwoLayer("dense_predictor", d, 256, 2 * tf);
-  w.scene_interact = r.Interaction("scene_interact", d, f, dims.pose_features, dims.biased_interaction);
-  w.traj_interact = r.Interaction("traj_interact", d, f, dims.pose_features, false);
+  w.scene_interact = r.Interaction("scene_interact", d, f, dims.pose_features, dims.biased_interaction,
+                                    dims.interaction_depth);
+  w.traj_interact = r.Interaction("traj_interact", d, f, dims.pose_features, false, dims.interaction_depth);
   w.stream_loc[0] = r.Linear("stream_loc.0", 256, d);
   w.stream_loc[1] = r.Linear("stream_loc.2", d, 256);
   w.stream_loc[2] = r.Linear("stream_loc.4", 2 * tf, d);
   w.traj_embed = r.TwoLayer("traj_embed", 2 * tf, d, d);
   w.target_pos_embed = r.TwoLayer("target_pos_embed", 4, d, d);
   w.target_center_embed = r.TwoLayer("target_center_embed", 2, d, d);
-  for (int i = 0; i < blob::kArchTargetDepth; ++i) {
+  for (int i = 0; i < dims.target_depth; ++i) {
     r.Name(n, "target_blocks.%d", i);
     w.target_blocks[i] = r.Block(n, d, f);
   }

@@ -158,7 +158,14 @@ std::vector<ConfigEntrySpec> ConfigEntriesFor(const sharp::ModelConfig& c) {
 }
 
 bool TensorEnabled(size_t table_index, const sharp::ModelConfig& config) {
-  switch (kTensorTable[table_index].feature) {
+  const auto& spec = kTensorTable[table_index];
+  const int64_t depth = spec.depth == sharp::blob::DepthKey::kEncoder       ? config.encoder_depth
+                        : spec.depth == sharp::blob::DepthKey::kDecoder     ? config.decoder_depth
+                        : spec.depth == sharp::blob::DepthKey::kTarget      ? config.target_depth
+                        : spec.depth == sharp::blob::DepthKey::kInteraction ? config.interaction_depth
+                                                                            : int64_t{1} << 40;
+  if (!(depth > spec.layer)) return false;
+  switch (spec.feature) {
     case sharp::blob::Feature::kAlways: return true;
     case sharp::blob::Feature::kBiasedInteraction: return config.biased_interaction != 0;
     case sharp::blob::Feature::kMultiAgent: return config.multi_agent != 0;

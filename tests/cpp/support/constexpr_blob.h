@@ -114,7 +114,18 @@ constexpr int64_t Symbol(DimSymbol s, const ModelConfig& c) {
 constexpr uint64_t Dim(const TensorSpec& s, uint32_t k, const ModelConfig& c) {
   return static_cast<uint64_t>(Symbol(s.dims[k].symbol, c)) * s.dims[k].multiplier;
 }
+constexpr bool DepthOn(const TensorSpec& s, const ModelConfig& c) {
+  switch (s.depth) {
+    case sharp::blob::DepthKey::kNone: return true;
+    case sharp::blob::DepthKey::kEncoder: return c.encoder_depth > s.layer;
+    case sharp::blob::DepthKey::kDecoder: return c.decoder_depth > s.layer;
+    case sharp::blob::DepthKey::kTarget: return c.target_depth > s.layer;
+    case sharp::blob::DepthKey::kInteraction: return c.interaction_depth > s.layer;
+  }
+  return false;
+}
 constexpr bool Enabled(const TensorSpec& s, const ModelConfig& c) {
+  if (!DepthOn(s, c)) return false;
   switch (s.feature) {
     case sharp::blob::Feature::kAlways: return true;
     case sharp::blob::Feature::kBiasedInteraction: return c.biased_interaction != 0;
