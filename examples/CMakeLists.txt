@@ -21,9 +21,17 @@ target_link_libraries(sharp_npy_tool PRIVATE sharp_tools_common)
 target_compile_options(sharp_npy_tool PRIVATE -Wall -Wextra)
 
 # sharp_tensor_replay: runs the engine over recorded batch tensors (.npy per key).
-add_executable(sharp_tensor_replay sharp_tensor_replay.cpp)
+# One engine per preset (the blob's preset picks it), each compiled in
+# sharp_tensor_replay_presets.cpp. SHARP_REPLAY_CUSTOM_MODEL: the custom size set
+# (a sharp::CustomModel<...> type, docs/presets.md); empty = the tests' D = 64 set.
+set(SHARP_REPLAY_CUSTOM_MODEL "" CACHE STRING "sharp::CustomModel<...> that sharp_tensor_replay runs for custom blobs")
+add_executable(sharp_tensor_replay sharp_tensor_replay.cpp sharp_tensor_replay_presets.cpp)
 target_link_libraries(sharp_tensor_replay PRIVATE sharp_tools_common)
 target_compile_options(sharp_tensor_replay PRIVATE -Wall -Wextra)
+if(SHARP_REPLAY_CUSTOM_MODEL)
+  set_source_files_properties(sharp_tensor_replay_presets.cpp PROPERTIES
+    COMPILE_DEFINITIONS "SHARP_REPLAY_CUSTOM_MODEL=${SHARP_REPLAY_CUSTOM_MODEL}")
+endif()
 
 # ---- world-frame replay (examples/sharp_replay.cpp, examples/common/scenario_file.*) ----
 # sharp_replay: replays a sharp-scenario file through the world-frame step API

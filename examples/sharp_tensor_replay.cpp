@@ -28,8 +28,10 @@
 // the start of each pass; outputs of the first pass) and prints each step's
 // median time over the passes.
 //
-// The engine configuration (biased or unbiased interaction) is read from the
-// blob. Exit status: 0 success, 1 bad input or engine failure (with a
+// The engine configuration (preset: av2, av1, nus or the custom size set the
+// tool was built with; biased or unbiased interaction) is read from the blob;
+// --large replays AV2 batches of up to 128 agents and 512 lanes per row
+// (default 64 / 256), for scenes the default truncates. Exit status: 0 success, 1 bad input or engine failure (with a
 // message), 2 bad usage.
 #include <algorithm>
 #include <cinttypes>
@@ -43,6 +45,7 @@
 
 #include "common/batch_io.h"
 #include "common/npy.h"
+#include "common/tensor_replay.h"
 #include "common/tool_files.h"
 #include "common/trace_dump.h"
 #include "sharp/blob/blob_loader.h"
@@ -62,25 +65,11 @@ namespace {
 using sharp::Status;
 using sharp::StatusName;
 using namespace sharp::tools;
+using namespace sharp::tools::tensor_replay;
 
-// Streams the tool's engine keeps: the largest batch it replays.
-constexpr int kReplayStreams = 8;
-template <bool Biased>
-using ReplayConfig = sharp::Av2EngineConfig<64, 256, Biased, kReplayStreams>;
 // Multi-agent: 8 rows per scene, 16 streams (rows may join and leave).
 template <bool Biased>
 using MaReplayConfig = sharp::Av2MaEngineConfig<64, 256, 8, Biased, 16>;
-
-struct Options {
-  std::string weights;
-  std::string out;
-  bool dump_blocks = false;
-  bool multi_agent = false;
-  int threads = 1;
-  int repeat = 1;
-  bool help = false;
-  std::vector<std::string> steps;
-};
 
 int Usage(const char* why) {
   if (why) std::fprintf(stderr, "sharp_tensor_replay: %s\n", why);
@@ -90,13 +79,11 @@ int Usage(const char* why) {
                "  tensors as .npy files) and writes DIR/step_<i>/{y_hat,pi,y_hat_others}.npy.\n"
                "  --multi-agent: each step is one scene of rows (MA blob); writes\n"
                "  DIR/step_<i>/{y_hat,pi,world_y_hat,world_pi,world_x_mode}.npy.\n"
-               "  --threads N (1|2), --repeat N: MA timing (median per step over N passes).\n");
+               "  --threads N (1|2), --repeat N: MA timing (median per step over N passes).\n"
+               "  --large: AV2 engine of 128 agents / 512 lanes per row (default 64 / 256).\n"
+               "  The engine follows the blob's preset: av2, av1, nus, or custom (the size set the\n"
+               "  tool was built for: SHARP_REPLAY_CUSTOM_MODEL, docs/presets.md).\n");
   return 2;
-}
-
-int Fail(const std::string& what) {
-  std::fprintf(stderr, "sharp_tensor_replay: error: %s\n", what.c_str());
-  return 1;
 }
 
 bool ParseArgs(int argc, char** argv, Options* o, const char** why) {
@@ -112,6 +99,8 @@ bool ParseArgs(int argc, char** argv, Options* o, const char** why) {
       o->dump_blocks = true;
     } else if (a == "--multi-agent") {
       o->multi_agent = true;
+    } else if (a == "--large") {
+      o->large = true;
     } else if (a == "--threads" || a == "--repeat") {
       if (i + 1 >= argc) {
         *why = "--threads/--repeat need a number";
@@ -151,93 +140,6 @@ bool ParseArgs(int argc, char** argv, Options* o, const char** why) {
   }
   return true;
 }
-
-template <class Cfg>
-int Replay(const Options& opt, const sharp::platform::AlignedFile& blob_file) {
-  using Engine = sharp::SharpModel<Cfg>;
-  constexpr int K = Cfg::kNumModes;
-  constexpr int Tf = Cfg::kFutureSteps;
-  // The engine, its input and output are large: static storage, one set per configuration.
-  static Engine engine;
-  static sharp::model::PanelBuffer<Engine> panels;  // weights packed at Init into this buffer
-  static sharp::ModelInput<Cfg> input;
-  static sharp::ModelOutput<Cfg> output;
-  static sharp::WeightBlob blob;
-  static sharp::StepTrace<Cfg> trace;
-
-  Status st = sharp::LoadWeightBlob(blob_file.data(), blob_file.size(), Cfg::kModel, &blob);
-  if (!sharp::Ok(st)) return Fail(opt.weights + ": weight blob rejected: " + StatusName(st));
-  st = engine.Init(blob, panels.panels());
-  if (!sharp::Ok(st)) return Fail(std::string("engine Init failed: ") + StatusName(st));
-
-  // Read and validate every step before running any.
-  std::vector<StepBatch> steps(opt.steps.size());
-  for (size_t i = 0; i < opt.steps.size(); ++i) {
-    std::string error;
-    if (!ReadStepBatch(opt.steps[i], LimitsOf<Cfg>(), &steps[i], &error)) return Fail(error);
-    if (steps[i].B > Cfg::kMaxStreams) {
-      return Fail(opt.steps[i] + ": batch of " + std::to_string(steps[i].B) + " rows exceeds the engine's " +
-                  std::to_string(Cfg::kMaxStreams) + " streams");
-    }
-    if (steps[i].B != steps[0].B) {
-      return Fail(opt.steps[i] + ": batch of " + std::to_string(steps[i].B) + " rows, but " + opt.steps[0] +
-                  " has " + std::to_string(steps[0].B) + " (each row is one stream)");
-    }
-  }
-  std::string error;
-  if (!sharp::tools::MakeDir(opt.out, &error)) return Fail(error);
-  for (int b = 0; b < steps[0].B; ++b) engine.ResetStream(b);
-  int failures = 0;
-  for (size_t i = 0; i < steps.size(); ++i) {
-    const StepBatch& s = steps[i];
-    const int B = s.B, N = s.N;
-    std::vector<float> y_hat(static_cast<size_t>(B) * K * Tf * 2, 0.0f);
-    std::vector<float> pi(static_cast<size_t>(B) * K, 0.0f);
-    std::vector<float> others(static_cast<size_t>(B) * (N - 1) * Tf * 2, 0.0f);
-    std::string statuses;
-    const std::string step_dir = opt.out + "/step_" + std::to_string(i);
-    if (!sharp::tools::MakeDir(step_dir, &error)) return Fail(error);
-    uint64_t nanos = 0;
-    for (int b = 0; b < B; ++b) {
-      FillModelInput<Cfg>(s, b, &input);
-      const uint64_t t0 = sharp::platform::MonotonicNanos();
-      st = engine.Step(b, input, &output, opt.dump_blocks ? &trace : nullptr);
-      nanos += sharp::platform::MonotonicNanos() - t0;
-      statuses += std::string(b ? "," : "") + StatusName(st);
-      if (!sharp::Ok(st)) {
-        ++failures;
-        continue;
-      }
-      std::memcpy(&y_hat[static_cast<size_t>(b) * K * Tf * 2], output.y_hat, sizeof(float) * K * Tf * 2);
-      std::memcpy(&pi[static_cast<size_t>(b) * K], output.pi, sizeof(float) * K);
-      if (N > 1) {
-        std::memcpy(&others[static_cast<size_t>(b) * (N - 1) * Tf * 2], output.y_hat_others,
-                    sizeof(float) * (N - 1) * Tf * 2);
-      }
-      if (opt.dump_blocks) {
-        const std::string row_dir = step_dir + "/blocks/row_" + std::to_string(b);
-        if (!sharp::tools::MakeDir(row_dir, &error)) return Fail(error);
-        if (!DumpStepTrace<Cfg>(trace, row_dir, &error)) return Fail(error);
-      }
-    }
-    const NpyArray a_y = MakeFloat32Array({B, K, Tf, 2}, y_hat.data());
-    const NpyArray a_pi = MakeFloat32Array({B, K}, pi.data());
-    const NpyArray a_o = MakeFloat32Array({B, N - 1, Tf, 2}, others.data());
-    if (!WriteNpy(step_dir + "/y_hat.npy", a_y, &error) || !WriteNpy(step_dir + "/pi.npy", a_pi, &error) ||
-        !WriteNpy(step_dir + "/y_hat_others.npy", a_o, &error)) {
-      return Fail(error);
-    }
-    uint64_t h = Fnv1a64(a_y.data.data(), a_y.data.size());
-    h = Fnv1a64(a_pi.data.data(), a_pi.data.size(), h);
-    h = Fnv1a64(a_o.data.data(), a_o.data.size(), h);
-    std::printf("step %zu: %s B=%d N=%d M=%d status %s fnv1a64 %016" PRIx64 " time %.3f ms\n", i,
-                opt.steps[i].c_str(), B, N, s.M, statuses.c_str(), h, static_cast<double>(nanos) * 1e-6);
-    std::fflush(stdout);
-  }
-  if (failures) return Fail(std::to_string(failures) + " row-step(s) failed (see the statuses above)");
-  return 0;
-}
-
 
 // Optional int64 vector file; false (with *error) when present but malformed.
 bool ReadOptionalInts(const std::string& path, std::vector<int64_t>* out, std::string* error) {
@@ -463,5 +365,11 @@ int main(int argc, char** argv) {
     return biased ? ReplayMultiAgent<MaReplayConfig<true>>(opt, blob_file)
                   : ReplayMultiAgent<MaReplayConfig<false>>(opt, blob_file);
   }
-  return biased ? Replay<ReplayConfig<true>>(opt, blob_file) : Replay<ReplayConfig<false>>(opt, blob_file);
+  // The blob's preset picks the engine instantiation (docs/presets.md).
+  if (flags.preset == "av2") return ReplayAv2(opt, blob_file, biased, opt.large);
+  if (opt.large) return Fail("--large: the larger capacity is built for the av2 preset only (docs/presets.md)");
+  if (flags.preset == "av1") return ReplayAv1(opt, blob_file, biased);
+  if (flags.preset == "nus") return ReplayNuscenes(opt, blob_file, biased);
+  if (flags.preset == "custom") return ReplayCustom(opt, blob_file, biased);
+  return Fail(opt.weights + ": preset '" + flags.preset + "' has no engine in this tool (av2, av1, nus, custom)");
 }

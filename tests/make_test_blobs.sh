@@ -22,4 +22,15 @@ for spec in "1 rt_seed1 cpp" "2 rt_seed2_unbiased cpp --no-biased-interaction" "
   "$py" codegen/sharp-pack "$out/$name.bin" "$out/$name.pack"  # its packed weight panels
   PYTHONPATH=codegen "$py" tests/python/expected_tensors.py "$out/$name.ckpt" "$out/$name.expected"
 done
+# One blob per other preset (tests/cpp/test_presets.cpp): AV1, nuScenes and the
+# custom D = 64 / 4 heads / K = 4 / depths 2-2-1-1 set over AV2 data.
+for spec in "21 rt_av1_seed21 --preset av1" "22 rt_nus_seed22 --preset nus" \
+            "23 rt_custom_seed23 --preset av2 --embed-dim 64 --num-heads 4 --num-modes 4 --encoder-depth 2 --decoder-depth 2 --target-blocks 1 --interaction-blocks 1"; do
+  set -- $spec
+  seed=$1 name=$2; shift 2
+  if [[ ! -f "$out/$name.ckpt" ]]; then
+    "$py" codegen/sharp-random-checkpoint --seed "$seed" "$@" "$out/$name.ckpt"
+  fi
+  "$py" codegen/sharp-convert "$out/$name.ckpt" "$out/$name.bin"
+done
 echo "test blobs ready in $out"

@@ -1,6 +1,7 @@
 #include "common/batch_io.h"
 
 #include <cmath>
+#include <cstdio>
 #include <map>
 
 #include "common/npy.h"
@@ -117,6 +118,12 @@ class Reader {
                       std::to_string(limits_.lane_points));
         }
         break;
+      case 'H':
+        if (value != limits_.angle_steps) {
+          return Fail(path + ": " + std::to_string(value) + " heading entries per agent, the preset has " +
+                      std::to_string(limits_.angle_steps));
+        }
+        break;
       case 'A':
         if (value < 3) return Fail(path + ": x_attr has " + std::to_string(value) + " columns, need at least 3");
         break;
@@ -151,7 +158,14 @@ class Reader {
   std::string error_;
 };
 
-constexpr Dim kB{'B', 0}, kN{'N', 0}, kM{'M', 0}, kT{'T', 0}, kP{'P', 0}, kA{'A', 0};
+constexpr Dim kB{'B', 0}, kN{'N', 0}, kM{'M', 0}, kT{'T', 0}, kP{'P', 0}, kA{'A', 0}, kH{'H', 0};
+
+bool FileExists(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (f == nullptr) return false;
+  std::fclose(f);
+  return true;
+}
 constexpr Dim Lit(int64_t v) { return Dim{0, v}; }
 
 }  // namespace
@@ -168,7 +182,11 @@ bool ReadStepBatch(const std::string& dir, const BatchLimits& limits, StepBatch*
   };
   // Agents.
   if (!r.Float("x_positions_diff", {kB, kN, kT, Lit(2)}, &s->x_positions_diff)) return fail();
-  if (!r.Float("x_velocity_diff", {kB, kN, kT}, &s->x_velocity_diff)) return fail();
+  if (limits.has_speed || FileExists(r.Path("x_velocity_diff"))) {
+    if (!r.Float("x_velocity_diff", {kB, kN, kT}, &s->x_velocity_diff)) return fail();
+  } else {  // AV1 / nuScenes batches have no speed feature
+    s->x_velocity_diff.assign(s->x_positions_diff.size() / 2, 0.0f);
+  }
   if (!r.Bool("x_valid_mask", {kB, kN, kT}, &s->x_valid_mask)) return fail();
   if (!r.Bool("x_key_valid_mask", {kB, kN}, &s->x_key_valid_mask)) return fail();
   {
@@ -193,7 +211,7 @@ bool ReadStepBatch(const std::string& dir, const BatchLimits& limits, StepBatch*
     }
   }
   if (!r.Float("x_centers", {kB, kN, Lit(2)}, &s->x_centers)) return fail();
-  if (!r.Float("x_angles", {kB, kN, kT}, &s->x_angles)) return fail();
+  if (!r.Float("x_angles", {kB, kN, kH}, &s->x_angles)) return fail();
   {
     // int64 in the official batch (padding 0.2345 became 0); a float tensor is
     // accepted: padding rows may then hold 0.2345 and are truncated to 0, real
@@ -234,6 +252,7 @@ bool ReadStepBatch(const std::string& dir, const BatchLimits& limits, StepBatch*
   s->M = static_cast<int>(r.sym('M'));
   s->T = static_cast<int>(r.sym('T'));
   s->P = static_cast<int>(r.sym('P'));
+  s->H = static_cast<int>(r.sym('H'));
   return true;
 }
 

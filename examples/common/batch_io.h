@@ -21,23 +21,26 @@ struct BatchLimits {
   int history_steps;  // T
   int lane_points;    // P
   int actor_types;    // x_attr[..., 2] must lie in [0, actor_types)
+  int angle_steps;    // H: last axis of x_angles (AV2 10, AV1 20, nuScenes 14)
+  bool has_speed;     // x_velocity_diff is read (AV2); else it may be absent and is zero
 };
 
 template <class Cfg>
 constexpr BatchLimits LimitsOf() {
-  return {Cfg::kMaxAgents, Cfg::kMaxLanes, Cfg::kHistorySteps, Cfg::kLanePoints, Cfg::kActorTypes};
+  return {Cfg::kMaxAgents, Cfg::kMaxLanes,  Cfg::kHistorySteps,    Cfg::kLanePoints,
+          Cfg::kActorTypes, Cfg::kAngleSteps, Cfg::kHasSpeedFeature};
 }
 
 // The whole batch, dense, row-major with the batch dimension first.
 struct StepBatch {
-  int B = 0, N = 0, M = 0, T = 0, P = 0;
+  int B = 0, N = 0, M = 0, T = 0, P = 0, H = 0;
   std::vector<float> x_positions_diff;  // [B,N,T,2]
-  std::vector<float> x_velocity_diff;   // [B,N,T]
+  std::vector<float> x_velocity_diff;   // [B,N,T] (zeros when the preset has no speed feature)
   std::vector<uint8_t> x_valid_mask;    // [B,N,T]
   std::vector<uint8_t> x_key_valid_mask;  // [B,N]
   std::vector<int32_t> x_type;          // [B,N] x_attr[..., 2]
   std::vector<float> x_centers;         // [B,N,2]
-  std::vector<float> x_angles;          // [B,N,T]
+  std::vector<float> x_angles;          // [B,N,H]
   std::vector<int64_t> agent_ids;       // [B,N]
   std::vector<float> lane_positions;    // [B,M,P,2]
   std::vector<float> lane_centers;      // [B,M,2]
@@ -60,7 +63,7 @@ bool ReadStepBatch(const std::string& dir, const BatchLimits& limits, StepBatch*
 // ReadStepBatch with limits no larger than Cfg's capacities.
 template <class Cfg>
 void FillModelInput(const StepBatch& s, int b, ModelInput<Cfg>* in) {
-  const int N = s.N, M = s.M, T = s.T, P = s.P;
+  const int N = s.N, M = s.M, T = s.T, P = s.P, H = s.H;
   in->num_agents = N;
   in->num_lanes = M;
   for (int n = 0; n < N; ++n) {
@@ -71,8 +74,8 @@ void FillModelInput(const StepBatch& s, int b, ModelInput<Cfg>* in) {
       in->x_positions_diff[n][t][1] = s.x_positions_diff[bnt * 2 + 1];
       in->x_velocity_diff[n][t] = s.x_velocity_diff[bnt];
       in->x_valid_mask[n][t] = s.x_valid_mask[bnt] != 0;
-      in->x_angles[n][t] = s.x_angles[bnt];
     }
+    for (int h = 0; h < H; ++h) in->x_angles[n][h] = s.x_angles[bn * H + h];
     in->x_key_valid_mask[n] = s.x_key_valid_mask[bn] != 0;
     in->x_type[n] = s.x_type[bn];
     in->x_centers[n][0] = s.x_centers[bn * 2];

@@ -28,6 +28,8 @@ bool ReadBlobFlags(const sharp::platform::AlignedFile& file, BlobFlags* flags, s
       have_biased = true;
     } else if (std::strcmp(e.key, "multi_agent") == 0) {
       flags->multi_agent = e.int_value != 0;
+    } else if (std::strcmp(e.key, "preset") == 0) {
+      flags->preset = e.string_value;
     }
   }
   if (have_biased) return true;

@@ -12,6 +12,7 @@ namespace sharp::tools {
 struct BlobFlags {
   bool biased_interaction = true;
   bool multi_agent = false;  // config key multi_agent (absent: single-agent)
+  std::string preset = "av2";  // config key preset (av2, av1, nus, custom)
   std::string producer;
 };
 

@@ -31,6 +31,16 @@ target_compile_definitions(sharp_bench_ma_step PRIVATE
   SHARP_PYTHON="${SHARP_PYTHON}"
   SHARP_DEFAULT_TESTDATA="${CMAKE_BINARY_DIR}/testdata")
 
+# sharp_bench_presets: the B = 1 streaming step of AV1, nuScenes and the custom D = 64 set
+# at their default capacities, 1 and 2 threads (docs/presets.md).
+add_executable(sharp_bench_presets bench_presets.cpp)
+target_link_libraries(sharp_bench_presets PRIVATE sharp::sharp sharp::platform benchmark::benchmark)
+target_compile_options(sharp_bench_presets PRIVATE -Wall -Wextra)
+target_compile_definitions(sharp_bench_presets PRIVATE
+  SHARP_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  SHARP_PYTHON="${SHARP_PYTHON}"
+  SHARP_DEFAULT_TESTDATA="${CMAKE_BINARY_DIR}/testdata")
+
 # ---- measurement side (tests/bench, docs/performance.md): blocks, timing tool, checks ----
 # sharp_bench_blocks      Google Benchmark: per block and per step for B = 1..64 targets,
 #                         FLOP-model counters (flop_model.h)
