@@ -50,6 +50,23 @@ add_test(NAME readme_snippets
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/readme/check_snippets.sh ${CMAKE_SOURCE_DIR} ${CMAKE_C_COMPILER}
                  ${CMAKE_CXX_COMPILER} ${CMAKE_CURRENT_BINARY_DIR}/readme_snippets)
 
+# Configurations that cannot work fail to compile with a message saying why
+# (sharp/engine_config.h): each entry passes only if the compiler prints it.
+foreach(case "HEADS|heads must divide the embedding D" "DEPTH|encoder depth: 1 .. the layout's"
+             "OFFSET|the endpoint heading uses points target_offset-4")
+  string(REPLACE "|" ";" parts "${case}")
+  list(GET parts 0 what)
+  list(GET parts 1 message)
+  string(TOLOWER "${what}" lower)
+  add_test(NAME preset_compile_fail_${lower}
+           COMMAND ${CMAKE_CXX_COMPILER} -std=c++17 -fsyntax-only -DSHARP_BAD_${what}
+                   -I${CMAKE_SOURCE_DIR}/core ${CMAKE_CURRENT_SOURCE_DIR}/cpp/compile_fail/bad_config.cpp)
+  set_tests_properties(preset_compile_fail_${lower} PROPERTIES PASS_REGULAR_EXPRESSION "${message}")
+endforeach()
+add_test(NAME preset_compile_fail_control
+         COMMAND ${CMAKE_CXX_COMPILER} -std=c++17 -fsyntax-only -I${CMAKE_SOURCE_DIR}/core
+                 ${CMAKE_CURRENT_SOURCE_DIR}/cpp/compile_fail/bad_config.cpp)
+
 # Python tests: one ctest entry per file.
 file(GLOB SHARP_PY_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
 foreach(py ${SHARP_PY_TESTS})

@@ -120,11 +120,15 @@ void BM_PresetStreamingStep(benchmark::State& state) {
     return;
   }
   sharp::bench::MakeSceneOf<Cfg>(Cfg::kMaxAgents, Cfg::kMaxLanes, 80.0f, 140.0f, 0, &E::input);
+  // MakeSceneOf observes some agents from step 4 on: with T_h = 2 (nuScenes)
+  // they would have no valid step; those are observed at the last step.
+  for (int n = 0; n < Cfg::kMaxAgents; ++n) E::input.x_valid_mask[n][Cfg::kHistorySteps - 1] = true;
   E::model.SetTaskRunner(state.range(0) > 1 ? &g_runner : nullptr);
   const float t0 = E::input.timestamp;
   E::model.ResetStream(0);
-  if (E::model.Step(0, E::input, &E::output) != sharp::Status::kOk) {
-    state.SkipWithError("first step failed");
+  const sharp::Status first = E::model.Step(0, E::input, &E::output);
+  if (first != sharp::Status::kOk) {
+    state.SkipWithError(sharp::StatusName(first));
     return;
   }
   int since_reset = 0;
