@@ -53,6 +53,7 @@ using CMaCfg = sharp::Av2MaDefault;
   X(SHARP_STATUS_BLOB_LAYOUT_MISMATCH, kBlobLayoutMismatch) \
   X(SHARP_STATUS_BLOB_VARIANT_MISMATCH, kBlobVariantMismatch) \
   X(SHARP_STATUS_BLOB_TRAILING_BYTES, kBlobTrailingBytes) \
+  X(SHARP_STATUS_BLOB_SIZE_MISMATCH, kBlobSizeMismatch) \
   X(SHARP_STATUS_STEP_NOT_INITIALIZED, kStepNotInitialized) \
   X(SHARP_STATUS_STEP_BAD_STREAM, kStepBadStream) \
   X(SHARP_STATUS_STEP_BAD_AGENT_COUNT, kStepBadAgentCount) \
