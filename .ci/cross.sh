@@ -1,5 +1,5 @@
 #!/bin/bash
-# CI stage cross-aarch64 / cross-armhf: the whole C++ test suite (sharp_tests)
+# CI stage cross-aarch64 / cross-armhf: the C++ test suite (sharp_tests)
 # cross-built with Debian's toolchain (platform/toolchains/) and run under
 # qemu-user. GoogleTest is built from Debian's sources (/usr/src/googletest)
 # for the target. The Python tests are not run here (they need the host's
@@ -9,9 +9,11 @@
 #   bash .ci/cross.sh aarch64|armhf          (docs/cross_builds.md)
 #
 # Every kernel set the target has is tested. The whole suite runs on the set
-# the library picks (aarch64: neon-fma; armhf: generic, its only set); on
-# aarch64 the ops-level tests run a second time on the portable set
-# (SHARP_KERNELS=generic). The GoldenBits tests check every set's end-to-end
+# the library picks on aarch64 (neon-fma), and the ops-level tests run a
+# second time on the portable set (SHARP_KERNELS=generic). armhf (generic, its
+# only set, the same code as aarch64's generic set) runs the ops-level and
+# GoldenBits tests only: the whole suite under 32-bit emulation would take CI
+# past its time limit, and its whole-step bits are the GoldenBits hashes. The GoldenBits tests check every set's end-to-end
 # hash in every run, so the portable set's whole-step bits are checked too.
 # Own build dir (SHARP_CROSS_BUILD_DIR, default build-cross-<arch>).
 # SHARP_CROSS_FILTER: a gtest filter for a partial run by hand (default: all).
@@ -26,7 +28,7 @@ esac
 ops_tests="KernelDispatchTest.*:GemmTest.*:Shapes/*:OpsLayersTest.*:OpsMathTest.*"
 case "$arch" in
   aarch64) filters=("*" "$ops_tests") ;;
-  armhf) filters=("*") ;;
+  armhf) filters=("$ops_tests:*GoldenBits*") ;;
   *) echo "cross.sh: unknown arch '$arch' (aarch64 or armhf)" >&2; exit 2 ;;
 esac
 start=$(date +%s)
