@@ -18,7 +18,8 @@
 //     the longest one and masks; the reference in codegen/ runs all S tokens
 //     of every mode masked, so it does more work than counted here);
 //   * mode 0's target set runs its blocks on ONE row (all rows equal, exact);
-//   * the lane encoder's second conv computes the global half once per lane.
+//   * the lane encoder's second conv computes the global half once per lane,
+//     and its point half through conv3 folded in (once per step, 16.9 MFLOP).
 // Everything here is constexpr-able plain arithmetic on ints/doubles, so the
 // benchmarks, the timing tool and the docs use one model.
 #pragma once
@@ -103,9 +104,12 @@ inline StepFlops CountStepFlops(const StepCounts& c, const ModelSizes& s = Model
   // Lane encoder (PointNet): per point 3->128->256, then [global|point] 512->256 with the global
   // half once per lane, then 256->D.
   const double pts = nl * s.points;
+  // The engine folds conv3 into the point half (256 x 128 per point) and computes the fold once per
+  // step: the [256 x 256] x [256 x 128] product and the folded bias (a 1 x 256 x 256 product).
+  const double fold = nl > 0 ? Mm(256, 128, 256) + Mm(1, 256, 256) : 0.0;
   f.lane_encoder = Mm(pts, 128, 3) + Mm(pts, 256, 128) + Mm(pts, d, 256) +
-                   (c.reference_layout ? Mm(pts, 256, 512)                         // [global, point] per point
-                                       : Mm(nl, 256, 256) + Mm(pts, 256, 256));  // global half once per lane
+                   (c.reference_layout ? Mm(pts, 256, 512)                                // [global, point] per point
+                                       : fold + Mm(nl, 256, 256) + Mm(pts, 256, 128));  // global half once per lane
   f.pos_embed = TwoLayer(n, 4, d, d);
   // Context streamer: memory = the current scene at a first step.
   const double ma = c.has_previous ? c.memory_agents : na;

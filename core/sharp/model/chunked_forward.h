@@ -1,5 +1,5 @@
-// The encoders' shared driver when one runs alone (AgentEncoder::Forward,
-// LaneEncoder::Forward, as the block benchmarks call them): rows (agents or
+// The encoders' driver when one runs alone (AgentEncoder::Forward, as the
+// block benchmarks call it): rows (agents or
 // lanes) in chunks of Encoder::kChunk, each chunk an independent task on the
 // workers with the worker's own slice of the scratch. A step does not come
 // through here: SharpModel::Encode puts both encoders' chunks and the

@@ -7,16 +7,25 @@
 //   g  = max over points of f1
 //   h  = ReLU(BN(conv0'([g, f1])))          second conv sees [global, per point]
 //   out = max over points of conv3'(h)
-// BatchNorms are folded into conv0/conv0' by the converter. Exact rewrite: the
-// global half of conv0' is the same for all points of a lane, so it is
-// computed once per lane (W[:, :256] g + b) and the per-point half
-// (W[:, 256:] f1) is accumulated onto it. Lanes are independent: chunks of
-// kChunk lanes are independent tasks, and the chunking never changes a result.
+// BatchNorms are folded into conv0/conv0' by the converter. Exact rewrites
+// (in real arithmetic; they change rounding):
+//   * the global half of conv0' is the same for all points of a lane, so it is
+//     computed once per lane (W[:, :256] g + b) and the per-point half is
+//     accumulated onto it;
+//   * the per-point half W[:, 256:] f1 = W[:, 256:] (W3 h1 + b3) is computed as
+//     (W[:, 256:] W3) h1, with W[:, 256:] b3 added to the per-lane bias: conv3
+//     and the per-point half of conv0' are two consecutive linear maps, and the
+//     folded one reads the 128-wide h1 instead of the 256-wide f1 (a quarter of
+//     the encoder's FLOPs). f1 is still computed for its max over points.
+// The folded matrix depends on the weights only. It is recomputed at every
+// step into the step's scratch (Fold: 16.8 MFLOP, 0.5 % of a step) instead of
+// being kept from Init, so the engine holds no weight-derived copy.
+// Lanes are independent: chunks of kChunk lanes are independent tasks, and
+// the chunking never changes a result.
 #pragma once
 
 #include <cstdint>
 
-#include "sharp/model/chunked_forward.h"
 #include "sharp/model/exec.h"
 #include "sharp/model/model_io.h"
 #include "sharp/model/scratch.h"
@@ -40,19 +49,54 @@ class LaneEncoder {
       Pad16(static_cast<size_t>(kRows) * 3) + Pad16(static_cast<size_t>(kRows) * kC1) +
       Pad16(static_cast<size_t>(kRows) * kC2) + Pad16(static_cast<size_t>(kRows) * kC3) +
       Pad16(static_cast<size_t>(kRows) * kD) + 2 * Pad16(static_cast<size_t>(kChunk) * kC2);
-  static constexpr size_t ScratchFloats(int workers) { return static_cast<size_t>(workers) * kChunkScratchFloats; }
+  // The folded weights of a step (Fold), shared by all chunks: the packed
+  // [kC3 x kC1] matrix W[:, 256:] W3, then the per-lane bias b + W[:, 256:] b3.
+  static constexpr size_t kFoldFloats = Pad16(ops::PackedWeightFloats(kC3, kC1)) + Pad16(kC3);
+  // Fold's temporary (the unpacked matrix); it may overlap the chunks' scratch.
+  static constexpr size_t kFoldTempFloats = static_cast<size_t>(kC3) * kC1;
+  static_assert(kFoldTempFloats <= kChunkScratchFloats, "Fold's temporary fits a chunk's scratch");
+  static constexpr size_t ScratchFloats(int workers) {
+    return kFoldFloats + static_cast<size_t>(workers) * kChunkScratchFloats;
+  }
 
   static int Chunks(int n) { return (n + kChunk - 1) / kChunk; }
+
+  // fold[kFoldFloats] <- the folded weights; temp[kFoldTempFloats] is clobbered.
+  // Run once per step before any chunk (serial: 0.1 ms).
+  static void Fold(const LaneEncoderWeights& lw, float* fold, float* temp, ops::GemmScratch* gs) {
+    const ops::Epilogue plain;
+    // temp [kC3 x kC1] = W[:, 256:] [kC3 x kC2] * W3 [kC2 x kC1]
+    ops::GemmNN(kC3, kC1, kC2, lw.second0.weight + kC2, 2 * kC2, lw.first3.weight, kC1, temp, kC1, plain, gs);
+    ops::PackWeights(kC3, kC1, temp, kC1, fold);
+    // bias' = W[:, 256:] b3 + b
+    ops::Epilogue ep;
+    ep.bias = lw.second0.bias;
+    float* bias = fold + Pad16(ops::PackedWeightFloats(kC3, kC1));
+    if (lw.second0.packed != nullptr) {
+      const ops::PackedView second0 = ops::PackedRows(lw.second0.packed, 2 * kC2, 0);
+      ops::GemmPacked(1, kC3, kC2, lw.first3.bias, kC2, ops::PackedColumns(second0, kC2), bias, kC3, ep);
+    } else {
+      ops::GemmNT(1, kC3, kC2, lw.first3.bias, kC2, lw.second0.weight + kC2, 2 * kC2, bias, kC3, ep, gs);
+    }
+  }
 
   // out[i * kD ..] = encoding of lane row rows[i], for i < n.
   static void Forward(const SharpWeights& w, const ModelInput<Cfg>& in, const int16_t* rows, int n, float* out,
                       Scratch scratch, const Exec& ex) {
-    ForwardByChunks<LaneEncoder<Cfg>, Cfg>(w, in, rows, n, out, scratch, ex);
+    float* fold = scratch.Take(kFoldFloats);
+    Scratch rest = scratch.Rest();
+    Fold(w.lane_embed, fold, rest.base(), ex.gemm);
+    constexpr size_t kSlice = kChunkScratchFloats;
+    float* base = rest.Take(static_cast<size_t>(ex.workers) * kSlice);
+    auto task = [&](int c, int wk) {
+      Chunk(w, in, rows, n, c, fold, out, Scratch(base + wk * kSlice, kSlice), ex.Serial(wk));
+    };
+    ex.For(Chunks(n), task);
   }
 
-  // Lanes [chunk * kChunk, ...) of the n rows; serial on `ex`.
+  // Lanes [chunk * kChunk, ...) of the n rows with the step's folded weights; serial on `ex`.
   static void Chunk(const SharpWeights& w, const ModelInput<Cfg>& in, const int16_t* rows, int n, int chunk,
-                    float* out, Scratch scratch, const Exec& ex) {
+                    const float* fold, float* out, Scratch scratch, const Exec& ex) {
     const LaneEncoderWeights& lw = w.lane_embed;
     ops::GemmScratch* gs = ex.gemm;
     {
@@ -80,9 +124,9 @@ class LaneEncoder {
       ops::Linear(lw.first0, feat, 3, np, h1, kC1, gs, ops::Activation::kRelu);
       ops::Linear(lw.first3, h1, kC1, np, f1, kC2, gs);
       MaxOverPoints(f1, nl, kC2, g);
-      // Global half of second_conv.0, once per lane (with the bias).
+      // Global half of second_conv.0, once per lane (with the folded bias).
       ops::Epilogue ep;
-      ep.bias = lw.second0.bias;
+      ep.bias = fold + Pad16(ops::PackedWeightFloats(kC3, kC1));
       const bool packed = lw.second0.packed != nullptr;
       const ops::PackedView second0 = ops::PackedRows(lw.second0.packed, 2 * kC2, 0);
       if (packed) {
@@ -96,15 +140,11 @@ class LaneEncoder {
           for (int i = 0; i < kC3; ++i) hr[i] = gp[l * kC3 + i];
         }
       }
-      // Per-point half, accumulated, then ReLU.
+      // Per-point half through the folded matrix (from h1), accumulated, then ReLU.
       ops::Epilogue acc;
       acc.accumulate = true;
       acc.act = ops::Activation::kRelu;
-      if (packed) {
-        ops::GemmPacked(np, kC3, kC2, f1, kC2, ops::PackedColumns(second0, kC2), h2, kC3, acc);
-      } else {
-        ops::GemmNT(np, kC3, kC2, f1, kC2, lw.second0.weight + kC2, 2 * kC2, h2, kC3, acc, gs);
-      }
+      ops::GemmPacked(np, kC3, kC1, h1, kC1, ops::PackedRows(fold, kC1, 0), h2, kC3, acc);
       ops::Linear(lw.second3, h2, kC3, np, f2, kD, gs);
       MaxOverPoints(f2, nl, kD, out + static_cast<size_t>(l0) * kD);
     }

@@ -162,7 +162,7 @@ class SharpModel {
 
   // Floats of a step's block scratch: the largest need of any block with kMaxWorkers workers.
   static constexpr size_t kArenaFloats = model::MaxOf(
-      model::MaxOf(static_cast<size_t>(kMaxWorkers) * kEncoderTaskFloats,
+      model::MaxOf(model::LaneEncoder<Cfg>::kFoldFloats + static_cast<size_t>(kMaxWorkers) * kEncoderTaskFloats,
                    model::TargetCentricEncoder<Cfg>::ScratchFloats(kMaxWorkers)),
       model::MaxOf(model::MaxOf(model::ContextStreamer<Cfg>::ScratchFloats(kMaxWorkers),
                                 model::SceneEncoder<Cfg>::ScratchFloats(kMaxWorkers)),
@@ -433,7 +433,8 @@ class SharpModel {
   }
 
   // Agent encoder, lane encoder and positional embedding as one set of tasks
-  // (agent chunks, the positional embedding, lane chunks).
+  // (agent chunks, the positional embedding, lane chunks), after the lane
+  // encoder's folded weights (arena start; the tasks' scratch follows).
   static void Encode(const model::SharpWeights& w, const Input& in, model::SceneTokens<Cfg>& tok, float* pos,
                      float* arena, const model::Exec& ex) {
     using AgentEnc = model::AgentEncoder<Cfg>;
@@ -441,15 +442,18 @@ class SharpModel {
     const int na = tok.num_agents, nl = tok.num_lanes;
     const int agent_chunks = AgentEnc::Chunks(na);
     const int lane_chunks = LaneEnc::Chunks(nl);
+    float* fold = arena;
+    float* tasks = arena + LaneEnc::kFoldFloats;
+    if (nl > 0) LaneEnc::Fold(w.lane_embed, fold, tasks, ex.gemm);
     auto task = [&](int t, int wk) {
-      model::Scratch s(arena + static_cast<size_t>(wk) * kEncoderTaskFloats, kEncoderTaskFloats);
+      model::Scratch s(tasks + static_cast<size_t>(wk) * kEncoderTaskFloats, kEncoderTaskFloats);
       const model::Exec serial = ex.Serial(wk);
       if (t < agent_chunks) {
         AgentEnc::Chunk(w, in, tok.row, na, t, &tok.embed[0][0], s, serial);
       } else if (t == agent_chunks) {
         model::PositionalEmbedding<Cfg>::Forward(w.pos_embed, tok.center, tok.angle, na + nl, pos, s, serial.gemm);
       } else {
-        LaneEnc::Chunk(w, in, tok.row + na, nl, t - agent_chunks - 1, &tok.embed[na][0], s, serial);
+        LaneEnc::Chunk(w, in, tok.row + na, nl, t - agent_chunks - 1, fold, &tok.embed[na][0], s, serial);
       }
     };
     ex.For(agent_chunks + 1 + lane_chunks, task);
