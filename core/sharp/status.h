@@ -106,6 +106,10 @@ enum class Status : int32_t {
   kPackBadEntry = 609,            // malformed table entry (name, size, offset, overlap)
   kPackTensorMissing = 610,       // a weight matrix the model multiplies with is absent or of another shape
   kPackBufferTooSmall = 611,      // Init: the integrator's packing buffer is null or too small
+
+  // The CPU (sharp/ops/kernel_set.h), at Init.
+  kKernelSetUnsupported = 700,  // no kernel set compiled into this library runs on this CPU
+                                // (a fixed-set build, -DSHARP_KERNELS=avx2|avx512, on a CPU without it)
 };
 
 // Stable, human-readable name ("kBlobCrcMismatch"); never null.

@@ -76,6 +76,7 @@ const char* StatusName(Status status) {
     SHARP_STATUS_CASE(kPackBadEntry)
     SHARP_STATUS_CASE(kPackTensorMissing)
     SHARP_STATUS_CASE(kPackBufferTooSmall)
+    SHARP_STATUS_CASE(kKernelSetUnsupported)
 #undef SHARP_STATUS_CASE
   }
   return "kUnknownStatus";

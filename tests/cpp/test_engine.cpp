@@ -362,6 +362,28 @@ TEST(EngineDeterminismTest, GoldenBits) {
   ASSERT_TRUE(ops::UseKernelSet(active));
 }
 
+// A CPU without the library's kernel set (a fixed-set certification build on
+// an older CPU) is refused at Init with a status; no op runs, so none traps.
+// Simulated by hiding the active set from the dispatcher's view of the CPU.
+TEST(EngineInitTest, RefusesACpuWithoutTheKernelSet) {
+  const WeightBlob* blob = BiasedBlob();
+  REQUIRE_BLOB(blob);
+  const ops::KernelSet active = ops::ActiveKernelSet();
+  ASSERT_TRUE(ops::KernelSetRunnable());
+  Harness<SmallCfg> h;
+  ops::HideKernelSetsForTesting(1u << static_cast<unsigned>(active));
+  EXPECT_FALSE(ops::KernelSetRunnable());
+  EXPECT_STATUS(h.model->Init(*blob), Status::kKernelSetUnsupported);
+  EXPECT_FALSE(h.model->initialized());
+  MakeScene(11, 10, 13, 41, h.in.get());
+  EXPECT_STATUS(h.model->Step(0, *h.in, h.out.get()), Status::kStepNotInitialized);
+  EXPECT_FALSE(ops::UseKernelSet(active));  // a hidden set cannot be chosen either
+  ops::HideKernelSetsForTesting(0);
+  EXPECT_TRUE(ops::KernelSetRunnable());
+  EXPECT_STATUS(h.model->Init(*blob), Status::kOk);
+  EXPECT_STREQ(StatusName(Status::kKernelSetUnsupported), "kKernelSetUnsupported");
+}
+
 // ---------------------------------------------------------------- memory and heap
 TEST(EngineHeapTest, NoAllocationAfterInitAtFullCapacity) {
   const WeightBlob* blob = BiasedBlob();

@@ -218,10 +218,12 @@ class SharpModel {
   // The model keeps pointers into `blob` (and the companion or buffer), which
   // must outlive it. On failure the model is not initialized (Step refuses).
   // Stream states are not touched.
+  // kKernelSetUnsupported: the library's kernel set does not run on this CPU.
   Status Init(const WeightBlob& blob, const model::WeightPanels& panels = model::WeightPanels()) {
     initialized_ = false;
     if (CheckBuildFingerprint() != Status::kOk) return Status::kBuildConfigMismatch;
     if (!blob.loaded()) return Status::kInvalidArgument;
+    if (!ops::KernelSetRunnable()) return Status::kKernelSetUnsupported;  // the ops would trap
     // A multi-agent blob carries the consistency module and new_mode_embed.
     if (model::HasMultiAgentTensors(blob) != detail::MultiAgentOf<Cfg>::value) return Status::kBlobVariantMismatch;
     const bool blob_biased =

@@ -44,6 +44,18 @@ bool KernelSetSupported(KernelSet set);
 // instructions the CPU does not have.
 KernelSet BestKernelSet();
 
+// Whether the ops can run on this CPU: the set they use (before the first op:
+// the one BestKernelSet picks) is supported. False only when no compiled set
+// runs here (a fixed-set certification build on a CPU without its
+// instructions): every model's Init then refuses with
+// Status::kKernelSetUnsupported, so no op ever reaches the trap.
+bool KernelSetRunnable();
+
+// For tests of that refusal on a CPU that has every set: the sets whose bit
+// (1 << set) is in `mask` count as not offered by the CPU; 0 (the default)
+// restores the CPU's own answer. Not for use while steps run.
+void HideKernelSetsForTesting(uint32_t mask);
+
 // The set the ops use now (BestKernelSet() until UseKernelSet).
 KernelSet ActiveKernelSet();
 

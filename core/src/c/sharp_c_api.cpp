@@ -99,7 +99,8 @@ using CMaCfg = sharp::Av2MaDefault;
   X(SHARP_STATUS_PACK_PANEL_MISMATCH, kPackPanelMismatch) \
   X(SHARP_STATUS_PACK_BAD_ENTRY, kPackBadEntry) \
   X(SHARP_STATUS_PACK_TENSOR_MISSING, kPackTensorMissing) \
-  X(SHARP_STATUS_PACK_BUFFER_TOO_SMALL, kPackBufferTooSmall)
+  X(SHARP_STATUS_PACK_BUFFER_TOO_SMALL, kPackBufferTooSmall) \
+  X(SHARP_STATUS_KERNEL_SET_UNSUPPORTED, kKernelSetUnsupported)
 
 #define SHARP_C_SAME(c, cpp) static_assert(c == static_cast<int32_t>(Status::cpp), #c " != sharp::Status::" #cpp);
 SHARP_C_STATUSES(SHARP_C_SAME)

@@ -63,6 +63,7 @@ bool CpuHas(KernelSet set) {
 [[noreturn]] void Unsupported() { __builtin_trap(); }
 
 std::atomic<const KernelTable*> g_active{nullptr};
+std::atomic<uint32_t> g_hidden{0};  // HideKernelSetsForTesting
 
 const KernelTable& Active() {
   const KernelTable* t = g_active.load(std::memory_order_acquire);
@@ -96,7 +97,17 @@ bool KernelSetFusesMultiplyAdd(KernelSet set) { return set != KernelSet::kSse2; 
 
 bool KernelSetCompiled(KernelSet set) { return TableOf(set) != nullptr; }
 
-bool KernelSetSupported(KernelSet set) { return KernelSetCompiled(set) && CpuHas(set); }
+bool KernelSetSupported(KernelSet set) {
+  const bool hidden = (g_hidden.load(std::memory_order_relaxed) >> static_cast<unsigned>(set)) & 1u;
+  return KernelSetCompiled(set) && CpuHas(set) && !hidden;
+}
+
+bool KernelSetRunnable() {
+  const KernelTable* t = g_active.load(std::memory_order_acquire);
+  return KernelSetSupported(t != nullptr ? t->set : BestKernelSet());
+}
+
+void HideKernelSetsForTesting(uint32_t mask) { g_hidden.store(mask, std::memory_order_relaxed); }
 
 KernelSet BestKernelSet() {
   constexpr KernelSet kWidestFirst[] = {KernelSet::kAvx512Fma, KernelSet::kAvx2Fma, KernelSet::kNeonFma,
