@@ -22,6 +22,7 @@
 #include "sharp/ops/float_math.h"
 #include "sharp/ops/gemm.h"
 #include "sharp/ops/kernel_set.h"
+#include "vec_math_ref.h"
 
 namespace sharp::ops {
 namespace {
@@ -158,7 +159,7 @@ float Naive(bool fma, int k, const float* a, const float* w, const float* bias, 
   if (bias != nullptr) t = t + bias[j];
   if (accumulate) t = c_old + t;
   if (act == Activation::kRelu) t = t < 0.0f ? 0.0f : t;
-  if (act == Activation::kGelu) t = GeluF(t);
+  if (act == Activation::kGelu) t = fma ? GeluFusedRef(t) : GeluF(t);
   return t;
 }
 

@@ -11,6 +11,7 @@
 #include "sharp/ops/float_math.h"
 #include "sharp/ops/gemm.h"
 #include "sharp/ops/linear.h"
+#include "vec_math_ref.h"
 
 namespace sharp::ops {
 namespace {
@@ -35,7 +36,7 @@ float NaiveElement(int k, const float* a, int a_step, const float* b, int b_step
   if (bias != nullptr) t = t + bias[j];
   if (accumulate) t = c_old + t;
   if (act == Activation::kRelu) t = t < 0.0f ? 0.0f : t;
-  if (act == Activation::kGelu) t = GeluF(t);
+  if (act == Activation::kGelu) t = ActiveGeluRef(t);
   return t;
 }
 

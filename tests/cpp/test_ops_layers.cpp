@@ -17,6 +17,7 @@
 #include "sharp/ops/gemm.h"
 #include "sharp/ops/nerf.h"
 #include "sharp/ops/reduce.h"
+#include "vec_math_ref.h"
 
 namespace sharp::ops {
 namespace {
@@ -79,7 +80,7 @@ TEST(OpsLayersTest, ReluAndGeluArrays) {
   EXPECT_EQ(r, (std::vector<float>{0.0f, -0.0f, 0.0f, 1.5f, 0.0f, 3.0f}));
   auto g = v;
   GeluInPlace(g.data(), static_cast<int>(g.size()));
-  for (size_t i = 0; i < v.size(); ++i) EXPECT_EQ(g[i], GeluF(v[i]));
+  for (size_t i = 0; i < v.size(); ++i) EXPECT_EQ(g[i], ActiveGeluRef(v[i]));
 }
 
 TEST(OpsLayersTest, NerfLayout) {
@@ -210,7 +211,7 @@ TEST(OpsLayersTest, CrossAttentionWithBiasAndSeparateKeyValue) {
 
 // Attend's contract, element by element: the products are ascending chains
 // from +0 (fused multiply-add in FMA builds, multiply then add otherwise), then
-// + bias, + padding (0 or -inf), MaxFixed, ExpF(x - max), SumFixed, * (1 / sum)
+// + bias, + padding (0 or -inf), MaxFixed, exp(x - max) (ActiveExpRef), SumFixed, * (1 / sum)
 // (all weights 0 when every key is padding).
 // Written out in scalar code, it must give Attend's bits exactly, for the
 // short-sequence register kernel (<= 16 keys on AVX-512 builds) and for the
@@ -266,7 +267,7 @@ TEST(OpsLayersTest, AttendEqualsItsOperationSequenceBitForBit) {
           }
           const float m = MaxFixed(x.data(), nk);
           const bool no_keys = m == -std::numeric_limits<float>::infinity();  // weights 0, not NaN
-          for (int j = 0; j < nk; ++j) e[j] = no_keys ? 0.0f : ExpF(x[j] - m);
+          for (int j = 0; j < nk; ++j) e[j] = no_keys ? 0.0f : ActiveExpRef(x[j] - m);
           const float inv = no_keys ? 0.0f : 1.0f / SumFixed(e.data(), nk);
           for (int c = 0; c < hd; ++c) {
             float acc = 0.0f;

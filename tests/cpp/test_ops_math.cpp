@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <initializer_list>
 #include <limits>
@@ -16,6 +17,7 @@
 #include "sharp/ops/float_math.h"
 #include "sharp/ops/gemm.h"
 #include "sharp/ops/kernel_set.h"
+#include "vec_math_ref.h"
 
 
 namespace sharp::ops {
@@ -223,8 +225,10 @@ namespace sharp::ops {
 namespace {
 
 // The 16-lane forms (ExpInPlace, GeluInPlace) run the same operations as the
-// scalar functions, so they must agree bit for bit, special values included,
-// in every kernel set this CPU runs.
+// scalar functions (SSE2 set) or as their fused twins (FMA sets), so they must
+// agree bit for bit, special values and a tail after the 16-lane blocks
+// included, in every kernel set this CPU runs; the fused forms keep the
+// scalar functions' error bounds (float_math.h) against double precision.
 TEST(OpsMathTest, VectorFormsEqualScalarBitForBit) {
   std::vector<float> x;
   const float specials[] = {0.0f, -0.0f, 1.0f, -1.0f, 4.0f, -4.0f, 88.7228394f, 88.75f, 89.0f, -104.0f, -105.0f,
@@ -246,12 +250,34 @@ TEST(OpsMathTest, VectorFormsEqualScalarBitForBit) {
     if (!UseKernelSet(static_cast<KernelSet>(s))) continue;
     ++sets;
     SCOPED_TRACE(GemmIsaName());
+    const bool fused = GemmFusedMultiplyAdd();
     std::vector<float> e = x;
     ExpInPlace(e.data(), static_cast<int>(e.size()));
-    for (size_t i = 0; i < x.size(); ++i) ASSERT_EQ(bits(e[i]), bits(ExpF(x[i]))) << "exp(" << x[i] << ")";
+    for (size_t i = 0; i < x.size(); ++i) {
+      ASSERT_EQ(bits(e[i]), bits(fused ? ExpFusedRef(x[i]) : ExpF(x[i]))) << "exp(" << x[i] << ")";
+    }
     std::vector<float> g = x;
     GeluInPlace(g.data(), static_cast<int>(g.size()));
-    for (size_t i = 0; i < x.size(); ++i) ASSERT_EQ(bits(g[i]), bits(GeluF(x[i]))) << "gelu(" << x[i] << ")";
+    for (size_t i = 0; i < x.size(); ++i) {
+      ASSERT_EQ(bits(g[i]), bits(fused ? GeluFusedRef(x[i]) : GeluF(x[i]))) << "gelu(" << x[i] << ")";
+    }
+    if (!fused) continue;
+    double worst_exp_ulp = 0.0, worst_gelu = 0.0;
+    for (size_t i = 0; i < x.size(); ++i) {
+      const double xi = x[i];
+      if (!std::isfinite(xi)) continue;
+      if (xi >= -87.3 && xi <= 88.7) {
+        const double ref = std::exp(xi);
+        const double ulp = std::ldexp(1.0, std::ilogb(static_cast<float>(ref)) - 23);
+        worst_exp_ulp = std::max(worst_exp_ulp, std::fabs(e[i] - ref) / ulp);
+      }
+      const double gref = 0.5 * xi * std::erfc(-xi / std::sqrt(2.0));
+      worst_gelu = std::max(worst_gelu, std::fabs(g[i] - gref) / std::max(1.0, std::fabs(xi)));
+    }
+    std::printf("  %s fused: exp worst %.2f ulp, gelu worst %.2e * max(1, |x|)\n", GemmIsaName(), worst_exp_ulp,
+                worst_gelu);
+    EXPECT_LE(worst_exp_ulp, 2.0);
+    EXPECT_LE(worst_gelu, 2e-7);
   }
   ASSERT_TRUE(UseKernelSet(before));
   EXPECT_GE(sets, 1);

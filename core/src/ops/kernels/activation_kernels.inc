@@ -1,24 +1,29 @@
-// GELU and exp over arrays, 16 lanes at a time (vec::GeluF / vec::ExpF: the
-// same bits as float_math.h's GeluF / ExpF per element). Part of a kernel set.
+// GELU and exp over arrays, 16 lanes at a time (vec::GeluF / vec::ExpF). A
+// tail of fewer than 16 elements goes through the same vector form, padded
+// with zeros, so every element gets the same operations wherever it sits
+// (in the SSE2 set that is float_math.h's GeluF / ExpF bit for bit; the FMA
+// sets fuse the polynomials' multiply-adds). Part of a kernel set.
 
-void GeluInPlace(float* x, int n) {
+template <vec::F16 (*kF)(vec::F16)>
+void InPlace16(float* x, int n) {
   int i = 0;
   for (; i + 16 <= n; i += 16) {
     vec::F16 v;
     __builtin_memcpy(&v, x + i, sizeof v);
-    v = vec::GeluF(v);
+    v = kF(v);
     __builtin_memcpy(x + i, &v, sizeof v);
   }
-  for (; i < n; ++i) x[i] = GeluF(x[i]);
+  if (i < n) {
+    float t[16] = {};
+    __builtin_memcpy(t, x + i, sizeof(float) * (n - i));
+    vec::F16 v;
+    __builtin_memcpy(&v, t, sizeof v);
+    v = kF(v);
+    __builtin_memcpy(t, &v, sizeof v);
+    __builtin_memcpy(x + i, t, sizeof(float) * (n - i));
+  }
 }
 
-void ExpInPlace(float* x, int n) {
-  int i = 0;
-  for (; i + 16 <= n; i += 16) {
-    vec::F16 v;
-    __builtin_memcpy(&v, x + i, sizeof v);
-    v = vec::ExpF(v);
-    __builtin_memcpy(x + i, &v, sizeof v);
-  }
-  for (; i < n; ++i) x[i] = ExpF(x[i]);
-}
+void GeluInPlace(float* x, int n) { InPlace16<vec::GeluF>(x, n); }
+
+void ExpInPlace(float* x, int n) { InPlace16<vec::ExpF>(x, n); }

@@ -4,8 +4,9 @@
 // between sets (a shared one could be emitted with AVX-512 instructions and
 // picked by the linker for the SSE2 set).
 //
-// ExpF on 16 floats at once: the same operations lane by lane (so the same
-// bits as ExpF per element), written with GCC/Clang vector extensions so the
+// ExpF on 16 floats at once: the same operations lane by lane (in the SSE2
+// set the same bits as ExpF per element; the FMA sets fuse its multiply-adds,
+// see MulAdd), written with GCC/Clang vector extensions so the
 // compiler keeps it in vector registers (SSE2: 4 x 4 lanes, AVX-512: 1 zmm).
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic push
@@ -36,6 +37,37 @@ inline F16 MaxKeepSecond(F16 a, F16 b) {
 #endif
 }
 
+// a * b + c: one rounding (fused) in the FMA sets (AVX2, AVX-512, NEON), a
+// rounded product and a rounded sum in the SSE2 / generic set. The polynomials below are written with it:
+// in the SSE2 set they are the same operations as float_math.h's scalar
+// forms, in the FMA sets each Horner step is one instruction instead of two.
+inline F16 MulAdd(F16 a, F16 b, F16 c) {
+#if defined(SHARP_KSET_AVX512)
+  return static_cast<F16>(_mm512_fmadd_ps(static_cast<__m512>(a), static_cast<__m512>(b), static_cast<__m512>(c)));
+#elif defined(SHARP_KSET_AVX2)
+  __m256 a2[2], b2[2], c2[2];
+  __builtin_memcpy(a2, &a, sizeof a);
+  __builtin_memcpy(b2, &b, sizeof b);
+  __builtin_memcpy(c2, &c, sizeof c);
+  a2[0] = _mm256_fmadd_ps(a2[0], b2[0], c2[0]);
+  a2[1] = _mm256_fmadd_ps(a2[1], b2[1], c2[1]);
+  F16 r;
+  __builtin_memcpy(&r, a2, sizeof r);
+  return r;
+#elif defined(SHARP_KSET_NEON)
+  float32x4_t a4[4], b4[4], c4[4];
+  __builtin_memcpy(a4, &a, sizeof a);
+  __builtin_memcpy(b4, &b, sizeof b);
+  __builtin_memcpy(c4, &c, sizeof c);
+  for (int i = 0; i < 4; ++i) a4[i] = vfmaq_f32(c4[i], a4[i], b4[i]);  // c + a * b, one rounding
+  F16 r;
+  __builtin_memcpy(&r, a4, sizeof r);
+  return r;
+#else
+  return a * b + c;
+#endif
+}
+
 inline F16 Pow2I(I16 n) { return (F16)((U16)(n + 127) << 23); }
 
 // kNonPositive: the caller guarantees x <= 0 or NaN (softmax's x - max, GELU's
@@ -51,18 +83,19 @@ inline F16 ExpImpl(F16 x) {
   __m512 xc = _mm512_max_ps(xv, _mm512_set1_ps(-104.0f));
   if (!kNonPositive) xc = _mm512_min_ps(xc, _mm512_set1_ps(88.75f));
   const __m512 round = _mm512_set1_ps(12582912.0f);
-  __m512 kf = _mm512_add_ps(_mm512_mul_ps(xc, _mm512_set1_ps(1.44269504089f)), round);
+  // The multiply-adds fused (MulAdd; fnmadd is c - a * b with one rounding).
+  __m512 kf = _mm512_fmadd_ps(xc, _mm512_set1_ps(1.44269504089f), round);
   kf = _mm512_sub_ps(kf, round);
-  __m512 r = _mm512_sub_ps(xc, _mm512_mul_ps(kf, _mm512_set1_ps(0.693145751953125f)));
-  r = _mm512_sub_ps(r, _mm512_mul_ps(kf, _mm512_set1_ps(1.42860682030941723e-6f)));
+  __m512 r = _mm512_fnmadd_ps(kf, _mm512_set1_ps(0.693145751953125f), xc);
+  r = _mm512_fnmadd_ps(kf, _mm512_set1_ps(1.42860682030941723e-6f), r);
   __m512 p = _mm512_set1_ps(1.0f / 5040.0f);
-  p = _mm512_add_ps(_mm512_mul_ps(p, r), _mm512_set1_ps(1.0f / 720.0f));
-  p = _mm512_add_ps(_mm512_mul_ps(p, r), _mm512_set1_ps(1.0f / 120.0f));
-  p = _mm512_add_ps(_mm512_mul_ps(p, r), _mm512_set1_ps(1.0f / 24.0f));
-  p = _mm512_add_ps(_mm512_mul_ps(p, r), _mm512_set1_ps(1.0f / 6.0f));
-  p = _mm512_add_ps(_mm512_mul_ps(p, r), _mm512_set1_ps(0.5f));
-  p = _mm512_add_ps(_mm512_mul_ps(p, r), _mm512_set1_ps(1.0f));
-  p = _mm512_add_ps(_mm512_mul_ps(p, r), _mm512_set1_ps(1.0f));
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f / 720.0f));
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f / 120.0f));
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f / 24.0f));
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f / 6.0f));
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(0.5f));
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f));
+  p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.0f));
   __m512 y = _mm512_scalef_ps(p, kf);
   if (!kNonPositive) {
     y = _mm512_mask_mov_ps(y, _mm512_cmp_ps_mask(xv, _mm512_set1_ps(88.7228394f), _CMP_GT_OQ),
@@ -78,20 +111,22 @@ inline F16 ExpImpl(F16 x) {
   const F16 lo = Splat(-104.0f), hi = Splat(88.75f);
   F16 xc = Select(x > lo, x, lo);
   if (!kNonPositive) xc = Select(xc < hi, xc, hi);
-  F16 kf = xc * kLog2e + kRound;
+  // (-kf) * c + x is x - kf * c exactly when not fused (negation and the
+  // order of an addition's operands change no bits).
+  F16 kf = MulAdd(xc, kLog2e, kRound);
   kf = kf - kRound;
-  F16 r = xc - kf * kLn2Hi;
-  r = r - kf * kLn2Lo;
+  F16 r = MulAdd(-kf, kLn2Hi, xc);
+  r = MulAdd(-kf, kLn2Lo, r);
   const I16 n = __builtin_convertvector(kf, I16);
   const I16 n1 = n / 2;
   F16 p = Splat(1.0f / 5040.0f);
-  p = p * r + Splat(1.0f / 720.0f);
-  p = p * r + Splat(1.0f / 120.0f);
-  p = p * r + Splat(1.0f / 24.0f);
-  p = p * r + Splat(1.0f / 6.0f);
-  p = p * r + Splat(0.5f);
-  p = p * r + Splat(1.0f);
-  p = p * r + Splat(1.0f);
+  p = MulAdd(p, r, Splat(1.0f / 720.0f));
+  p = MulAdd(p, r, Splat(1.0f / 120.0f));
+  p = MulAdd(p, r, Splat(1.0f / 24.0f));
+  p = MulAdd(p, r, Splat(1.0f / 6.0f));
+  p = MulAdd(p, r, Splat(0.5f));
+  p = MulAdd(p, r, Splat(1.0f));
+  p = MulAdd(p, r, Splat(1.0f));
   F16 y = p * Pow2I(n1);
   y = y * Pow2I(n - n1);
   if (!kNonPositive) y = Select(x > Splat(88.7228394f), Splat(__builtin_inff()), y);
@@ -100,35 +135,37 @@ inline F16 ExpImpl(F16 x) {
 }
 
 inline F16 ExpF(F16 x) { return ExpImpl<false>(x); }
-// e^x for x <= 0 or NaN (anything else is a caller error): the same bits as ExpF.
+// e^x for x <= 0 or NaN (anything else is a caller error): the same bits as vec::ExpF.
 inline F16 ExpNonPositiveF(F16 x) { return ExpImpl<true>(x); }
 
-// GeluF on 16 floats: the same operations lane by lane (the same bits).
+// GeluF on 16 floats: in the SSE2 set the same operations lane by lane as
+// float_math.h's GeluF (the same bits); in the FMA sets the 17 Horner steps
+// and small's a + a * r are fused (MulAdd), 18 roundings fewer.
 inline F16 GeluF(F16 x) {
   const F16 one = Splat(1.0f);
   const F16 zs = x * Splat(0.707106781186547524f);
   const F16 a = (F16)((U16)zs & 0x7fffffffu);
   const F16 z = a * a;
   F16 r = Splat(7.923307567e-05f);  // ErfSmallTail
-  r = r * z + Splat(-8.030983736e-04f);
-  r = r * z + Splat(5.190676078e-03f);
-  r = r * z + Splat(-2.685504965e-02f);
-  r = r * z + Splat(1.128361523e-01f);
-  r = r * z + Splat(-3.761262894e-01f);
-  r = Splat(1.283791661e-01f) + z * r;
-  const F16 small = a + a * r;
+  r = MulAdd(r, z, Splat(-8.030983736e-04f));
+  r = MulAdd(r, z, Splat(5.190676078e-03f));
+  r = MulAdd(r, z, Splat(-2.685504965e-02f));
+  r = MulAdd(r, z, Splat(1.128361523e-01f));
+  r = MulAdd(r, z, Splat(-3.761262894e-01f));
+  r = MulAdd(z, r, Splat(1.283791661e-01f));
+  const F16 small = MulAdd(a, r, a);
   const F16 u = one / Select(a > one, a, one);
   F16 q = Splat(-3.880796582e-02f);  // ErfcxLarge
-  q = q * u + Splat(2.680993974e-01f);
-  q = q * u + Splat(-8.193753362e-01f);
-  q = q * u + Splat(1.436904311e+00f);
-  q = q * u + Splat(-1.536136627e+00f);
-  q = q * u + Splat(9.070028067e-01f);
-  q = q * u + Splat(-7.240765542e-02f);
-  q = q * u + Splat(-2.843190730e-01f);
-  q = q * u + Splat(2.864077687e-03f);
-  q = q * u + Splat(5.637342930e-01f);
-  q = q * u + Splat(2.531619793e-05f);
+  q = MulAdd(q, u, Splat(2.680993974e-01f));
+  q = MulAdd(q, u, Splat(-8.193753362e-01f));
+  q = MulAdd(q, u, Splat(1.436904311e+00f));
+  q = MulAdd(q, u, Splat(-1.536136627e+00f));
+  q = MulAdd(q, u, Splat(9.070028067e-01f));
+  q = MulAdd(q, u, Splat(-7.240765542e-02f));
+  q = MulAdd(q, u, Splat(-2.843190730e-01f));
+  q = MulAdd(q, u, Splat(2.864077687e-03f));
+  q = MulAdd(q, u, Splat(5.637342930e-01f));
+  q = MulAdd(q, u, Splat(2.531619793e-05f));
   F16 erfc = ExpNonPositiveF(-z) * q;  // -z <= 0 or NaN
   erfc = Select(a < Splat(4.0f), erfc, Splat(0.0f));
   const I16 is_small = a < one;
