@@ -36,7 +36,8 @@ endif()
 # ---- world-frame replay (examples/sharp_replay.cpp, examples/common/scenario_file.*) ----
 # sharp_replay: replays a sharp-scenario file through the world-frame step API
 # (sharp/engine/world_engine.h): metrics, SVGs, raw dumps, output hash.
-add_executable(sharp_replay sharp_replay.cpp sharp_replay_ma.cpp common/scenario_file.cpp common/replay_common.cpp)
+add_executable(sharp_replay sharp_replay.cpp sharp_replay_ma.cpp sharp_replay_presets.cpp common/scenario_file.cpp
+               common/replay_common.cpp)
 target_link_libraries(sharp_replay PRIVATE sharp_tools_common)
 target_compile_options(sharp_replay PRIVATE -Wall -Wextra)
 # Token capacities of sharp_replay --large-capacity (replay_common.h).

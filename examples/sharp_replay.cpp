@@ -2,6 +2,12 @@
 //
 //   sharp_replay SCENARIO_FILE --weights BLOB [--svg DIR] [--dump DIR]
 //                [--golden FILE] [--last-time T] [--multi-agent] [--large-capacity]
+//                [--quirks official|causal]
+//
+// A blob of the AV1 or nuScenes preset replays a scenario file of that
+// dataset (version 2, docs/scenario_format.md) through WorldEngine of the
+// preset: see sharp_replay_presets.cpp (--quirks, default official; no SVG,
+// dump, --last-time, --multi-agent or --large-capacity there).
 //
 // --large-capacity runs an engine with more tokens per target than the
 // default 64 agents / 256 lanes (replay_common.h LargeReplayConfig: 128 / 256
@@ -99,7 +105,7 @@ int Usage(const char* why) {
   if (why) std::fprintf(stderr, "sharp_replay: %s\n", why);
   std::fprintf(stderr,
                "usage: sharp_replay SCENARIO_FILE --weights BLOB [--svg DIR] [--dump DIR] [--golden FILE]\n"
-               "                    [--last-time T] [--multi-agent] [--large-capacity]\n");
+               "                    [--last-time T] [--multi-agent] [--large-capacity] [--quirks official|causal]\n");
   return 2;
 }
 
@@ -120,6 +126,15 @@ bool ParseArgs(int argc, char** argv, Options* o, std::string* why) {
       o->multi_agent = true;
     } else if (a == "--large-capacity") {
       o->large_capacity = true;
+    } else if (a == "--quirks") {
+      std::string v;
+      if (!value(&v)) return false;
+      if (v != "official" && v != "causal") {
+        *why = "--quirks takes official or causal";
+        return false;
+      }
+      o->causal_quirks = v == "causal";
+      o->quirks_given = true;
     } else if (a == "--weights") {
       if (!value(&o->weights)) return false;
     } else if (a == "--svg") {
@@ -500,6 +515,14 @@ int main(int argc, char** argv) {
               "checkpoint (docs/converting_checkpoints.md), its weights are RANDOM: the predictions and metrics "
               "below are meaningless; the pipeline (import, preprocessing, model, streams, world frame) is the "
               "real one.\n");
+  if (flags.preset != "av2" || sc.dataset != ScenarioDataset::kAv2) {
+    if (opt.multi_agent || opt.large_capacity || opt.last_time_given || !opt.svg_dir.empty() ||
+        !opt.dump_dir.empty()) {
+      return Usage("--multi-agent, --large-capacity, --last-time, --svg and --dump are AV2 only");
+    }
+    return ReplayPreset(opt, sc, blob_file, flags.preset, biased);
+  }
+  if (opt.quirks_given) return Usage("--quirks applies to the AV1 and nuScenes presets");
   if (opt.multi_agent != flags.multi_agent) {
     std::fprintf(stderr, "sharp_replay: %s is a %s blob; %s\n", opt.weights.c_str(),
                  flags.multi_agent ? "multi-agent" : "single-agent",

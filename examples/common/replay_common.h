@@ -35,12 +35,19 @@ struct ReplayOptions {
   bool last_time_given = false;
   bool multi_agent = false;
   bool large_capacity = false;  // sharp_replay --large-capacity (LargeReplayConfig)
+  bool causal_quirks = false;   // sharp_replay --quirks causal (AV1 / nuScenes presets)
+  bool quirks_given = false;
   bool help = false;
 };
 
 // sharp_replay --multi-agent (sharp_replay_ma.cpp); returns the exit status.
 int ReplayMultiAgent(const ReplayOptions& opt, const Scenario& sc, const platform::AlignedFile& blob_file,
                      bool biased);
+
+// sharp_replay of an AV1 / nuScenes blob (preset "av1" / "nus") on a scenario
+// file of that dataset (sharp_replay_presets.cpp); returns the exit status.
+int ReplayPreset(const ReplayOptions& opt, const Scenario& sc, const platform::AlignedFile& blob_file,
+                 const std::string& preset, bool biased);
 
 // printf into a std::string.
 std::string Fmt(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
