@@ -11,9 +11,10 @@
 # Every kernel set the target has is tested. The whole suite runs on the set
 # the library picks on aarch64 (neon-fma), and the ops-level tests run a
 # second time on the portable set (SHARP_KERNELS=generic). armhf (generic, its
-# only set, the same code as aarch64's generic set) runs the ops-level and
-# GoldenBits tests only: the whole suite under 32-bit emulation would take CI
-# past its time limit, and its whole-step bits are the GoldenBits hashes. The GoldenBits tests check every set's end-to-end
+# only set, the same code as aarch64's generic set) runs the ops-level tests
+# and the single-agent GoldenBits test only: the whole suite under 32-bit
+# emulation would take CI past its time limit; the multi-agent golden of the
+# same generic code runs in the aarch64 stage. The GoldenBits tests check every set's end-to-end
 # hash in every run, so the portable set's whole-step bits are checked too.
 # Own build dir (SHARP_CROSS_BUILD_DIR, default build-cross-<arch>).
 # SHARP_CROSS_FILTER: a gtest filter for a partial run by hand (default: all).
@@ -28,7 +29,7 @@ esac
 ops_tests="KernelDispatchTest.*:GemmTest.*:Shapes/*:OpsLayersTest.*:OpsMathTest.*"
 case "$arch" in
   aarch64) filters=("*" "$ops_tests") ;;
-  armhf) filters=("$ops_tests:*GoldenBits*") ;;
+  armhf) filters=("$ops_tests:EngineDeterminismTest.GoldenBits") ;;
   *) echo "cross.sh: unknown arch '$arch' (aarch64 or armhf)" >&2; exit 2 ;;
 esac
 start=$(date +%s)
