@@ -63,10 +63,49 @@ SHARP_PYTHON=/usr/bin/python3 bash tests/make_test_blobs.sh "$build/testdata" >/
 built=$(date +%s)
 
 qemu=(qemu-"${arch/armhf/arm}" -L /usr/$triple)
-# Left out, by name, because the emulation makes them impossibly slow (each
-# runs natively in tests/run_all.sh):
-#   (none at present)
+# Left out of the CI run, by name: under qemu-user every NEON FMLA is four
+# calls of softfloat's float32_muladd, so an engine step runs 60-340x slower
+# than natively, and the whole suite would take about 2.6 core-hours (78 min on
+# the 2 cores: past CI's limit). These 25 tests are 93 % of that time; each is
+# an engine-level behaviour test (long streams, sweeps, heap counting, slots,
+# presets' streams, thread-count determinism at full capacity) that runs
+# natively in tests/run_all.sh and under the sanitizers. Every ops-level test,
+# both GoldenBits tests (single- and multi-agent end-to-end bits per kernel
+# set), ParallelEngineTest.OneAndTwoWorkersGiveTheSameBits (thread-count
+# determinism) and all the other tests run here. SHARP_CROSS_ALL=1 runs
+# everything (by hand; ~80 min on 2 cores). Figures: native ms on the
+# reference machine; emulated seconds measured, or estimated as 250x native.
+excluded=(
+  'HardeningLongStream.OneHourOfStepsNoLeaksFiniteSameHashTwice  # 11876 ms native, ~2969 s emulated'
+  'HardeningSweep.MultiAgentEngineEveryFieldEveryMagnitude  # 9193 ms native, ~2298 s emulated'
+  'HardeningSweep.WorldEngineEveryFieldEveryMagnitude  # 2232 ms native, ~558 s emulated'
+  'BlobLoader.EverySingleByteFlipIsRejected  # 2149 ms native, ~537 s emulated'
+  'WorldEnginePresets.Av1StreamsInBothQuirkModes  # 1444 ms native, ~361 s emulated'
+  'MultiAgentHeapTest.NoAllocationAfterInitSerialAndThreaded  # 1408 ms native, ~352 s emulated'
+  'MultiAgentDeterminismTest.OneAndTwoWorkersGiveTheSameBits  # 973 ms native, ~243 s emulated'
+  'WorldEngineDeterminism.TwoEnginesSameInputsSameBits  # 812 ms native, ~203 s emulated'
+  'WorldEnginePresets.NuscenesStreamsInBothQuirkModes  # 628 ms native, ~157 s emulated'
+  'ParallelEngineTest.StepManyEqualsStepOnEachStream  # 452 ms native, ~113 s emulated'
+  'MultiAgentEngineDeterminism.OneAndTwoThreadsAndTwoEnginesSameBits  # 437 ms native, ~101 s emulated'
+  'EngineHeapTest.NoAllocationAfterInitAtFullCapacity  # 270 ms native, ~92 s emulated'
+  'PresetBlobTest.EachEngineTakesOnlyItsOwnPresetsBlob  # 289 ms native, ~72 s emulated'
+  'WorldEngineHeap.NoAllocationDuringSteps  # 268 ms native, ~67 s emulated'
+  'PresetEngineTest.Av1StreamNoHeapDeterministic  # 263 ms native, ~66 s emulated'
+  'WorldEngineParallel.SameBitsForEveryWorkerCountAndAsOneTargetAfterAnother  # 217 ms native, ~54 s emulated'
+  'PresetEngineTest.NuscenesStreamNoHeapDeterministic  # 194 ms native, ~48 s emulated'
+  'WorldEngineTiming.MarksEveryBlockBalancedPerWorkerAndChangesNothing  # 174 ms native, ~44 s emulated'
+  'MultiAgentEngineOutput.FixedRowsEqualTheModelWithFixedStreams  # 190 ms native, ~42 s emulated'
+  'ParallelEngineTest.NoHeapOnTheStepPathWithThreads  # 135 ms native, ~34 s emulated'
+  'HardeningContainment.BadNonTargetIsDroppedAndNamedTargetsPredictedAsIfAbsent  # 202 ms native, ~31 s emulated'
+  'EngineDeterminismTest.SameInputsSameBits  # 155 ms native, ~31 s emulated'
+  'MultiAgentEngineHeap.NoAllocationDuringSteps  # 153 ms native, ~27 s emulated'
+  'MultiAgentEngineRows.NewAgentEvictsTheLeastRecentAbsentOneNeverARow  # 69 ms native, ~23 s emulated'
+  'WorldEngineSlots.FullSlotsEvictTheLeastRecentAbsentTrackNeverAPresentOne  # 89 ms native, ~22 s emulated'
+)
 exclude=""
+if [ "${SHARP_CROSS_ALL:-0}" != 1 ]; then
+  for t in "${excluded[@]}"; do exclude+="${exclude:+:}${t%% *}"; done
+fi
 export SHARP_TESTDATA="$PWD/$build/testdata"
 status=0
 for ((p = 0; p < ${#sets[@]}; p++)); do
