@@ -112,19 +112,29 @@ for ((p = 0; p < ${#sets[@]}; p++)); do
   set=${sets[$p]}
   filter="${SHARP_CROSS_FILTER:-${filters[$p]}}${exclude:+-$exclude}"
   t0=$(date +%s)
-  # One gtest shard per core, each in its own qemu process and log.
-  pids=()
-  for ((i = 0; i < jobs; i++)); do
-    SHARP_KERNELS=$set GTEST_TOTAL_SHARDS=$jobs GTEST_SHARD_INDEX=$i "${qemu[@]}" "$build/tests/sharp_tests" \
-      --gtest_filter="$filter" >"$build/cross.$set.$i.log" 2>&1 &
-    pids+=($!)
+  # Four gtest shards per core, at most one qemu process per core at a time:
+  # gtest deals the tests to shards round-robin, so with one shard per core a
+  # few slow tests can leave one core idle for minutes.
+  shards=$((4 * jobs))
+  rm -f "$build"/cross."$set".*.log "$build"/cross."$set".*.rc
+  for ((i = 0; i < shards; i++)); do
+    while (($(jobs -rp | wc -l) >= jobs)); do wait -n || true; done
+    (
+      SHARP_KERNELS=$set GTEST_TOTAL_SHARDS=$shards GTEST_SHARD_INDEX=$i "${qemu[@]}" "$build/tests/sharp_tests" \
+        --gtest_filter="$filter" >"$build/cross.$set.$i.log" 2>&1
+      echo $? >"$build/cross.$set.$i.rc"
+    ) &
   done
-  for ((i = 0; i < jobs; i++)); do
-    wait "${pids[$i]}" || status=1
+  wait
+  for ((i = 0; i < shards; i++)); do
+    [ "$(cat "$build/cross.$set.$i.rc" 2>/dev/null)" = 0 ] || { status=1; echo "cross-$arch: shard $i of set $set failed"; }
   done
   cat "$build"/cross."$set".*.log >"$build/cross.$set.log"
-  grep -E "^\[  (FAILED|PASSED|SKIPPED) |^\[==========\]" "$build/cross.$set.log" || true
-  echo "cross-$arch: kernel set $set ($filter): $(($(date +%s) - t0)) s"
+  grep -E "^\[  FAILED  \]" "$build/cross.$set.log" || true
+  awk '/^\[==========\] [0-9]+ tests? from .* ran/ {r += $2} /^\[  PASSED  \]/ {p += $4}
+       /^\[  SKIPPED \] [0-9]+ tests?,/ {k += $4} END {printf "cross: %d tests ran, %d passed, %d skipped\n", r, p, k}' \
+    "$build/cross.$set.log"
+  echo "cross-$arch: kernel set $set (${SHARP_CROSS_FILTER:-${filters[$p]}}; $(tr -cd : <<<"${exclude:+:$exclude}" | wc -c) left out): $(($(date +%s) - t0)) s"
 done
 end=$(date +%s)
 echo "cross-$arch: tests took $((end - built)) s; stage elapsed $((end - start)) s; status $status"
