@@ -14,32 +14,28 @@ endif()
 
 find_package(benchmark REQUIRED)
 
-add_executable(sharp_bench_step bench_step.cpp)
-target_link_libraries(sharp_bench_step PRIVATE sharp::sharp sharp::platform benchmark::benchmark)
-target_compile_options(sharp_bench_step PRIVATE -Wall -Wextra)
-target_compile_definitions(sharp_bench_step PRIVATE
-  SHARP_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-  SHARP_PYTHON="${SHARP_PYTHON}"
-  SHARP_DEFAULT_TESTDATA="${CMAKE_BINARY_DIR}/testdata")
+# sharp_bench_tool(NAME SOURCE [LIB...]): one bench tool, linked with LIB..., the
+# engine and the platform, warnings on, and told where the sources, the Python
+# and the fixture blobs are (a tool makes its blob with codegen/ when the
+# fixture is missing).
+function(sharp_bench_tool name source)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE ${ARGN} sharp::sharp sharp::platform)
+  target_compile_options(${name} PRIVATE -Wall -Wextra)
+  target_compile_definitions(${name} PRIVATE
+    SHARP_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    SHARP_PYTHON="${SHARP_PYTHON}"
+    SHARP_DEFAULT_TESTDATA="${CMAKE_BINARY_DIR}/testdata")
+endfunction()
+
+sharp_bench_tool(sharp_bench_step bench_step.cpp benchmark::benchmark)
 
 # sharp_bench_ma_step: the multi-agent step (8 rows at 64/256), first and streaming, 1 and 2 threads.
-add_executable(sharp_bench_ma_step bench_ma_step.cpp)
-target_link_libraries(sharp_bench_ma_step PRIVATE sharp::sharp sharp::platform benchmark::benchmark)
-target_compile_options(sharp_bench_ma_step PRIVATE -Wall -Wextra)
-target_compile_definitions(sharp_bench_ma_step PRIVATE
-  SHARP_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-  SHARP_PYTHON="${SHARP_PYTHON}"
-  SHARP_DEFAULT_TESTDATA="${CMAKE_BINARY_DIR}/testdata")
+sharp_bench_tool(sharp_bench_ma_step bench_ma_step.cpp benchmark::benchmark)
 
 # sharp_bench_presets: the B = 1 streaming step of AV1, nuScenes and the custom D = 64 set
 # at their default capacities, 1 and 2 threads (docs/presets.md).
-add_executable(sharp_bench_presets bench_presets.cpp)
-target_link_libraries(sharp_bench_presets PRIVATE sharp::sharp sharp::platform benchmark::benchmark)
-target_compile_options(sharp_bench_presets PRIVATE -Wall -Wextra)
-target_compile_definitions(sharp_bench_presets PRIVATE
-  SHARP_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-  SHARP_PYTHON="${SHARP_PYTHON}"
-  SHARP_DEFAULT_TESTDATA="${CMAKE_BINARY_DIR}/testdata")
+sharp_bench_tool(sharp_bench_presets bench_presets.cpp benchmark::benchmark)
 
 # ---- measurement side (tests/bench, docs/performance.md): blocks, timing tool, checks ----
 # sharp_bench_blocks      Google Benchmark: per block and per step for B = 1..64 targets,
@@ -48,15 +44,7 @@ target_compile_definitions(sharp_bench_presets PRIVATE
 #                         distribution, stack high-water, one callgrind step
 # sharp_flop_model_check  FLOP model == FLOPs counted at the GEMM entry points (ctest)
 # Everything slow is run by tests/bench/run_benchmarks.sh, not by ctest.
-set(SHARP_BENCH_DEFS
-  SHARP_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-  SHARP_PYTHON="${SHARP_PYTHON}"
-  SHARP_DEFAULT_TESTDATA="${CMAKE_BINARY_DIR}/testdata")
-
-add_executable(sharp_bench_blocks bench_blocks.cpp)
-target_link_libraries(sharp_bench_blocks PRIVATE sharp::sharp sharp::platform benchmark::benchmark)
-target_compile_options(sharp_bench_blocks PRIVATE -Wall -Wextra)
-target_compile_definitions(sharp_bench_blocks PRIVATE ${SHARP_BENCH_DEFS})
+sharp_bench_tool(sharp_bench_blocks bench_blocks.cpp benchmark::benchmark)
 
 # The .npy batch reader of examples/common (built here too when examples are off).
 if(TARGET sharp_tools_common)
@@ -70,16 +58,10 @@ else()
   set(SHARP_BENCH_NPY_LIB sharp_bench_npy)
 endif()
 
-add_executable(sharp_time_steps sharp_time_steps.cpp)
-target_link_libraries(sharp_time_steps PRIVATE ${SHARP_BENCH_NPY_LIB} sharp::sharp sharp::platform)
-target_compile_options(sharp_time_steps PRIVATE -Wall -Wextra)
-target_compile_definitions(sharp_time_steps PRIVATE ${SHARP_BENCH_DEFS})
+sharp_bench_tool(sharp_time_steps sharp_time_steps.cpp ${SHARP_BENCH_NPY_LIB})
 
 # GemmNT / GemmNN / GemmPacked / AttendShortSequences wrapped at link time to count the FLOPs they perform.
-add_executable(sharp_flop_model_check flop_model_check.cpp)
-target_link_libraries(sharp_flop_model_check PRIVATE sharp::sharp sharp::platform)
-target_compile_options(sharp_flop_model_check PRIVATE -Wall -Wextra)
-target_compile_definitions(sharp_flop_model_check PRIVATE ${SHARP_BENCH_DEFS})
+sharp_bench_tool(sharp_flop_model_check flop_model_check.cpp)
 target_link_options(sharp_flop_model_check PRIVATE
   "LINKER:--wrap=_ZN5sharp3ops6GemmNTEiiiPKfiS2_iPfiRKNS0_8EpilogueEPNS0_11GemmScratchE"
   "LINKER:--wrap=_ZN5sharp3ops6GemmNNEiiiPKfiS2_iPfiRKNS0_8EpilogueEPNS0_11GemmScratchE"

@@ -13,6 +13,8 @@ import json
 import statistics
 import sys
 
+from bench_json import median_runs
+
 
 def load(paths):
     """name -> ([wall ms], [cpu ms]) over the files' median aggregates (or plain runs)."""
@@ -20,21 +22,10 @@ def load(paths):
     for path in paths.split(","):
         with open(path) as f:
             doc = json.load(f)
-        seen = set()
-        for b in doc.get("benchmarks", []):
-            agg = b.get("aggregate_name")
-            if agg not in (None, "median"):
-                continue
-            name = b.get("run_name", b["name"])
-            for tail in ("/real_time", "/repeats:3", "/repeats:5", "/min_time:0.200", "/threads:1"):
-                name = name.replace(tail, "")
-            if agg is None and name in seen:
-                continue
-            seen.add(name)
-            unit = {"ms": 1.0, "us": 1e-3, "ns": 1e-6, "s": 1e3}[b.get("time_unit", "ns")]
+        for name, _, wall_ms, cpu_ms in median_runs(doc):
             w, c = out.setdefault(name, ([], []))
-            w.append(b["real_time"] * unit)
-            c.append(b["cpu_time"] * unit)
+            w.append(wall_ms)
+            c.append(cpu_ms)
     return out
 
 

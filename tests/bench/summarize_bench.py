@@ -11,22 +11,12 @@ the mean target-set size where reported, and the build's context (ISA, load).
 import json
 import sys
 
+from bench_json import median_runs
+
 
 def rows(doc):
-    """(name, counters, real_time_ms) per benchmark: median aggregate, else the plain run."""
-    out = {}
-    for b in doc.get("benchmarks", []):
-        agg = b.get("aggregate_name")
-        if agg not in (None, "median"):
-            continue
-        name = b.get("run_name", b["name"])
-        for tail in ("/real_time", "/repeats:3", "/repeats:5", "/min_time:0.200", "/threads:1"):
-            name = name.replace(tail, "")
-        if agg is None and name in out:
-            continue
-        unit = {"ms": 1.0, "us": 1e-3, "ns": 1e-6, "s": 1e3}[b.get("time_unit", "ns")]
-        out[name] = (b, b["real_time"] * unit, b["cpu_time"] * unit)
-    return out
+    """name -> (benchmark entry, real_time_ms, cpu_time_ms): median aggregate, else the plain run."""
+    return {name: (b, real_ms, cpu_ms) for name, b, real_ms, cpu_ms in median_runs(doc)}
 
 
 def fmt(v, p=2):
