@@ -214,6 +214,43 @@ def _rot(theta: torch.Tensor) -> torch.Tensor:
     return torch.stack([torch.stack([theta.cos(), -theta.sin()]), torch.stack([theta.sin(), theta.cos()])])
 
 
+def focal_frame(pos: torch.Tensor, head: torch.Tensor, valid: torch.Tensor, last: int, radius: float,
+                max_agents: int):
+    """(origin, theta, rotation, agent order) of a sample whose focal frame is frame `last`: the focal
+    agent (track 0) first, then the agents valid at `last` within `radius` of it, in track order."""
+    if not bool(valid[0, last]):
+        raise ValueError(f"focal agent unobserved at frame {last}")
+    origin, theta = pos[0, last].clone(), head[0, last].clone()
+    rot = _rot(theta)
+    keep = (torch.linalg.vector_norm(pos[:, last] - origin, dim=-1) < radius) & valid[:, last]
+    keep[0] = False
+    order = torch.cat([torch.tensor([0]), keep.nonzero()[:, 0]])[:max_agents]
+    return origin, theta, rot, order
+
+
+def to_focal_frame(p: torch.Tensor, h: torch.Tensor, m: torch.Tensor, origin, theta, rot) -> None:
+    """The valid (mask m) positions p and headings h, in place, into the focal frame; headings wrapped."""
+    p[m] = torch.matmul(p[m] - origin, rot)
+    h[m] = (h[m] - theta + math.pi) % (2 * math.pi) - math.pi
+
+
+def focal_lanes(lanes: np.ndarray, origin, rot, radius: float, max_lanes: int, pivot: int):
+    """(points, centres, angles, point masks, ids) of the lanes [L, P, 2] (world) in the focal frame.
+    Ids are |x - y| of world point 9; centre and angle from points pivot and pivot + 1; points outside
+    the +-radius box are invalid and zeroed, lanes without a valid point dropped (map order kept)."""
+    lw = torch.from_numpy(lanes)
+    lane_ids = torch.abs(lw[:, 9, 0] - lw[:, 9, 1])
+    lp = torch.matmul(lw.reshape(-1, 2) - origin, rot).reshape(-1, lw.shape[1], 2)
+    l_ctr = lp[:, pivot:pivot + 2].mean(dim=1)
+    l_ang = torch.atan2(lp[:, pivot + 1, 1] - lp[:, pivot, 1], lp[:, pivot + 1, 0] - lp[:, pivot, 0])
+    r = radius
+    lv = (lp[..., 0] > -r) & (lp[..., 0] < r) & (lp[..., 1] > -r) & (lp[..., 1] < r)
+    lm = lv.any(dim=-1).nonzero()[:, 0][:max_lanes]
+    lp, l_ctr, l_ang, lv, lane_ids = lp[lm], l_ctr[lm], l_ang[lm], lv[lm], lane_ids[lm]
+    lp = torch.where(lv[..., None], lp, torch.zeros_like(lp))
+    return lp, l_ctr, l_ang, lv, lane_ids
+
+
 def process_row(world: World, step: int, max_agents: int = MAX_AGENTS, max_lanes: int = MAX_LANES):
     """One focal-agent sample at frame `step` (history [step - 10, step)), AV2 conventions, float32 torch."""
     tr = world.tracks
@@ -223,31 +260,12 @@ def process_row(world: World, step: int, max_agents: int = MAX_AGENTS, max_lanes
     valid = torch.from_numpy(np.stack([t.valid for t in tr]))
     attr = torch.tensor([[t.object_type, t.category, COMBINED_TYPE[t.object_type]] for t in tr], dtype=torch.uint8)
     ids = torch.tensor([t.track_id for t in tr], dtype=torch.int64)
-    last = step - 1
-    if not bool(valid[0, last]):
-        raise ValueError(f"focal agent unobserved at frame {last}")
-    origin, theta = pos[0, last].clone(), head[0, last].clone()
-    rot = _rot(theta)
-    keep = (torch.linalg.vector_norm(pos[:, last] - origin, dim=-1) < world.radius) & valid[:, last]
-    keep[0] = False
-    order = torch.cat([torch.tensor([0]), keep.nonzero()[:, 0]])[:max_agents]
+    origin, theta, rot, order = focal_frame(pos, head, valid, step - 1, world.radius, max_agents)
     win = slice(step - HISTORY, step)
     p, h, v, m = pos[order, win].clone(), head[order, win].clone(), vel[order, win].clone(), valid[order, win]
     a, agent_ids = attr[order], ids[order]
-    p[m] = torch.matmul(p[m] - origin, rot)
-    h[m] = (h[m] - theta + math.pi) % (2 * math.pi) - math.pi
-
-    lw = torch.from_numpy(world.lanes)
-    lane_ids = torch.abs(lw[:, 9, 0] - lw[:, 9, 1])
-    lp = torch.matmul(lw.reshape(-1, 2) - origin, rot).reshape(-1, POINTS, 2)
-    l_ctr = lp[:, 9:11].mean(dim=1)
-    l_ang = torch.atan2(lp[:, 10, 1] - lp[:, 9, 1], lp[:, 10, 0] - lp[:, 9, 0])
-    r = world.radius
-    lv = (lp[..., 0] > -r) & (lp[..., 0] < r) & (lp[..., 1] > -r) & (lp[..., 1] < r)
-    lm = lv.any(dim=-1).nonzero()[:, 0][:max_lanes]
-    lp, l_ctr, l_ang, lv, lane_ids = lp[lm], l_ctr[lm], l_ang[lm], lv[lm], lane_ids[lm]
-    lp = torch.where(lv[..., None], lp, torch.zeros_like(lp))
-
+    to_focal_frame(p, h, m, origin, theta, rot)
+    lp, l_ctr, l_ang, lv, lane_ids = focal_lanes(world.lanes, origin, rot, world.radius, max_lanes, pivot=9)
     return finish_row(p, h, v, m, a, agent_ids, lp, l_ctr, l_ang, lv, lane_ids, origin, theta, step)
 
 

@@ -43,10 +43,6 @@ PRESET_DATA = {
 NUS_TYPE = {0: 0, 1: 1, 2: 2, 3: 2, 4: 3, 5: 4, 6: 4, 7: 5, 8: 4, 9: 5}
 
 
-def _rot(theta: torch.Tensor) -> torch.Tensor:
-    return torch.stack([torch.stack([theta.cos(), -theta.sin()]), torch.stack([theta.sin(), theta.cos()])])
-
-
 def process_row(world: PS.World, preset: str, step: int, max_agents: int, max_lanes: int) -> Dict[str, torch.Tensor]:
     """One focal-agent sample of `preset` at model frame `step` (history = the T_h frames before it)."""
     c = PRESET_DATA[preset]
@@ -56,17 +52,9 @@ def process_row(world: PS.World, preset: str, step: int, max_agents: int, max_la
     pos = torch.from_numpy(np.stack([t.positions for t in tr]).astype(np.float32))
     head = torch.from_numpy(np.stack([t.headings for t in tr]).astype(np.float32))
     valid = torch.from_numpy(np.stack([t.valid for t in tr]))
-    last = frames[-1]
-    if not bool(valid[0, last]):
-        raise ValueError(f"focal agent unobserved at frame {last}")
-    origin, theta = pos[0, last].clone(), head[0, last].clone()
-    rot = _rot(theta)
-    keep = (torch.linalg.vector_norm(pos[:, last] - origin, dim=-1) < world.radius) & valid[:, last]
-    keep[0] = False
-    order = torch.cat([torch.tensor([0]), keep.nonzero()[:, 0]])[:max_agents]
+    origin, theta, rot, order = PS.focal_frame(pos, head, valid, frames[-1], world.radius, max_agents)
     p, h, m = pos[order][:, frames].clone(), head[order][:, frames].clone(), valid[order][:, frames]
-    p[m] = torch.matmul(p[m] - origin, rot)
-    h[m] = (h[m] - theta + math.pi) % (2 * math.pi) - math.pi
+    PS.to_focal_frame(p, h, m, origin, theta, rot)
     if preset == "av1":
         types = torch.zeros(len(order), dtype=torch.float32)            # av1_dataset: x_attr zeros
     else:
@@ -76,17 +64,8 @@ def process_row(world: PS.World, preset: str, step: int, max_agents: int, max_la
     angles = torch.zeros(len(order), c["angles"])
     angles[:, -hist:] = h                                               # last entry: last window heading
 
-    pts = c["points"]
-    lw = torch.from_numpy(world.lanes[:, ::2] if pts == 10 else world.lanes)
-    lane_ids = torch.abs(lw[:, 9, 0] - lw[:, 9, 1])
-    lp = torch.matmul(lw.reshape(-1, 2) - origin, rot).reshape(-1, pts, 2)
-    l_ctr = lp[:, 4:6].mean(dim=1)                                      # pivot 5 (P11)
-    l_ang = torch.atan2(lp[:, 5, 1] - lp[:, 4, 1], lp[:, 5, 0] - lp[:, 4, 0])
-    r = world.radius
-    lv = (lp[..., 0] > -r) & (lp[..., 0] < r) & (lp[..., 1] > -r) & (lp[..., 1] < r)
-    lm = lv.any(dim=-1).nonzero()[:, 0][:max_lanes]
-    lp, l_ctr, l_ang, lv, lane_ids = lp[lm], l_ctr[lm], l_ang[lm], lv[lm], lane_ids[lm]
-    lp = torch.where(lv[..., None], lp, torch.zeros_like(lp))
+    lanes = world.lanes[:, ::2] if c["points"] == 10 else world.lanes
+    lp, l_ctr, l_ang, lv, lane_ids = PS.focal_lanes(lanes, origin, rot, world.radius, max_lanes, pivot=4)  # P11
 
     both = m[:, :-1] & m[:, 1:]
     p_diff = torch.zeros_like(p)

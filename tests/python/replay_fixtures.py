@@ -1,5 +1,6 @@
-"""Shared by the sharp_replay tests (test_replay.py, test_replay_parity.py):
-paths, the real AV2 test scenario, its import, and the seed-1 fixture."""
+"""Shared by the sharp_replay tests (test_replay.py, test_replay_parity.py,
+test_replay_capacity.py, ...): paths, the real AV2 test scenario, its import,
+the seed-1 fixture and its golden replay hash."""
 import fcntl
 import os
 import subprocess
@@ -12,6 +13,7 @@ REPLAY = os.path.join(BUILD, "examples", "sharp_replay")
 IMPORTER = os.path.join(ROOT, "codegen", "av2-import", "av2-import")
 SCENARIO_DIR = os.path.join(ROOT, "tests", "data", "av2", "0a1e6f0a-1817-4a98-b02e-db8c9327d151")
 FOCAL, SCORED = 138951, 139344          # the scenario's focal and scored tracks
+GOLDEN_HASH = os.path.join(ROOT, "tests", "data", "replay_golden", "rt_seed1.hash")   # sharp_replay of the seed-1 blob
 
 
 def import_scenario(out):
@@ -35,3 +37,13 @@ def fixture_checkpoint(tmp):
     subprocess.run([sys.executable, os.path.join(ROOT, "codegen", "sharp-convert"), ckpt, blob, "--quiet"],
                    check=True, capture_output=True)
     return ckpt, blob
+
+
+def replay_workspace(prefix):
+    """(tmp, ckpt, blob, scenario) for a replay test class: a new temporary directory (the class removes
+    it), the seed-1 fixture (fixture_checkpoint) and the test scenario imported into tmp/av2.scenario."""
+    tmp = tempfile.mkdtemp(prefix=prefix)
+    ckpt, blob = fixture_checkpoint(tmp)
+    scenario = os.path.join(tmp, "av2.scenario")
+    import_scenario(scenario)
+    return tmp, ckpt, blob, scenario

@@ -19,7 +19,6 @@ Run: SHARP_BUILD_DIR=build PYTHONPATH=codegen \
    D = 128 and 8 heads). Trajectories within 1e-3 m, softmax(pi) within 1e-4
    at every step; a second replay gives the same output hashes.
 """
-import glob
 import json
 import os
 import shutil
@@ -32,20 +31,16 @@ import numpy as np
 import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import official_goldens as OG  # noqa: E402
 import parity_streams as PS  # noqa: E402
 import parity_streams_presets as PP  # noqa: E402
 from sharp_codegen import blob as B  # noqa: E402
 from sharp_codegen import random_checkpoint as rc  # noqa: E402
 from sharp_codegen.reference import CUSTOM_SMALL, MEMORY_KEYS, PRESETS, load_reference_checkpoint  # noqa: E402
 from sharp_codegen.reference.config import from_blob_config  # noqa: E402
-from test_engine_parity import STEP_LINE, deviations, load_replay_step, replay  # noqa: E402
+from test_engine_parity import REPLAY, ROOT, STEP_LINE, deviations, load_replay_step, replay  # noqa: E402
 
-ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-BUILD = os.environ.get("SHARP_BUILD_DIR", os.path.join(ROOT, "build"))
-REPLAY = os.path.join(BUILD, "examples", "sharp_tensor_replay")
 GOLDEN = os.path.join(ROOT, "tests", "data", "official_golden_presets")
-TOL = {"y_hat": 1e-4, "y_hat_others": 1e-4, "softmax_pi": 1e-5, "pi": 1e-4}
-MEMORY_TOL = 1e-4
 TOL_Y, TOL_PROB = 1e-3, 1e-4
 
 # Streams of part 3: (name, reference config, seed, stream kind, capacity agents, lanes)
@@ -57,7 +52,7 @@ STREAMS = (
 
 
 def golden_dirs():
-    return sorted(d for d in glob.glob(os.path.join(GOLDEN, "*")) if os.path.isfile(os.path.join(d, "meta.json")))
+    return OG.golden_dirs(GOLDEN)
 
 
 def load_inputs(path):
@@ -126,28 +121,13 @@ class PresetOfficialGoldens(unittest.TestCase):
         model = load_reference_checkpoint(path)     # configuration detected from the checkpoint
         self.assertEqual(model.config.preset, meta["preset"])
         self.assertEqual(model.config.blob_config(), meta["config"])
-        worst, memory = {}, None
-        for i in range(meta["num_steps"]):
-            batch = load_inputs(os.path.join(folder, f"step_{i}_inputs.npz"))
-            with np.load(os.path.join(folder, f"step_{i}_outputs.npz")) as z:
-                ref = {k: z[k] for k in z.files}
-            with torch.no_grad():
-                out = model(batch, memory, intermediates=True)
+        worst = {}
+        for i, out, ref in OG.golden_steps(model, folder, meta["num_steps"], load_inputs):
             memory = out["memory"]
             self.assertEqual(tuple(memory), MEMORY_KEYS)
-            mine = {"y_hat": out["y_hat"], "pi": out["pi"], "softmax_pi": torch.softmax(out["pi"], dim=-1),
-                    "y_hat_others": out["y_hat_others"]}
-            mine.update({"memory_" + k: v for k, v in memory.items()})
+            mine = OG.reference_outputs(out, memory)
             self.assertEqual(sorted(mine), sorted(ref))
-            for key, expected in ref.items():
-                got = mine[key].numpy()
-                self.assertEqual(got.shape, expected.shape, f"step {i} {key} shape")
-                if expected.dtype.kind in "biu":
-                    self.assertTrue(np.array_equal(got, expected), f"step {i} {key} differs")
-                    continue
-                dev = float(np.abs(got.astype(np.float64) - expected.astype(np.float64)).max())
-                worst[key] = max(worst.get(key, 0.0), dev)
-                self.assertLessEqual(dev, TOL.get(key, MEMORY_TOL), f"step {i} {key}: max |diff| {dev:.3g}")
+            OG.check_step(self, i, mine, ref, worst, check_dtype=False)
             if i > 0:
                 self.assertEqual(int(out["inter"]["relay_index"][0]), meta["relay_indices"][i - 1])
         print(f"\n  {meta['name']}: max |reference - official| over {meta['num_steps']} steps: "

@@ -16,25 +16,24 @@ from the seed and its sha256 must equal the one in meta.json.
 Tolerances: max |diff| <= 1e-4 on y_hat (metres), y_hat_others and every float
 memory tensor, <= 1e-5 on softmax(pi); masks, ids and integer tensors exact.
 """
-import glob
 import json
 import os
+import sys
 import unittest
 
-import numpy as np
 import torch
 
-from sharp_codegen import random_checkpoint as rc
-from sharp_codegen import synthetic_stream as ss
-from sharp_codegen.reference import AV2, MEMORY_KEYS, SharpReference
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import official_goldens as OG  # noqa: E402
+from sharp_codegen import random_checkpoint as rc  # noqa: E402
+from sharp_codegen import synthetic_stream as ss  # noqa: E402
+from sharp_codegen.reference import AV2, MEMORY_KEYS, SharpReference  # noqa: E402
 
 GOLDEN = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data", "official_golden")
-TOL = {"y_hat": 1e-4, "y_hat_others": 1e-4, "softmax_pi": 1e-5, "pi": 1e-4}
-MEMORY_TOL = 1e-4
 
 
 def golden_dirs():
-    return sorted(d for d in glob.glob(os.path.join(GOLDEN, "*")) if os.path.isfile(os.path.join(d, "meta.json")))
+    return OG.golden_dirs(GOLDEN)
 
 
 class OfficialGoldens(unittest.TestCase):
@@ -58,31 +57,13 @@ class OfficialGoldens(unittest.TestCase):
         model = SharpReference(AV2.with_(biased_interaction=meta["biased_interaction"]))
         model.load_state_dict(sd, strict=True)
 
-        worst, memory = {}, None
-        for i in range(meta["num_steps"]):
-            batch = ss.batch_from_npz(os.path.join(folder, f"step_{i}_inputs.npz"))
-            with np.load(os.path.join(folder, f"step_{i}_outputs.npz")) as z:
-                ref = {k: z[k] for k in z.files}
-            with torch.no_grad():
-                out = model(batch, memory, intermediates=True)
+        worst = {}
+        for i, out, ref in OG.golden_steps(model, folder, meta["num_steps"], ss.batch_from_npz):
             memory = out["memory"]
-
             self.assertEqual(tuple(memory), MEMORY_KEYS)
             self.assertEqual(sorted("memory_" + k for k in memory),
                              sorted(k for k in ref if k.startswith("memory_")))
-            mine = {"y_hat": out["y_hat"], "pi": out["pi"], "softmax_pi": torch.softmax(out["pi"], dim=-1),
-                    "y_hat_others": out["y_hat_others"]}
-            mine.update({"memory_" + k: v for k, v in memory.items()})
-            for key, expected in ref.items():
-                got = mine[key].numpy()
-                self.assertEqual(got.shape, expected.shape, f"step {i} {key} shape")
-                self.assertEqual(got.dtype, expected.dtype, f"step {i} {key} dtype")
-                if expected.dtype.kind in "biu":
-                    self.assertTrue(np.array_equal(got, expected), f"step {i} {key} differs")
-                    continue
-                dev = float(np.abs(got.astype(np.float64) - expected.astype(np.float64)).max())
-                worst[key] = max(worst.get(key, 0.0), dev)
-                self.assertLessEqual(dev, TOL.get(key, MEMORY_TOL), f"step {i} {key}: max |diff| {dev:.3g}")
+            OG.check_step(self, i, OG.reference_outputs(out, memory), ref, worst)
 
             inter = out["inter"]
             self.assertIs(inter["scene_encoded"], memory["x_encoder"])

@@ -14,15 +14,12 @@ import re
 import shutil
 import subprocess
 import sys
-import tempfile
 import unittest
 import xml.etree.ElementTree as ET
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from replay_fixtures import (BUILD, FOCAL, REPLAY, ROOT, SCORED, fixture_checkpoint,  # noqa: E402
-                             import_scenario)
+from replay_fixtures import FOCAL, GOLDEN_HASH, REPLAY, SCORED, replay_workspace  # noqa: E402
 
-GOLDEN = os.path.join(ROOT, "tests", "data", "replay_golden", "rt_seed1.hash")
 SVG_NS = "{http://www.w3.org/2000/svg}"
 NUM_LANES = 71
 STEPS = 10                 # prediction times 1 .. 10 s (110 frames)
@@ -36,10 +33,7 @@ STEP_LINE = re.compile(r"^step t=(\d+) s \(frames (\d+)-(\d+), (\d+) tracks, (\d
 class Replay(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.tmp = tempfile.mkdtemp(prefix="sharp_replay_")
-        cls.blob = fixture_checkpoint(cls.tmp)[1]
-        cls.scenario = os.path.join(cls.tmp, "av2.scenario")
-        import_scenario(cls.scenario)
+        cls.tmp, _, cls.blob, cls.scenario = replay_workspace("sharp_replay_")
         cls.svg_dir = os.path.join(cls.tmp, "svg")
         cls.first = cls.run_replay("--svg", cls.svg_dir)
         cls.second = cls.run_replay()
@@ -96,8 +90,8 @@ class Replay(unittest.TestCase):
     def test_golden_hash(self):
         # The golden is the SSE2 kernel set's (multiply then add), which every
         # x86-64 runs: forced with SHARP_KERNELS, whatever set the build picks.
-        r = self.run_replay("--golden", GOLDEN, env={**os.environ, "SHARP_KERNELS": "sse2"})
-        self.assertEqual(r.returncode, 0, f"hash differs from {GOLDEN}:\n{r.stdout[-2000:]}\n{r.stderr}")
+        r = self.run_replay("--golden", GOLDEN_HASH, env={**os.environ, "SHARP_KERNELS": "sse2"})
+        self.assertEqual(r.returncode, 0, f"hash differs from {GOLDEN_HASH}:\n{r.stdout[-2000:]}\n{r.stderr}")
         self.assertIn("golden: hash matches", r.stdout)
 
     def test_unknown_kernel_set_is_refused(self):

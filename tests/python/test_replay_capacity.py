@@ -17,11 +17,10 @@ import re
 import shutil
 import subprocess
 import sys
-import tempfile
 import unittest
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from replay_fixtures import REPLAY, ROOT, fixture_checkpoint, import_scenario  # noqa: E402
+from replay_fixtures import GOLDEN_HASH, REPLAY, ROOT, replay_workspace  # noqa: E402
 
 HASH = re.compile(r"^hash: ([0-9a-f]{16})$", re.M)
 ROW = re.compile(r"^  (focal|scored) +\d+ +kOk .*$", re.M)
@@ -31,10 +30,7 @@ ROW = re.compile(r"^  (focal|scored) +\d+ +kOk .*$", re.M)
 class ReplayCapacity(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.tmp = tempfile.mkdtemp(prefix="sharp_replay_capacity_")
-        cls.blob = fixture_checkpoint(cls.tmp)[1]
-        cls.map = os.path.join(cls.tmp, "av2.scenario")
-        import_scenario(cls.map)
+        cls.tmp, _, cls.blob, cls.map = replay_workspace("sharp_replay_capacity_")
         out = os.path.join(cls.tmp, "dense")
         subprocess.run([sys.executable, os.path.join(ROOT, "codegen", "sharp-synth-scenarios"), "--map", cls.map,
                         "--count", "1", "--seed", "1", "--timesteps", "30:30", "--tracks", "124:124", "--scored",
@@ -67,7 +63,7 @@ class ReplayCapacity(unittest.TestCase):
         self.assertNotEqual(h64, h128)
 
     def test_capacity_does_not_change_an_untruncated_replay(self):
-        golden = [l for l in open(os.path.join(ROOT, "tests", "data", "replay_golden", "rt_seed1.hash"))
+        golden = [l for l in open(GOLDEN_HASH)
                   if l.strip() and not l.startswith("#")][0].strip()
         h, _, trunc, out = self.replay(self.map, "--large-capacity")
         self.assertEqual(trunc, 0, out)

@@ -29,7 +29,6 @@ import os
 import shutil
 import subprocess
 import sys
-import tempfile
 import unittest
 
 import numpy as np
@@ -38,7 +37,7 @@ import torch
 from sharp_codegen.reference import load_reference_checkpoint
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from replay_fixtures import FOCAL, REPLAY, ROOT, SCORED, fixture_checkpoint, import_scenario  # noqa: E402
+from replay_fixtures import FOCAL, REPLAY, ROOT, SCORED, replay_workspace  # noqa: E402
 
 GOLDENS = os.path.join(ROOT, "tests", "data", "av2_preprocess_golden", "goldens.npz")
 TIMES = (1, 2, 3, 4, 5)                 # the goldens' split points (steps 10 .. 50)
@@ -103,10 +102,7 @@ class ReplayParity(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         torch.set_num_threads(1)
-        cls.tmp = tempfile.mkdtemp(prefix="sharp_replay_parity_")
-        cls.ckpt, cls.blob = fixture_checkpoint(cls.tmp)
-        cls.scenario = os.path.join(cls.tmp, "av2.scenario")
-        import_scenario(cls.scenario)
+        cls.tmp, cls.ckpt, cls.blob, cls.scenario = replay_workspace("sharp_replay_parity_")
         cls.dump = os.path.join(cls.tmp, "dump")
         r = subprocess.run([REPLAY, cls.scenario, "--weights", cls.blob, "--dump", cls.dump,
                             "--last-time", str(TIMES[-1])], capture_output=True, text=True, timeout=300)
