@@ -466,13 +466,7 @@ int Replay(const Options& opt, const Scenario& sc, const sharp::platform::Aligne
                 sums.brier6 / n);
   }
   if (!opt.svg_dir.empty()) std::printf("svg: %zu files in %s\n", step_ms.size(), opt.svg_dir.c_str());
-  int rc = any_rejected ? 1 : 0;
-  if (!opt.golden.empty()) {
-    const int g = CheckGolden(opt.golden, hash.h, "sharp_replay");
-    if (g != 0) rc = g;
-  }
-  std::printf("hash: %016" PRIx64 "\n", hash.h);
-  return rc;
+  return FinishReplay(opt, hash.h, any_rejected ? 1 : 0);
 }
 
 }  // namespace

@@ -87,12 +87,7 @@ int Run(const ReplayOptions& opt, const Scenario& sc, const platform::AlignedFil
                   Cfg::kNumModes, m.ade6, Cfg::kNumModes, m.fde6);
     }
   }
-  if (!opt.golden.empty()) {
-    const int g = CheckGolden(opt.golden, hs.h, "sharp_replay");
-    if (g != 0) rc = g;
-  }
-  std::printf("hash: %016" PRIx64 "\n", hs.h);
-  return rc;
+  return FinishReplay(opt, hs.h, rc);
 }
 
 }  // namespace

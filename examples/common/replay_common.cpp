@@ -75,6 +75,15 @@ int CheckGolden(const std::string& path, uint64_t hash, const char* tool) {
   return 3;
 }
 
+int FinishReplay(const ReplayOptions& opt, uint64_t hash, int rc) {
+  if (!opt.golden.empty()) {
+    const int g = CheckGolden(opt.golden, hash, "sharp_replay");
+    if (g != 0) rc = g;
+  }
+  std::printf("hash: %016" PRIx64 "\n", hash);
+  return rc;
+}
+
 void Box::Add(double x, double y) {
   if (!std::isfinite(x) || !std::isfinite(y)) return;
   minx = std::min(minx, x);

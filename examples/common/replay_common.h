@@ -67,6 +67,11 @@ struct Hasher {
 // (unreadable file) or 3 (mismatch).
 int CheckGolden(const std::string& path, uint64_t hash, const char* tool);
 
+// The end of every sharp_replay mode (AV2, --multi-agent, presets): opt.golden
+// checked when given, then the last line `hash: <16 hex>`. Returns rc, or
+// CheckGolden's status where that is not 0 (a golden mismatch wins over rc).
+int FinishReplay(const ReplayOptions& opt, uint64_t hash, int rc);
+
 // "timing: N steps, <what> mean M ms (min A, max B), 1 thread" (nothing when no step ran).
 void PrintStepTiming(const std::vector<double>& step_ms, const std::string& what);
 

@@ -404,21 +404,73 @@ bool ReadScenarioFile(const std::string& path, Scenario* out, std::string* error
   return ParseScenario(ss.str(), path, out, error);
 }
 
+namespace {
+
+// The window [end_step - history, end_step) lies inside the scenario.
+bool CheckWindowEnd(const Scenario& sc, int history, int end_step, std::string* error) {
+  if (end_step < history || end_step > sc.num_timesteps) {
+    *error = "window end step " + std::to_string(end_step) + " outside [" + std::to_string(history) + ", " +
+             std::to_string(sc.num_timesteps) + "]";
+    return false;
+  }
+  return true;
+}
+
+// Every lane of the file is a lane of the window: they must fit the SceneInput.
+bool CheckLaneCount(const Scenario& sc, std::string* error) {
+  if (sc.lanes.size() > static_cast<size_t>(scene::kMaxLanes)) {
+    *error = std::to_string(sc.lanes.size()) + " lanes, SceneInput holds " + std::to_string(scene::kMaxLanes);
+    return false;
+  }
+  return true;
+}
+
+// The window's lanes: every lane of the file, in file order (CheckLaneCount
+// passed), P centerline points each; `user` names who needs P in the error
+// ("model" for AV2, "preset").
+template <int P, class Lane>
+bool CopyLanes(const Scenario& sc, const char* user, Lane* lanes, int* num_lanes, std::string* error) {
+  *num_lanes = static_cast<int>(sc.lanes.size());
+  for (size_t l = 0; l < sc.lanes.size(); ++l) {
+    const ScenarioLane& lane = sc.lanes[l];
+    if (lane.centerline.size() != static_cast<size_t>(P)) {
+      *error = "lane " + std::to_string(lane.lane_id) + " has " + std::to_string(lane.centerline.size()) +
+               " centerline points, the " + user + " uses " + std::to_string(P);
+      return false;
+    }
+    lanes[l].id = lane.lane_id;
+    for (int p = 0; p < P; ++p) {
+      lanes[l].centerline[p][0] = lane.centerline[static_cast<size_t>(p)][0];
+      lanes[l].centerline[p][1] = lane.centerline[static_cast<size_t>(p)][1];
+    }
+  }
+  return true;
+}
+
+// A preset window takes every track of the file (no track can fail after
+// this), so the lane count is checked with the tracks'.
+bool CheckPresetWindow(const Scenario& sc, ScenarioDataset want, int history, int end_step, std::string* error) {
+  if (sc.dataset != want) {
+    *error = "the scenario is not of this dataset (see its 'dataset' line)";
+    return false;
+  }
+  if (!CheckWindowEnd(sc, history, end_step, error)) return false;
+  if (sc.tracks.size() > static_cast<size_t>(scene::kMaxTracks)) {
+    *error = std::to_string(sc.tracks.size()) + " tracks, SceneInput holds " + std::to_string(scene::kMaxTracks);
+    return false;
+  }
+  return CheckLaneCount(sc, error);
+}
+
+}  // namespace
+
 bool BuildWindow(const Scenario& sc, int end_step, scene::SceneInput* out, std::string* error) {
   constexpr int kT = scene::kHistoryFrames;
   if (sc.dataset != ScenarioDataset::kAv2) {
     *error = "not an AV2 scenario (its 'dataset' line)";
     return false;
   }
-  if (end_step < kT || end_step > sc.num_timesteps) {
-    *error = "window end step " + std::to_string(end_step) + " outside [" + std::to_string(kT) + ", " +
-             std::to_string(sc.num_timesteps) + "]";
-    return false;
-  }
-  if (sc.lanes.size() > static_cast<size_t>(scene::kMaxLanes)) {
-    *error = std::to_string(sc.lanes.size()) + " lanes, SceneInput holds " + std::to_string(scene::kMaxLanes);
-    return false;
-  }
+  if (!CheckWindowEnd(sc, kT, end_step, error) || !CheckLaneCount(sc, error)) return false;
   out->time_s = static_cast<double>(end_step) * sc.timestep_s;  // official: step * 0.1
   out->num_tracks = 0;
   out->num_targets = 0;
@@ -450,67 +502,8 @@ bool BuildWindow(const Scenario& sc, int end_step, scene::SceneInput* out, std::
       fr.valid = true;
     }
   }
-  out->num_lanes = static_cast<int>(sc.lanes.size());
-  for (size_t l = 0; l < sc.lanes.size(); ++l) {
-    const ScenarioLane& lane = sc.lanes[l];
-    if (lane.centerline.size() != static_cast<size_t>(scene::kLanePoints)) {
-      *error = "lane " + std::to_string(lane.lane_id) + " has " + std::to_string(lane.centerline.size()) +
-               " centerline points, the model uses " + std::to_string(scene::kLanePoints);
-      return false;
-    }
-    out->lanes[l].id = lane.lane_id;
-    for (int p = 0; p < scene::kLanePoints; ++p) {
-      out->lanes[l].centerline[p][0] = lane.centerline[static_cast<size_t>(p)][0];
-      out->lanes[l].centerline[p][1] = lane.centerline[static_cast<size_t>(p)][1];
-    }
-  }
-  return true;
+  return CopyLanes<scene::kLanePoints>(sc, "model", out->lanes, &out->num_lanes, error);
 }
-
-namespace {
-
-// The lanes of a preset's window (every lane, file order), P points each.
-template <int P, class Lane>
-bool CopyLanes(const Scenario& sc, Lane* lanes, int* num_lanes, std::string* error) {
-  if (sc.lanes.size() > static_cast<size_t>(scene::kMaxLanes)) {
-    *error = std::to_string(sc.lanes.size()) + " lanes, SceneInput holds " + std::to_string(scene::kMaxLanes);
-    return false;
-  }
-  *num_lanes = static_cast<int>(sc.lanes.size());
-  for (size_t l = 0; l < sc.lanes.size(); ++l) {
-    const ScenarioLane& lane = sc.lanes[l];
-    if (lane.centerline.size() != static_cast<size_t>(P)) {
-      *error = "lane " + std::to_string(lane.lane_id) + " has " + std::to_string(lane.centerline.size()) +
-               " centerline points, the preset uses " + std::to_string(P);
-      return false;
-    }
-    lanes[l].id = lane.lane_id;
-    for (int p = 0; p < P; ++p) {
-      lanes[l].centerline[p][0] = lane.centerline[static_cast<size_t>(p)][0];
-      lanes[l].centerline[p][1] = lane.centerline[static_cast<size_t>(p)][1];
-    }
-  }
-  return true;
-}
-
-bool CheckPresetWindow(const Scenario& sc, ScenarioDataset want, int history, int end_step, std::string* error) {
-  if (sc.dataset != want) {
-    *error = "the scenario is not of this dataset (see its 'dataset' line)";
-    return false;
-  }
-  if (end_step < history || end_step > sc.num_timesteps) {
-    *error = "window end step " + std::to_string(end_step) + " outside [" + std::to_string(history) + ", " +
-             std::to_string(sc.num_timesteps) + "]";
-    return false;
-  }
-  if (sc.tracks.size() > static_cast<size_t>(scene::kMaxTracks)) {
-    *error = std::to_string(sc.tracks.size()) + " tracks, SceneInput holds " + std::to_string(scene::kMaxTracks);
-    return false;
-  }
-  return true;
-}
-
-}  // namespace
 
 bool BuildWindowAv1(const Scenario& sc, int end_step, scene::QuirkMode quirks, scene::av1::SceneInput* out,
                     std::string* error) {
@@ -535,7 +528,7 @@ bool BuildWindowAv1(const Scenario& sc, int end_step, scene::QuirkMode quirks, s
     point(t, 2 * end_step - 7, &tr.heading_frames[0]);
     point(t, 2 * end_step - 6, &tr.heading_frames[1]);
   }
-  return CopyLanes<av1::kLanePoints>(sc, out->lanes, &out->num_lanes, error);
+  return CopyLanes<av1::kLanePoints>(sc, "preset", out->lanes, &out->num_lanes, error);
 }
 
 bool BuildWindowNuscenes(const Scenario& sc, int end_step, scene::QuirkMode quirks,
@@ -559,7 +552,7 @@ bool BuildWindowNuscenes(const Scenario& sc, int end_step, scene::QuirkMode quir
     const ScenarioState* e = t.At(std::min(end_step + 12, sc.num_timesteps) - 1);
     tr.window_end_heading = e != nullptr ? nus::HeadingSample{e->heading, true} : nus::HeadingSample{};
   }
-  return CopyLanes<nus::kLanePoints>(sc, out->lanes, &out->num_lanes, error);
+  return CopyLanes<nus::kLanePoints>(sc, "preset", out->lanes, &out->num_lanes, error);
 }
 
 }  // namespace sharp::tools
