@@ -116,6 +116,41 @@ def outputs_to_numpy(out) -> dict:
     return res
 
 
+def write_steps(folder: str, stream, outs, inputs_to_numpy) -> None:
+    """<folder>/step_<i>_inputs.npz (inputs_to_numpy(batch)) and step_<i>_outputs.npz per step."""
+    os.makedirs(folder, exist_ok=True)
+    for i, (batch, out) in enumerate(zip(stream, outs)):
+        np.savez_compressed(os.path.join(folder, f"step_{i}_inputs.npz"), **inputs_to_numpy(batch))
+        np.savez_compressed(os.path.join(folder, f"step_{i}_outputs.npz"), **outputs_to_numpy(out))
+
+
+def stream_summary(stream, frame: float) -> dict:
+    """meta.json's description of the input stream (relay index: frames between steps, minus one)."""
+    return {
+        "timestamps": [float(b["timestamp"][0]) for b in stream],
+        "relay_indices": [int(((b["timestamp"][0] - a["timestamp"][0]) / frame).long()) - 1
+                          for a, b in zip(stream[:-1], stream[1:])],
+        "agents_per_row": [b["x_key_valid_mask"].sum(1).tolist() for b in stream],
+        "lanes_per_row": [b["lane_key_valid_mask"].sum(1).tolist() for b in stream],
+        "batch_size": int(stream[0]["origin"].shape[0]),
+    }
+
+
+def output_summary(outs) -> dict:
+    """meta.json's range of the official outputs over the steps."""
+    return {
+        "max_y_hat_abs": float(max(np.abs(o["y_hat"].numpy()).max() for o in outs)),
+        "softmax_pi_range": [float(min(torch.softmax(o["pi"], -1).min() for o in outs)),
+                             float(max(torch.softmax(o["pi"], -1).max() for o in outs))],
+    }
+
+
+def write_meta(folder: str, meta: dict) -> None:
+    with open(os.path.join(folder, "meta.json"), "w") as f:
+        json.dump(meta, f, indent=2)
+        f.write("\n")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description="Write golden outputs of the official SHARP code.")
     ap.add_argument("--mirror", default=DEFAULT_MIRROR)
@@ -137,22 +172,14 @@ def main() -> int:
             outs = run_official(model, stream)
 
             folder = os.path.join(args.out, name)
-            os.makedirs(folder, exist_ok=True)
-            for i, (batch, out) in enumerate(zip(stream, outs)):
-                np.savez_compressed(os.path.join(folder, f"step_{i}_inputs.npz"), **ss.batch_to_numpy(batch))
-                np.savez_compressed(os.path.join(folder, f"step_{i}_outputs.npz"), **outputs_to_numpy(out))
+            write_steps(folder, stream, outs, ss.batch_to_numpy)
             meta = {
                 "name": name,
                 "seed": seed,
                 "biased_interaction": biased,
                 "num_steps": len(stream),
                 "steps": list(steps),
-                "timestamps": [float(b["timestamp"][0]) for b in stream],
-                "relay_indices": [int(((b["timestamp"][0] - a["timestamp"][0]) / 0.1).long()) - 1
-                                  for a, b in zip(stream[:-1], stream[1:])],
-                "agents_per_row": [b["x_key_valid_mask"].sum(1).tolist() for b in stream],
-                "lanes_per_row": [b["lane_key_valid_mask"].sum(1).tolist() for b in stream],
-                "batch_size": int(stream[0]["origin"].shape[0]),
+                **stream_summary(stream, 0.1),
                 "weights_sha256": digest,
                 "weights_sha256_definition": "sha256 of every checkpoint tensor's little-endian C-order bytes, "
                                              "concatenated in state-dict order (random_checkpoint.state_dict_sha256)",
@@ -165,13 +192,9 @@ def main() -> int:
                 "how": "official src.model.sharp.Sharp (AV2 config, dual=True) built from a temporary git-archive "
                        "export with timm DropPath stubbed, random checkpoint loaded strictly, eval + no_grad, "
                        "memory_dict passed between the steps of sharp_codegen.synthetic_stream.build_stream(steps)",
-                "max_y_hat_abs": float(max(np.abs(o["y_hat"].numpy()).max() for o in outs)),
-                "softmax_pi_range": [float(min(torch.softmax(o["pi"], -1).min() for o in outs)),
-                                     float(max(torch.softmax(o["pi"], -1).max() for o in outs))],
+                **output_summary(outs),
             }
-            with open(os.path.join(folder, "meta.json"), "w") as f:
-                json.dump(meta, f, indent=2)
-                f.write("\n")
+            write_meta(folder, meta)
             print(f"{name}: {folder} (weights sha256 {digest[:16]}..., max |y_hat| {meta['max_y_hat_abs']:.2f} m, "
                   f"softmax(pi) in {meta['softmax_pi_range']})")
     finally:

@@ -26,7 +26,6 @@ timm's DropPath stubbed), for each golden:
      meta.json as make_official_goldens.py does (plus `preset` and `config`).
 """
 import argparse
-import json
 import os
 import shutil
 import sys
@@ -103,33 +102,20 @@ def main() -> int:
             model.load_state_dict(sd, strict=True)
             outs = mog.run_official(model, stream)
             folder = os.path.join(args.out, name)
-            os.makedirs(folder, exist_ok=True)
-            for i, (batch, out) in enumerate(zip(stream, outs)):
-                np.savez_compressed(os.path.join(folder, f"step_{i}_inputs.npz"), **inputs_to_numpy(batch, preset))
-                np.savez_compressed(os.path.join(folder, f"step_{i}_outputs.npz"), **mog.outputs_to_numpy(out))
-            frame = config.frame_rate
+            mog.write_steps(folder, stream, outs, lambda batch: inputs_to_numpy(batch, preset))
             meta = {
                 "name": name, "seed": seed, "biased_interaction": True, "preset": config.preset,
                 "stream_preset": preset, "config": config.blob_config(), "official_constructor": kw,
                 "num_steps": len(stream),
-                "timestamps": [float(b["timestamp"][0]) for b in stream],
-                "relay_indices": [int(((b["timestamp"][0] - a["timestamp"][0]) / frame).long()) - 1
-                                  for a, b in zip(stream[:-1], stream[1:])],
-                "agents_per_row": [b["x_key_valid_mask"].sum(1).tolist() for b in stream],
-                "lanes_per_row": [b["lane_key_valid_mask"].sum(1).tolist() for b in stream],
-                "batch_size": int(stream[0]["origin"].shape[0]),
+                **mog.stream_summary(stream, config.frame_rate),
                 "weights_sha256": digest,
                 "random_checkpoint_generator_version": rc.GENERATOR_VERSION,
                 "torch_version": torch.__version__, "numpy_version": np.__version__,
                 "official_repository": "github.com/a-pru/sharp", "official_commit": commit,
                 "produced_by": "/usr/bin/python3 codegen/tools/make_official_preset_goldens.py",
-                "max_y_hat_abs": float(max(np.abs(o["y_hat"].numpy()).max() for o in outs)),
-                "softmax_pi_range": [float(min(torch.softmax(o["pi"], -1).min() for o in outs)),
-                                     float(max(torch.softmax(o["pi"], -1).max() for o in outs))],
+                **mog.output_summary(outs),
             }
-            with open(os.path.join(folder, "meta.json"), "w") as f:
-                json.dump(meta, f, indent=2)
-                f.write("\n")
+            mog.write_meta(folder, meta)
             print(f"{name}: {folder} (weights sha256 {digest[:16]}..., relay {meta['relay_indices']}, "
                   f"max |y_hat| {meta['max_y_hat_abs']:.2f} m, softmax(pi) in {meta['softmax_pi_range']})")
     finally:
