@@ -23,6 +23,7 @@
 #include <string>
 
 #include "common/scenario_file.h"
+#include "sharp/engine/preset_scene.h"
 #include "sharp/model/model_io.h"
 #include "sharp/scene/preprocess_av1.h"
 #include "sharp/scene/preprocess_nuscenes.h"
@@ -203,6 +204,52 @@ void CompareCase(const Goldens& g, int c, const ModelInput<Cfg>& in, int golden_
   }
 }
 
+// The world-frame buffers of one dataset (engine/preset_scene.h's scene
+// traits: the calls WorldEngine makes).
+template <class Scene, class Cfg>
+struct Work {
+  typename Scene::Input scene;
+  typename Scene::Prepared prepared;
+  typename Scene::Scratch scratch;
+  ModelInput<Cfg> input;
+  PreprocessInfo<Cfg> info;
+  Status Prepare() { return Scene::Prepare(scene, prepared); }
+  Status Preprocess(int64_t id) { return Scene::Preprocess(prepared, id, scratch, input, info); }
+};
+template <class Cfg>
+using Av1Work = Work<sharp::engine::detail::Av1Scene, Cfg>;
+template <class Cfg>
+using NusWork = Work<sharp::engine::detail::NuscenesScene, Cfg>;
+
+// The stored world's lanes and the one target (track 0) of a scene input.
+template <int P, class Input>
+void FillLanesAndTarget(const Goldens& g, int w, Input* s) {
+  s->num_lanes = g.world_lanes(w);
+  for (int l = 0; l < s->num_lanes; ++l) {
+    const double* p = g.lane_points(w, l, P);
+    for (int q = 0; q < P; ++q) {
+      s->lanes[l].centerline[q][0] = p[2 * q];
+      s->lanes[l].centerline[q][1] = p[2 * q + 1];
+    }
+  }
+  s->num_targets = 1;
+  s->target_ids[0] = 0;
+}
+
+// Every golden case in kOfficialReplay, untruncated, compared into `rep`.
+template <class W, class Fill>
+void CompareOfficialReplay(const Goldens& g, Fill fill, int golden_angles, W* w, Report* rep) {
+  for (int c = 0; c < g.cases; ++c) {
+    fill(g, g.world(c), g.step(c), QuirkMode::kOfficialReplay, &w->scene);
+    ASSERT_EQ(w->Prepare(), Status::kOk);
+    const Status s = w->Preprocess(0);
+    ASSERT_EQ(s, Status::kOk) << StatusName(s);
+    EXPECT_FALSE(w->info.truncated);
+    CompareCase(g, c, w->input, golden_angles, false, rep);
+    if (::testing::Test::HasFatalFailure()) return;
+  }
+}
+
 // ---------------------------------------------------------------------------
 // AV1
 
@@ -226,26 +273,8 @@ void FillAv1(const Goldens& g, int w, int k, QuirkMode mode, av1::SceneInput* s)
     point(i, 2 * k - 7, &tr.heading_frames[0]);
     point(i, 2 * k - 6, &tr.heading_frames[1]);
   }
-  s->num_lanes = g.world_lanes(w);
-  for (int l = 0; l < s->num_lanes; ++l) {
-    const double* p = g.lane_points(w, l, av1::kLanePoints);
-    for (int q = 0; q < av1::kLanePoints; ++q) {
-      s->lanes[l].centerline[q][0] = p[2 * q];
-      s->lanes[l].centerline[q][1] = p[2 * q + 1];
-    }
-  }
-  s->num_targets = 1;
-  s->target_ids[0] = 0;
+  FillLanesAndTarget<av1::kLanePoints>(g, w, s);
 }
-
-template <class Cfg>
-struct Av1Work {
-  av1::SceneInput scene;
-  av1::PreparedScene prepared;
-  av1::PreprocessScratch scratch;
-  ModelInput<Cfg> input;
-  PreprocessInfo<Cfg> info;
-};
 
 TEST(PreprocessAv1, MatchesOfficial) {
   Goldens g;
@@ -254,15 +283,8 @@ TEST(PreprocessAv1, MatchesOfficial) {
   ASSERT_EQ(g.cases, 24);
   auto w = std::make_unique<Av1Work<Av1Shape>>();
   Report rep;
-  for (int c = 0; c < g.cases; ++c) {
-    FillAv1(g, g.world(c), g.step(c), QuirkMode::kOfficialReplay, &w->scene);
-    ASSERT_EQ(av1::PrepareScene(w->scene, w->prepared), Status::kOk);
-    const Status s = av1::PreprocessTarget(w->prepared, 0, w->scratch, w->input, w->info);
-    ASSERT_EQ(s, Status::kOk) << StatusName(s);
-    EXPECT_FALSE(w->info.truncated);
-    CompareCase(g, c, w->input, 20, false, &rep);
-    if (::testing::Test::HasFatalFailure()) return;
-  }
+  CompareOfficialReplay(g, FillAv1, 20, w.get(), &rep);
+  if (HasFatalFailure()) return;
   rep.Print("AV1 (official replay), synthetic logs, split points 5..20", g.cases);
   rep.Check({"lane_angles", "x_angles[-1]", "x_angles[window]"});
 }
@@ -323,26 +345,8 @@ void FillNus(const Goldens& g, int w, int k, QuirkMode mode, nus::SceneInput* s)
     tr.window_end_heading.heading =
         tr.window_end_heading.valid ? *g.track<double>("world_heading", w, i, kNusLogFrames, 1, e) : NAN;
   }
-  s->num_lanes = g.world_lanes(w);
-  for (int l = 0; l < s->num_lanes; ++l) {
-    const double* p = g.lane_points(w, l, nus::kLanePoints);
-    for (int q = 0; q < nus::kLanePoints; ++q) {
-      s->lanes[l].centerline[q][0] = p[2 * q];
-      s->lanes[l].centerline[q][1] = p[2 * q + 1];
-    }
-  }
-  s->num_targets = 1;
-  s->target_ids[0] = 0;
+  FillLanesAndTarget<nus::kLanePoints>(g, w, s);
 }
-
-template <class Cfg>
-struct NusWork {
-  nus::SceneInput scene;
-  nus::PreparedScene prepared;
-  nus::PreprocessScratch scratch;
-  ModelInput<Cfg> input;
-  PreprocessInfo<Cfg> info;
-};
 
 TEST(PreprocessNuscenes, MatchesOfficial) {
   Goldens g;
@@ -351,15 +355,8 @@ TEST(PreprocessNuscenes, MatchesOfficial) {
   ASSERT_GE(g.cases, 10);
   auto w = std::make_unique<NusWork<NusShape>>();
   Report rep;
-  for (int c = 0; c < g.cases; ++c) {
-    FillNus(g, g.world(c), g.step(c), QuirkMode::kOfficialReplay, &w->scene);
-    ASSERT_EQ(nus::PrepareScene(w->scene, w->prepared), Status::kOk);
-    const Status s = nus::PreprocessTarget(w->prepared, 0, w->scratch, w->input, w->info);
-    ASSERT_EQ(s, Status::kOk) << StatusName(s);
-    EXPECT_FALSE(w->info.truncated);
-    CompareCase(g, c, w->input, 14, false, &rep);
-    if (::testing::Test::HasFatalFailure()) return;
-  }
+  CompareOfficialReplay(g, FillNus, 14, w.get(), &rep);
+  if (HasFatalFailure()) return;
   rep.Print("nuScenes (official replay), synthetic records, windows ending at samples 1..4", g.cases);
   rep.Check({"lane_angles"});
 }

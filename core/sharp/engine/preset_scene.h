@@ -30,7 +30,7 @@ struct Av2Scene {
   using Input = scene::SceneInput;
   using Prepared = scene::PreparedScene;
   using Scratch = scene::PreprocessScratch;
-  static constexpr double kFrameS = 0.1;
+  static constexpr double kFrameS = scene::kFrameS;
   static Status Prepare(const Input& in, Prepared& out) { return scene::PrepareScene(in, out); }
   template <class Cfg>
   static Status Preprocess(const Prepared& p, int64_t id, Scratch& s, ModelInput<Cfg>& in,

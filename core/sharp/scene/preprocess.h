@@ -98,6 +98,7 @@
 #include <cstdint>
 
 #include "sharp/model/model_io.h"
+#include "sharp/scene/preset_output_view.h"
 #include "sharp/scene/scene_input.h"
 #include "sharp/status.h"
 
@@ -128,6 +129,8 @@ struct PreparedScene {
 };
 
 // Per-target scratch (about 16 KiB); contents are meaningless between calls.
+// lane_pass and order are not used; they stay until the next layout change so
+// that the sizes documented in docs/integration.md hold.
 struct PreprocessScratch {
   bool lane_pass[kMaxLanes];
   uint32_t lane_valid_bits[kMaxLanes];
@@ -157,80 +160,19 @@ struct PreprocessInfo {
 Status PrepareScene(const SceneInput& scene, PreparedScene& out);
 
 namespace detail {
-
-// Non-template view of ModelInput<Cfg> / PreprocessInfo<Cfg>.
-struct OutputView {
-  int max_agents;
-  int max_lanes;
-  int* num_agents;
-  int* num_lanes;
-  float (*x_positions_diff)[kHistoryFrames][2];
-  float (*x_velocity_diff)[kHistoryFrames];
-  bool (*x_valid_mask)[kHistoryFrames];
-  bool* x_key_valid_mask;
-  int32_t* x_type;
-  float (*x_centers)[2];
-  float (*x_angles)[kHistoryFrames];
-  int64_t* agent_ids;
-  float (*lane_positions)[kLanePoints][2];
-  float (*lane_centers)[2];
-  float* lane_angles;
-  bool (*lane_valid_mask)[kLanePoints];
-  bool* lane_key_valid_mask;
-  float* lane_ids;
-  float* origin;
-  float* theta;
-  float* timestamp;
-  bool* truncated;
-  bool* agents_truncated;
-  bool* lanes_truncated;
-  int* official_num_agents;
-  int* official_num_lanes;
-  int16_t* agent_track_index;
-  int16_t* lane_index;
-};
-
+using OutputView = PresetOutputView<kHistoryFrames, kLanePoints>;
 Status PreprocessTarget(const PreparedScene& scene, int64_t target_id, PreprocessScratch& scratch,
                         const OutputView& out);
-
 }  // namespace detail
 
 // Builds the model input of the track `target_id` (see the top of this file).
 template <class Cfg>
 Status PreprocessTarget(const PreparedScene& scene, int64_t target_id, PreprocessScratch& scratch,
                         ModelInput<Cfg>& input, PreprocessInfo<Cfg>& info) {
-  static_assert(Cfg::kHistorySteps == kHistoryFrames, "the scene input holds T_h = 10 frames (AV2)");
-  static_assert(Cfg::kLanePoints == kLanePoints, "the scene input holds 20-point centerlines (AV2)");
-  static_assert(Cfg::kMaxAgents <= 32767 && Cfg::kMaxLanes <= 32767, "token indices are int16");
-  detail::OutputView v{Cfg::kMaxAgents,
-                       Cfg::kMaxLanes,
-                       &input.num_agents,
-                       &input.num_lanes,
-                       input.x_positions_diff,
-                       input.x_velocity_diff,
-                       input.x_valid_mask,
-                       input.x_key_valid_mask,
-                       input.x_type,
-                       input.x_centers,
-                       input.x_angles,
-                       input.agent_ids,
-                       input.lane_positions,
-                       input.lane_centers,
-                       input.lane_angles,
-                       input.lane_valid_mask,
-                       input.lane_key_valid_mask,
-                       input.lane_ids,
-                       input.origin,
-                       &input.theta,
-                       &input.timestamp,
-                       &info.truncated,
-                       &info.agents_truncated,
-                       &info.lanes_truncated,
-                       &info.official_num_agents,
-                       &info.official_num_lanes,
-                       info.agent_track_index,
-                       info.lane_index};
-  return detail::PreprocessTarget(scene, target_id, scratch, v);
+  // Every entry of x_angles is a window frame's heading (no repeated entries as AV1 / nuScenes).
+  static_assert(Cfg::kAngleSteps == kHistoryFrames, "AV2 x_angles holds the T_h = 10 window headings");
+  return detail::PreprocessTarget(scene, target_id, scratch,
+                                  detail::MakePresetView<kHistoryFrames, kLanePoints>(input, info));
 }
 
 }  // namespace scene

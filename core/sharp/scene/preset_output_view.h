@@ -1,17 +1,21 @@
-// Non-template view of ModelInput<Cfg> / PreprocessInfo<Cfg> for the AV1 and
-// nuScenes preprocessing (preprocess_av1.h, preprocess_nuscenes.h), whose
-// window length T and centerline length P are fixed by the preset. Lets the
-// preprocessing live in one .cpp per preset for every capacity.
+// Non-template view of ModelInput<Cfg> / PreprocessInfo<Cfg> for the
+// preprocessing of every dataset (preprocess.h, preprocess_av1.h,
+// preprocess_nuscenes.h), whose window length T and centerline length P are
+// fixed by the dataset. Lets the preprocessing live in one .cpp per dataset
+// for every capacity.
 #pragma once
 
 #include <cstdint>
 #include <type_traits>
 
 #include "sharp/model/model_io.h"
-#include "sharp/scene/preprocess.h"
 
 namespace sharp {
 namespace scene {
+
+template <class Cfg>
+struct PreprocessInfo;  // preprocess.h
+
 namespace detail {
 
 template <int T, int P>

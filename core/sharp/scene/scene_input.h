@@ -43,6 +43,7 @@ inline constexpr int kLanePoints = 20;     // centerline points of one lane segm
 inline constexpr int kMaxTracks = 128;
 inline constexpr int kMaxLanes = 512;
 inline constexpr int kMaxTargets = 64;
+inline constexpr double kFrameS = 0.1;   // frame length: 10 Hz
 
 // Plausibility limits (issue 14): what PrepareScene accepts as a real
 // observation. Inside them the model's inputs stay small (agents within
