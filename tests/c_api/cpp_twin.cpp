@@ -71,26 +71,38 @@ void H(uint64_t* h, const void* p, size_t n) { probe_hash_bytes(h, p, n); }
 void H32(uint64_t* h, int32_t v) { H(h, &v, sizeof v); }
 void H64(uint64_t* h, int64_t v) { H(h, &v, sizeof v); }
 
+// The tracks dropped from a step (both results have them).
+template <class R>
+void HashDropped(uint64_t* h, const R& r) {
+  H32(h, r.num_dropped);
+  for (int j = 0; j < r.num_dropped; ++j) H64(h, r.dropped_track_ids[j]);
+}
+
+// The fields a world target row and a multi-agent row share, in sharp.h's order.
+template <class Row>
+void HashRow(uint64_t* h, const Row& x) {
+  H64(h, x.track_id);
+  H32(h, static_cast<int32_t>(x.status));
+  H32(h, x.slot);
+  H32(h, x.new_stream);
+  H32(h, x.evicted);
+  H64(h, x.evicted_track_id);
+  H32(h, x.truncated);
+  H(h, x.origin, sizeof x.origin);
+  H(h, &x.theta, sizeof x.theta);
+  H(h, x.trajectories, sizeof x.trajectories);
+  H(h, x.probabilities, sizeof x.probabilities);
+}
+
 template <class R>
 void HashWorld(uint64_t* h, const R& r) {
   H32(h, static_cast<int32_t>(r.status));
   H(h, &r.time_s, sizeof r.time_s);
   H32(h, r.num_targets);
-  H32(h, r.num_dropped);
-  for (int j = 0; j < r.num_dropped; ++j) H64(h, r.dropped_track_ids[j]);
+  HashDropped(h, r);
   for (int t = 0; t < r.num_targets; ++t) {
     const auto& x = r.targets[t];
-    H64(h, x.track_id);
-    H32(h, static_cast<int32_t>(x.status));
-    H32(h, x.slot);
-    H32(h, x.new_stream);
-    H32(h, x.evicted);
-    H64(h, x.evicted_track_id);
-    H32(h, x.truncated);
-    H(h, x.origin, sizeof x.origin);
-    H(h, &x.theta, sizeof x.theta);
-    H(h, x.trajectories, sizeof x.trajectories);
-    H(h, x.probabilities, sizeof x.probabilities);
+    HashRow(h, x);
     H32(h, x.num_others);
     for (int j = 0; j < x.num_others; ++j) {
       H64(h, x.other_track_ids[j]);
@@ -105,22 +117,8 @@ void HashMa(uint64_t* h, const R& r) {
   H(h, &r.time_s, sizeof r.time_s);
   H32(h, r.num_rows);
   H32(h, r.bad_row);
-  H32(h, r.num_dropped);
-  for (int i = 0; i < r.num_dropped; ++i) H64(h, r.dropped_track_ids[i]);
-  for (int i = 0; i < r.num_rows; ++i) {
-    const auto& x = r.rows[i];
-    H64(h, x.track_id);
-    H32(h, static_cast<int32_t>(x.status));
-    H32(h, x.slot);
-    H32(h, x.new_stream);
-    H32(h, x.evicted);
-    H64(h, x.evicted_track_id);
-    H32(h, x.truncated);
-    H(h, x.origin, sizeof x.origin);
-    H(h, &x.theta, sizeof x.theta);
-    H(h, x.trajectories, sizeof x.trajectories);
-    H(h, x.probabilities, sizeof x.probabilities);
-  }
+  HashDropped(h, r);
+  for (int i = 0; i < r.num_rows; ++i) HashRow(h, r.rows[i]);
   if (r.status == Status::kOk) {
     for (int k = 0; k < SHARP_NUM_MODES; ++k) {
       H(h, &r.worlds[k].probability, sizeof r.worlds[k].probability);
