@@ -19,7 +19,9 @@ add_executable(sharp_cpp_twin cpp_twin.cpp)
 target_link_libraries(sharp_cpp_twin PRIVATE sharp_probe_scene)
 target_compile_options(sharp_cpp_twin PRIVATE -Wall -Wextra)
 
-add_test(NAME c_api COMMAND ${SHARP_C_API_RUN} same $<TARGET_FILE:sharp_cpp_twin> $<TARGET_FILE:sharp_c_api_test>)
+# The C program also runs the engines with the blobs' companion files (same
+# hashes, checked inside), so it gets them beside the blobs.
+add_test(NAME c_api COMMAND ${SHARP_C_API_RUN} same-packed $<TARGET_FILE:sharp_cpp_twin> $<TARGET_FILE:sharp_c_api_test>)
 set(_sharp_c_api_tests c_api)
 
 # ABI: x86-64 with GCC/Clang (the flags below are x86 ones).

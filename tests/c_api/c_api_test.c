@@ -2,8 +2,12 @@
  * error statuses, then the scripted probe sequence (probe_scene.c) through
  * the single-agent and the multi-agent engine. Prints "sa_hash: X" and
  * "ma_hash: Y"; run_c_api_test.sh checks them against the C++ twin
- * (cpp_twin.cpp) on the same blobs. Exit 0 only if every check passed.
- * Usage: sharp_c_api_test SA_BLOB MA_BLOB */
+ * (cpp_twin.cpp) on the same blobs. Then the same through the *_init_packed
+ * calls with the blobs' companion files (codegen/sharp-pack): every kind of
+ * broken or mismatched companion is refused with its status, and the probe
+ * sequence gives the hashes of the run without one ("sa_packed_hash", checked
+ * here). Exit 0 only if every check passed.
+ * Usage: sharp_c_api_test SA_BLOB MA_BLOB SA_PACK MA_PACK */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -42,44 +46,66 @@ static void* aligned_block(size_t size, size_t align, void** raw) {
   return p + pad;
 }
 
-static void* read_blob(const char* path, size_t* size, void** raw) {
+/* A file's bytes, 64-byte aligned, with 64 spare bytes behind them (room for
+ * the misaligned-copy checks). */
+typedef struct file_bytes {
+  unsigned char* data;
+  size_t size;
+  void* raw;
+} file_bytes;
+
+static int read_file(const char* path, file_bytes* out) {
   FILE* f = fopen(path, "rb");
   long n;
-  void* data;
-  if (f == NULL) return NULL;
+  out->data = NULL;
+  out->raw = NULL;
+  if (f == NULL) return 0;
   fseek(f, 0, SEEK_END);
   n = ftell(f);
   fseek(f, 0, SEEK_SET);
-  data = aligned_block((size_t)n + 64, 64, raw); /* + 64: room for the misaligned-copy check */
-  if (data != NULL && fread(data, 1, (size_t)n, f) != (size_t)n) data = NULL;
+  out->size = n > 0 ? (size_t)n : 0;
+  out->data = (unsigned char*)aligned_block(out->size + 64, 64, &out->raw);
+  if (out->data != NULL && fread(out->data, 1, out->size, f) != out->size) out->data = NULL;
   fclose(f);
-  *size = (size_t)n;
-  return data;
+  return out->data != NULL && n > 0;
 }
 
 static void hash_i32(uint64_t* h, int32_t v) { probe_hash_bytes(h, &v, sizeof v); }
 static void hash_i64(uint64_t* h, int64_t v) { probe_hash_bytes(h, &v, sizeof v); }
+
+static void hash_dropped(uint64_t* h, int32_t num, const int64_t* ids) {
+  int j;
+  hash_i32(h, num);
+  for (j = 0; j < num; ++j) hash_i64(h, ids[j]);
+}
+
+/* The fields a world target row and a multi-agent row share, in sharp.h's
+ * order: two distinct struct types, so a macro over the field names (C has no
+ * templates). */
+#define HASH_ROW(h, x)                                                  \
+  do {                                                                  \
+    hash_i64(h, (x)->track_id);                                         \
+    hash_i32(h, (x)->status);                                           \
+    hash_i32(h, (x)->slot);                                             \
+    hash_i32(h, (x)->new_stream);                                       \
+    hash_i32(h, (x)->evicted);                                          \
+    hash_i64(h, (x)->evicted_track_id);                                 \
+    hash_i32(h, (x)->truncated);                                        \
+    probe_hash_bytes(h, (x)->origin, sizeof (x)->origin);               \
+    probe_hash_bytes(h, &(x)->theta, sizeof (x)->theta);                \
+    probe_hash_bytes(h, (x)->trajectories, sizeof (x)->trajectories);   \
+    probe_hash_bytes(h, (x)->probabilities, sizeof (x)->probabilities); \
+  } while (0)
 
 static void hash_world(uint64_t* h, const sharp_world_step_result* r) {
   int t, j;
   hash_i32(h, r->status);
   probe_hash_bytes(h, &r->time_s, sizeof r->time_s);
   hash_i32(h, r->num_targets);
-  hash_i32(h, r->num_dropped);
-  for (j = 0; j < r->num_dropped; ++j) hash_i64(h, r->dropped_track_ids[j]);
+  hash_dropped(h, r->num_dropped, r->dropped_track_ids);
   for (t = 0; t < r->num_targets; ++t) {
     const sharp_world_target_result* x = &r->targets[t];
-    hash_i64(h, x->track_id);
-    hash_i32(h, x->status);
-    hash_i32(h, x->slot);
-    hash_i32(h, x->new_stream);
-    hash_i32(h, x->evicted);
-    hash_i64(h, x->evicted_track_id);
-    hash_i32(h, x->truncated);
-    probe_hash_bytes(h, x->origin, sizeof x->origin);
-    probe_hash_bytes(h, &x->theta, sizeof x->theta);
-    probe_hash_bytes(h, x->trajectories, sizeof x->trajectories);
-    probe_hash_bytes(h, x->probabilities, sizeof x->probabilities);
+    HASH_ROW(h, x);
     hash_i32(h, x->num_others);
     for (j = 0; j < x->num_others; ++j) {
       hash_i64(h, x->other_track_ids[j]);
@@ -94,22 +120,8 @@ static void hash_ma(uint64_t* h, const sharp_ma_step_result* r) {
   probe_hash_bytes(h, &r->time_s, sizeof r->time_s);
   hash_i32(h, r->num_rows);
   hash_i32(h, r->bad_row);
-  hash_i32(h, r->num_dropped);
-  for (i = 0; i < r->num_dropped; ++i) hash_i64(h, r->dropped_track_ids[i]);
-  for (i = 0; i < r->num_rows; ++i) {
-    const sharp_ma_row_result* x = &r->rows[i];
-    hash_i64(h, x->track_id);
-    hash_i32(h, x->status);
-    hash_i32(h, x->slot);
-    hash_i32(h, x->new_stream);
-    hash_i32(h, x->evicted);
-    hash_i64(h, x->evicted_track_id);
-    hash_i32(h, x->truncated);
-    probe_hash_bytes(h, x->origin, sizeof x->origin);
-    probe_hash_bytes(h, &x->theta, sizeof x->theta);
-    probe_hash_bytes(h, x->trajectories, sizeof x->trajectories);
-    probe_hash_bytes(h, x->probabilities, sizeof x->probabilities);
-  }
+  hash_dropped(h, r->num_dropped, r->dropped_track_ids);
+  for (i = 0; i < r->num_rows; ++i) HASH_ROW(h, &r->rows[i]);
   if (r->status == SHARP_STATUS_OK) {
     for (k = 0; k < SHARP_NUM_MODES; ++k) {
       probe_hash_bytes(h, &r->worlds[k].probability, sizeof r->worlds[k].probability);
@@ -135,46 +147,136 @@ static sharp_scene_input scene; /* ~230 KB each: static storage, as an integrato
 static sharp_world_step_result world_result;
 static sharp_ma_step_result ma_result;
 
-static void run_world(const void* blob, size_t blob_size, const void* ma_blob, size_t ma_blob_size) {
-  const size_t size = sharp_world_engine_size(), align = sharp_world_engine_alignment();
-  void* raw;
-  void* memory = aligned_block(size + align, align, &raw);
+/* ------------------------------------------------------- packed weight files */
+
+static uint32_t get_u32(const unsigned char* p) {
+  uint32_t v;
+  memcpy(&v, p, sizeof v); /* the test host is little-endian, as the file */
+  return v;
+}
+
+/* CRC-32, zlib's polynomial (the companion's trailer). */
+static uint32_t crc32_of(const unsigned char* p, size_t n) {
+  uint32_t c = 0xFFFFFFFFu;
+  size_t i;
+  int k;
+  for (i = 0; i < n; ++i) {
+    c ^= p[i];
+    for (k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
+  }
+  return c ^ 0xFFFFFFFFu;
+}
+
+/* Byte offset of the matrix entry named `name` in a companion file, 0 if none. */
+static size_t pack_entry(const file_bytes* pack, const char* name) {
+  const uint32_t count = get_u32(pack->data + 24);
+  uint32_t i;
+  for (i = 0; i < count; ++i) {
+    const size_t e = 128 + (size_t)104 * i; /* header 128 B, entries of 104 B */
+    if (e + 104 <= pack->size && strcmp((const char*)pack->data + e, name) == 0) return e;
+  }
+  return 0;
+}
+
+/* One engine kind's packed init, the engine left in *engine (void: the C
+ * test's one refusal battery serves both engines). */
+typedef sharp_status (*init_packed_fn)(void* memory, size_t size, const file_bytes* blob, const void* pack,
+                                       size_t pack_size, void** engine);
+
+static sharp_status world_init_packed(void* memory, size_t size, const file_bytes* blob, const void* pack,
+                                      size_t pack_size, void** engine) {
   sharp_world_engine* e = NULL;
-  sharp_engine_options bad = sharp_engine_default_options();
+  const sharp_status s = sharp_world_engine_init_packed(memory, size, blob->data, blob->size, pack, pack_size, NULL, &e);
+  *engine = e;
+  return s;
+}
+
+static sharp_status ma_init_packed(void* memory, size_t size, const file_bytes* blob, const void* pack,
+                                   size_t pack_size, void** engine) {
+  sharp_ma_engine* e = NULL;
+  const sharp_status s = sharp_ma_engine_init_packed(memory, size, blob->data, blob->size, pack, pack_size, NULL, &e);
+  *engine = e;
+  return s;
+}
+
+/* Every way a companion file can be wrong that the C API can be handed, each
+ * with its status (the order of the checks is docs/packed_weights.md's). An
+ * edit XORs `mask` into the u32 at `offset`; fix_crc rewrites the trailer so
+ * a check after the CRC's is the one that fails. */
+static void check_pack_refusals(init_packed_fn init, void* memory, size_t size, const file_bytes* blob,
+                                file_bytes* pack, const file_bytes* other_pack) {
+  const size_t h_proj = pack_entry(pack, "h_proj.weight"); /* a matrix the model multiplies with */
+  const size_t data_offset = get_u32(pack->data + 40);
+  const uint32_t crc = get_u32(pack->data + pack->size - 4);
+  const struct pack_edit {
+    size_t offset;
+    uint32_t mask;
+    int fix_crc;
+    sharp_status want;
+  } edits[] = {
+      {0, 1, 0, SHARP_STATUS_PACK_BAD_MAGIC},
+      {12, 0x0A0B0C0Du ^ 0x0D0C0B0Au, 0, SHARP_STATUS_PACK_WRONG_ENDIANNESS}, /* the marker byte-swapped */
+      {8, 1 ^ 2, 0, SHARP_STATUS_PACK_UNSUPPORTED_VERSION},                  /* version 2 */
+      {68, 1, 0, SHARP_STATUS_PACK_BAD_HEADER},                              /* a reserved field */
+      {data_offset, 1, 0, SHARP_STATUS_PACK_CRC_MISMATCH},                   /* a panel bit */
+      {20, 64 ^ 32, 1, SHARP_STATUS_PACK_PANEL_MISMATCH},                    /* panels of 32 columns */
+      {64, 1, 1, SHARP_STATUS_PACK_BLOB_MISMATCH},                           /* the blob's CRC */
+      {128 + 96, 4, 1, SHARP_STATUS_PACK_BAD_ENTRY},                         /* entry 0's nbytes */
+      {h_proj, 'h' ^ 'x', 1, SHARP_STATUS_PACK_TENSOR_MISSING}, /* loads; the model lacks h_proj.weight at Init */
+  };
+  void* e = NULL;
+  size_t i;
+  CHECK(h_proj != 0 && data_offset > 128 && data_offset < pack->size);
+  CHECK(crc32_of(pack->data, pack->size - 4) == crc); /* this file's CRC-32 is the one computed here */
+  CHECK_STATUS(init(memory, size, blob, NULL, pack->size, &e), SHARP_STATUS_INVALID_ARGUMENT);
+  CHECK(e == NULL);
+  CHECK_STATUS(init(memory, size, blob, pack->data, pack->size - 1, &e), SHARP_STATUS_PACK_TRUNCATED);
+  CHECK(e != NULL);
+  CHECK_STATUS(init(memory, size, blob, pack->data, 64, &e), SHARP_STATUS_PACK_TRUNCATED); /* shorter than the header */
+  CHECK_STATUS(init(memory, size, blob, pack->data, pack->size + 4, &e), SHARP_STATUS_PACK_BAD_HEADER); /* trailing bytes */
+  memmove(pack->data + 8, pack->data, pack->size);
+  CHECK_STATUS(init(memory, size, blob, pack->data + 8, pack->size, &e), SHARP_STATUS_PACK_MISALIGNED);
+  memmove(pack->data, pack->data + 8, pack->size);
+  CHECK_STATUS(init(memory, size, blob, other_pack->data, other_pack->size, &e), SHARP_STATUS_PACK_BLOB_MISMATCH);
+  for (i = 0; i < sizeof edits / sizeof edits[0]; ++i) {
+    uint32_t v = get_u32(pack->data + edits[i].offset) ^ edits[i].mask;
+    memcpy(pack->data + edits[i].offset, &v, sizeof v);
+    if (edits[i].fix_crc) {
+      const uint32_t fixed = crc32_of(pack->data, pack->size - 4);
+      memcpy(pack->data + pack->size - 4, &fixed, sizeof fixed);
+    }
+    CHECK_STATUS(init(memory, size, blob, pack->data, pack->size, &e), edits[i].want);
+    v ^= edits[i].mask;
+    memcpy(pack->data + edits[i].offset, &v, sizeof v);
+    memcpy(pack->data + pack->size - 4, &crc, sizeof crc);
+  }
+  CHECK_STATUS(init(memory, size, blob, pack->data, pack->size, &e), SHARP_STATUS_OK); /* restored */
+}
+
+/* ------------------------------------------------------------ the engines */
+
+/* What step i of the probe script (probe_scene.c) must return: a repeated
+ * time, an unknown target (it refuses only the MA step, whose reference row
+ * it is; a world step reports it in its row) and a duplicate target id. */
+static sharp_status probe_want(int i, int multi_agent) {
+  switch (i) {
+    case 2:
+      return SHARP_STATUS_STEP_TIMESTAMP_NOT_INCREASING;
+    case 3:
+      return multi_agent ? SHARP_STATUS_SCENE_TARGET_NOT_FOUND : SHARP_STATUS_OK;
+    case 4:
+      return SHARP_STATUS_ENGINE_DUPLICATE_TARGET_ID;
+    default:
+      return SHARP_STATUS_OK;
+  }
+}
+
+/* The probe script through a world engine, every step checked; its hash. */
+static uint64_t world_script(sharp_world_engine* e) {
   uint64_t h = probe_hash_init();
   int i, t;
-  CHECK(memory != NULL && size > 0 && align > 0 && (align & (align - 1)) == 0);
-  CHECK(sharp_engine_default_options().slot_retention_s == 3.0);
-
-  /* Refusals of the caller's memory: no engine. */
-  CHECK_STATUS(sharp_world_engine_init(NULL, size, blob, blob_size, NULL, &e), SHARP_STATUS_INVALID_ARGUMENT);
-  CHECK(e == NULL);
-  CHECK_STATUS(sharp_world_engine_init(memory, size - 1, blob, blob_size, NULL, &e), SHARP_STATUS_INVALID_ARGUMENT);
-  if (align > 1) {
-    CHECK_STATUS(sharp_world_engine_init((unsigned char*)memory + align / 2, size, blob, blob_size, NULL, &e),
-                 SHARP_STATUS_INVALID_ARGUMENT);
-  }
-  CHECK_STATUS(sharp_world_engine_init(memory, size, blob, blob_size, NULL, NULL), SHARP_STATUS_INVALID_ARGUMENT);
-  /* Refused blobs and options: an engine that refuses to step. */
-  CHECK_STATUS(sharp_world_engine_init(memory, size, blob, blob_size - 1, NULL, &e), SHARP_STATUS_BLOB_TRUNCATED);
-  CHECK(e != NULL);
-  probe_scene_fill(1.0, &scene);
-  CHECK_STATUS(sharp_world_engine_step(e, &scene, &world_result), SHARP_STATUS_STEP_NOT_INITIALIZED);
-  memmove((unsigned char*)blob + 8, blob, blob_size);
-  CHECK_STATUS(sharp_world_engine_init(memory, size, (unsigned char*)blob + 8, blob_size, NULL, &e),
-               SHARP_STATUS_BLOB_MISALIGNED);
-  memmove((void*)blob, (unsigned char*)blob + 8, blob_size);
-  CHECK_STATUS(sharp_world_engine_init(memory, size, ma_blob, ma_blob_size, NULL, &e), SHARP_STATUS_BLOB_VARIANT_MISMATCH);
-  bad.slot_retention_s = 11.0;
-  CHECK_STATUS(sharp_world_engine_init(memory, size, blob, blob_size, &bad, &e), SHARP_STATUS_ENGINE_BAD_OPTIONS);
-  CHECK_STATUS(sharp_world_engine_step(NULL, &scene, &world_result), SHARP_STATUS_INVALID_ARGUMENT);
-
-  /* The probe script, hashed. */
-  CHECK_STATUS(sharp_world_engine_init(memory, size, blob, blob_size, NULL, &e), SHARP_STATUS_OK);
   for (i = 0; i < PROBE_STEPS; ++i) {
-    const sharp_status want = i == 2 ? SHARP_STATUS_STEP_TIMESTAMP_NOT_INCREASING
-                              : i == 4 ? SHARP_STATUS_ENGINE_DUPLICATE_TARGET_ID
-                                       : SHARP_STATUS_OK;
+    const sharp_status want = probe_want(i, 0);
     probe_script_step(i, 0, &scene);
     CHECK_STATUS(sharp_world_engine_step(e, &scene, &world_result), want);
     CHECK(world_result.status == want);
@@ -193,6 +295,70 @@ static void run_world(const void* blob, size_t blob_size, const void* ma_blob, s
     }
     hash_world(&h, &world_result);
   }
+  return h;
+}
+
+/* The MA probe script, every step checked; its hash. */
+static uint64_t ma_script(sharp_ma_engine* e) {
+  uint64_t h = probe_hash_init();
+  int i, r;
+  for (i = 0; i < PROBE_STEPS; ++i) {
+    const sharp_status want = probe_want(i, 1);
+    probe_script_step(i, 1, &scene);
+    CHECK_STATUS(sharp_ma_engine_step(e, &scene, &ma_result), want);
+    CHECK(ma_result.bad_row == (i == 3 ? 0 : -1));
+    if (want == SHARP_STATUS_OK) {
+      float p = 0.0f;
+      CHECK(ma_result.num_rows == 2);
+      for (r = 0; r < SHARP_NUM_MODES; ++r) p += ma_result.worlds[r].probability;
+      CHECK(fabs(p - 1.0) < 1e-4);
+      for (r = 0; r < ma_result.num_rows; ++r) {
+        CHECK_STATUS(ma_result.rows[r].status, SHARP_STATUS_OK);
+        CHECK(isfinite(ma_result.worlds[0].trajectories[r][SHARP_FUTURE_STEPS - 1][0]));
+      }
+    }
+    hash_ma(&h, &ma_result);
+  }
+  return h;
+}
+
+static void run_world(file_bytes* blob, file_bytes* pack, const file_bytes* ma_blob, const file_bytes* ma_pack) {
+  const size_t size = sharp_world_engine_size(), align = sharp_world_engine_alignment();
+  void* raw;
+  void* memory = aligned_block(size + align, align, &raw);
+  sharp_world_engine* e = NULL;
+  sharp_engine_options bad = sharp_engine_default_options();
+  uint64_t h, h_packed;
+  int i;
+  CHECK(memory != NULL && size > 0 && align > 0 && (align & (align - 1)) == 0);
+  CHECK(sharp_engine_default_options().slot_retention_s == 3.0);
+
+  /* Refusals of the caller's memory: no engine. */
+  CHECK_STATUS(sharp_world_engine_init(NULL, size, blob->data, blob->size, NULL, &e), SHARP_STATUS_INVALID_ARGUMENT);
+  CHECK(e == NULL);
+  CHECK_STATUS(sharp_world_engine_init(memory, size - 1, blob->data, blob->size, NULL, &e), SHARP_STATUS_INVALID_ARGUMENT);
+  if (align > 1) {
+    CHECK_STATUS(sharp_world_engine_init((unsigned char*)memory + align / 2, size, blob->data, blob->size, NULL, &e),
+                 SHARP_STATUS_INVALID_ARGUMENT);
+  }
+  CHECK_STATUS(sharp_world_engine_init(memory, size, blob->data, blob->size, NULL, NULL), SHARP_STATUS_INVALID_ARGUMENT);
+  /* Refused blobs and options: an engine that refuses to step. */
+  CHECK_STATUS(sharp_world_engine_init(memory, size, blob->data, blob->size - 1, NULL, &e), SHARP_STATUS_BLOB_TRUNCATED);
+  CHECK(e != NULL);
+  probe_scene_fill(1.0, &scene);
+  CHECK_STATUS(sharp_world_engine_step(e, &scene, &world_result), SHARP_STATUS_STEP_NOT_INITIALIZED);
+  memmove(blob->data + 8, blob->data, blob->size);
+  CHECK_STATUS(sharp_world_engine_init(memory, size, blob->data + 8, blob->size, NULL, &e), SHARP_STATUS_BLOB_MISALIGNED);
+  memmove(blob->data, blob->data + 8, blob->size);
+  CHECK_STATUS(sharp_world_engine_init(memory, size, ma_blob->data, ma_blob->size, NULL, &e),
+               SHARP_STATUS_BLOB_VARIANT_MISMATCH);
+  bad.slot_retention_s = 11.0;
+  CHECK_STATUS(sharp_world_engine_init(memory, size, blob->data, blob->size, &bad, &e), SHARP_STATUS_ENGINE_BAD_OPTIONS);
+  CHECK_STATUS(sharp_world_engine_step(NULL, &scene, &world_result), SHARP_STATUS_INVALID_ARGUMENT);
+
+  /* The probe script, hashed. */
+  CHECK_STATUS(sharp_world_engine_init(memory, size, blob->data, blob->size, NULL, &e), SHARP_STATUS_OK);
+  h = world_script(e);
   printf("sa_hash: %016llx\n", (unsigned long long)h);
 
   /* Step-level refusals of the scene (each changes nothing). */
@@ -216,70 +382,87 @@ static void run_world(const void* blob, size_t blob_size, const void* ma_blob, s
   probe_scene_fill(1.0, &scene); /* after Reset the clock starts again */
   CHECK_STATUS(sharp_world_engine_step(e, &scene, &world_result), SHARP_STATUS_OK);
   CHECK(world_result.targets[0].new_stream == 1);
+
+  /* With the companion file: a refused one leaves an engine that refuses to
+   * step; the good one gives the bits of the run without it. */
+  CHECK_STATUS(sharp_world_engine_init_packed(memory, size, blob->data, blob->size, NULL, 0, NULL, &e),
+               SHARP_STATUS_INVALID_ARGUMENT);
+  CHECK(e == NULL);
+  CHECK_STATUS(sharp_world_engine_init_packed(memory, size, blob->data, blob->size, ma_pack->data, ma_pack->size, NULL, &e),
+               SHARP_STATUS_PACK_BLOB_MISMATCH);
+  CHECK(e != NULL);
+  probe_scene_fill(1.0, &scene);
+  CHECK_STATUS(sharp_world_engine_step(e, &scene, &world_result), SHARP_STATUS_STEP_NOT_INITIALIZED);
+  CHECK_STATUS(sharp_world_engine_init_packed(memory, size, blob->data, blob->size, pack->data, pack->size, &bad, &e),
+               SHARP_STATUS_ENGINE_BAD_OPTIONS);
+  check_pack_refusals(world_init_packed, memory, size, blob, pack, ma_pack);
+  CHECK_STATUS(sharp_world_engine_init_packed(memory, size, blob->data, blob->size, pack->data, pack->size, NULL, &e),
+               SHARP_STATUS_OK);
+  h_packed = world_script(e);
+  printf("sa_packed_hash: %016llx\n", (unsigned long long)h_packed);
+  CHECK(h_packed == h);
   free(raw);
 }
 
-static void run_ma(const void* blob, size_t blob_size, const void* sa_blob, size_t sa_blob_size) {
+static void run_ma(file_bytes* blob, file_bytes* pack, const file_bytes* sa_blob, const file_bytes* sa_pack) {
   const size_t size = sharp_ma_engine_size(), align = sharp_ma_engine_alignment();
   void* raw;
   void* memory = aligned_block(size + align, align, &raw);
   sharp_ma_engine* e = NULL;
-  uint64_t h = probe_hash_init();
-  int i, r;
+  uint64_t h, h_packed;
   CHECK(memory != NULL && size > 0 && (align & (align - 1)) == 0);
-  CHECK_STATUS(sharp_ma_engine_init(memory, 16, blob, blob_size, NULL, &e), SHARP_STATUS_INVALID_ARGUMENT);
+  CHECK_STATUS(sharp_ma_engine_init(memory, 16, blob->data, blob->size, NULL, &e), SHARP_STATUS_INVALID_ARGUMENT);
   CHECK(e == NULL);
-  CHECK_STATUS(sharp_ma_engine_init(memory, size, sa_blob, sa_blob_size, NULL, &e), SHARP_STATUS_BLOB_VARIANT_MISMATCH);
-  CHECK_STATUS(sharp_ma_engine_init(memory, size, blob, blob_size, NULL, &e), SHARP_STATUS_OK);
-  for (i = 0; i < PROBE_STEPS; ++i) {
-    const sharp_status want = i == 2 ? SHARP_STATUS_STEP_TIMESTAMP_NOT_INCREASING
-                              : i == 3 ? SHARP_STATUS_SCENE_TARGET_NOT_FOUND
-                              : i == 4 ? SHARP_STATUS_ENGINE_DUPLICATE_TARGET_ID
-                                       : SHARP_STATUS_OK;
-    probe_script_step(i, 1, &scene);
-    CHECK_STATUS(sharp_ma_engine_step(e, &scene, &ma_result), want);
-    CHECK(ma_result.bad_row == (i == 3 ? 0 : -1));
-    if (want == SHARP_STATUS_OK) {
-      float p = 0.0f;
-      CHECK(ma_result.num_rows == 2);
-      for (r = 0; r < SHARP_NUM_MODES; ++r) p += ma_result.worlds[r].probability;
-      CHECK(fabs(p - 1.0) < 1e-4);
-      for (r = 0; r < ma_result.num_rows; ++r) {
-        CHECK_STATUS(ma_result.rows[r].status, SHARP_STATUS_OK);
-        CHECK(isfinite(ma_result.worlds[0].trajectories[r][SHARP_FUTURE_STEPS - 1][0]));
-      }
-    }
-    hash_ma(&h, &ma_result);
-  }
+  CHECK_STATUS(sharp_ma_engine_init(memory, size, sa_blob->data, sa_blob->size, NULL, &e),
+               SHARP_STATUS_BLOB_VARIANT_MISMATCH);
+  CHECK_STATUS(sharp_ma_engine_init(memory, size, blob->data, blob->size, NULL, &e), SHARP_STATUS_OK);
+  h = ma_script(e);
   printf("ma_hash: %016llx\n", (unsigned long long)h);
   probe_scene_fill(5.0, &scene);
   scene.num_targets = SHARP_MA_MAX_ROWS + 1;
   CHECK_STATUS(sharp_ma_engine_step(e, &scene, &ma_result), SHARP_STATUS_STEP_BAD_ROW_COUNT);
+
+  CHECK_STATUS(sharp_ma_engine_init_packed(memory, 16, blob->data, blob->size, pack->data, pack->size, NULL, &e),
+               SHARP_STATUS_INVALID_ARGUMENT);
+  CHECK(e == NULL);
+  check_pack_refusals(ma_init_packed, memory, size, blob, pack, sa_pack);
+  probe_scene_fill(1.0, &scene);
+  CHECK_STATUS(sharp_ma_engine_init_packed(memory, size, blob->data, blob->size, pack->data, pack->size - 1, NULL, &e),
+               SHARP_STATUS_PACK_TRUNCATED);
+  CHECK_STATUS(sharp_ma_engine_step(e, &scene, &ma_result), SHARP_STATUS_STEP_NOT_INITIALIZED);
+  CHECK_STATUS(sharp_ma_engine_init_packed(memory, size, blob->data, blob->size, pack->data, pack->size, NULL, &e),
+               SHARP_STATUS_OK);
+  h_packed = ma_script(e);
+  printf("ma_packed_hash: %016llx\n", (unsigned long long)h_packed);
+  CHECK(h_packed == h);
   free(raw);
 }
 
 int main(int argc, char** argv) {
-  size_t sa_size = 0, ma_size = 0;
-  void *sa_raw = NULL, *ma_raw = NULL;
-  void* sa;
-  void* ma;
-  if (argc != 3) {
-    fprintf(stderr, "usage: %s SA_BLOB MA_BLOB\n", argv[0]);
+  file_bytes sa, ma, sa_pack, ma_pack;
+  int ok;
+  if (argc != 5) {
+    fprintf(stderr, "usage: %s SA_BLOB MA_BLOB SA_PACK MA_PACK\n", argv[0]);
     return 2;
   }
-  sa = read_blob(argv[1], &sa_size, &sa_raw);
-  ma = read_blob(argv[2], &ma_size, &ma_raw);
-  if (sa == NULL || ma == NULL) {
-    fprintf(stderr, "cannot read the blobs\n");
+  ok = read_file(argv[1], &sa);
+  ok = read_file(argv[2], &ma) && ok;
+  ok = read_file(argv[3], &sa_pack) && ok;
+  ok = read_file(argv[4], &ma_pack) && ok;
+  if (!ok) {
+    fprintf(stderr, "cannot read the blobs and their companion files\n");
     return 2;
   }
   CHECK(strcmp(sharp_status_name(SHARP_STATUS_BLOB_CRC_MISMATCH), "SHARP_STATUS_BLOB_CRC_MISMATCH") == 0);
+  CHECK(strcmp(sharp_status_name(SHARP_STATUS_PACK_TENSOR_MISSING), "SHARP_STATUS_PACK_TENSOR_MISSING") == 0);
   CHECK(strcmp(sharp_status_name(SHARP_STATUS_OK), "SHARP_STATUS_OK") == 0);
   CHECK(strcmp(sharp_status_name(-7), "SHARP_STATUS_UNKNOWN") == 0);
-  run_world(sa, sa_size, ma, ma_size);
-  run_ma(ma, ma_size, sa, sa_size);
-  free(sa_raw);
-  free(ma_raw);
+  run_world(&sa, &sa_pack, &ma, &ma_pack);
+  run_ma(&ma, &ma_pack, &sa, &sa_pack);
+  free(sa.raw);
+  free(ma.raw);
+  free(sa_pack.raw);
+  free(ma_pack.raw);
   if (failures != 0) {
     fprintf(stderr, "%d check(s) failed\n", failures);
     return 1;

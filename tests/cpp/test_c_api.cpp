@@ -1,14 +1,21 @@
 // The C API's statuses are sharp::Status one for one (the values are
 // static_asserted in core/src/c/sharp_c_api.cpp; this catches a C++ status
-// without a C name), and the build fingerprint of a normal build matches.
+// without a C name), its engines are the C++ objects docs/c_api.md says, and
+// the build fingerprint of a normal build matches.
 // The C program itself runs in ctest c_api (tests/c_api/).
 #include <gtest/gtest.h>
 
 #include <cctype>
 #include <string>
 
+#include "sharp/blob/blob_loader.h"
+#include "sharp/blob/packed_weights.h"
 #include "sharp/build_fingerprint.h"
 #include "sharp/c/sharp.h"
+#include "sharp/engine/multi_agent_engine.h"
+#include "sharp/engine/world_engine.h"
+#include "sharp/engine_config.h"
+#include "sharp/scene/scene_input.h"
 #include "sharp/status.h"
 
 namespace {
@@ -48,6 +55,25 @@ TEST(CApiStructs, SizesInTheDocs) {
   EXPECT_EQ(sizeof(sharp_ma_step_result), 155408u);
   EXPECT_EQ(sharp_world_engine_alignment() & (sharp_world_engine_alignment() - 1), 0u);
   EXPECT_GE(sharp_world_engine_size(), sizeof(sharp_world_step_result));
+}
+
+// docs/c_api.md: an engine's memory is the C++ engine of the memory table
+// (docs/integration.md), a C++ scene and result, and the blob's and
+// companion's views; nothing else beside padding to the members' alignment.
+TEST(CApiStructs, EngineSizesAreTheirCppObjects) {
+  const size_t views = sizeof(sharp::WeightBlob) + sizeof(sharp::PackedWeights);
+  const size_t world = sizeof(sharp::engine::WorldEngine<sharp::Av2WorldDefault>) + sizeof(sharp::scene::SceneInput) +
+                       sizeof(sharp::engine::WorldStepResult<sharp::Av2WorldDefault, SHARP_WORLD_MAX_TARGETS>) + views;
+  const size_t ma = sizeof(sharp::engine::MultiAgentWorldEngine<sharp::Av2MaDefault>) +
+                    sizeof(sharp::scene::SceneInput) +
+                    sizeof(sharp::engine::MultiAgentStepResult<sharp::Av2MaDefault>) + views;
+  const size_t padding = 5 * sharp_world_engine_alignment();  // at most one alignment per member
+  EXPECT_GE(sharp_world_engine_size(), world);
+  EXPECT_LE(sharp_world_engine_size(), world + padding);
+  EXPECT_GE(sharp_ma_engine_size(), ma);
+  EXPECT_LE(sharp_ma_engine_size(), ma + padding);
+  EXPECT_EQ(sharp_world_engine_alignment(), 64u);
+  EXPECT_EQ(sharp_ma_engine_alignment(), 64u);
 }
 
 TEST(BuildFingerprint, ThisBuildMatchesTheLibrary) {

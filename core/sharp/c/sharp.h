@@ -10,11 +10,15 @@
  * application's compiler flags. Memory is the caller's: query the engine's
  * size and alignment, hand in that block, and the engine lives there (no
  * heap, no exceptions; no call allocates). The weight blob is the caller's
- * too: 64-byte aligned, resident and unchanged while the engine is used.
+ * too: 64-byte aligned, resident and unchanged while the engine is used; so
+ * is its companion file of packed weight panels (codegen/sharp-pack), which
+ * the *_init_packed calls take for full-speed steps with the same bits.
  *
- *   size_t n = sharp_world_engine_size();            // tens of MB: static storage
+ *   size_t n = sharp_world_engine_size();            // ~15 MB: static storage
  *   sharp_world_engine* e;
  *   sharp_status s = sharp_world_engine_init(memory, n, blob, blob_size, NULL, &e);
+ *   // or, with the blob's companion (faster steps): sharp_world_engine_init_packed(
+ *   //   memory, n, blob, blob_size, pack, pack_size, NULL, &e)
  *   s = sharp_world_engine_step(e, &scene, &result); // every observation window
  *
  * Every call returns a sharp_status (the values of sharp::Status, C++
@@ -116,7 +120,7 @@ enum sharp_status_code {
   SHARP_STATUS_PACK_PANEL_MISMATCH = 608,
   SHARP_STATUS_PACK_BAD_ENTRY = 609,
   SHARP_STATUS_PACK_TENSOR_MISSING = 610,
-  SHARP_STATUS_PACK_BUFFER_TOO_SMALL = 611,
+  SHARP_STATUS_PACK_BUFFER_TOO_SMALL = 611, /* the C++ buffer form only, never from this API */
   /* the CPU: no kernel set of this library runs on it */
   SHARP_STATUS_KERNEL_SET_UNSUPPORTED = 700,
 };
@@ -243,6 +247,21 @@ size_t sharp_world_engine_alignment(void); /* its alignment (a power of two) */
 sharp_status sharp_world_engine_init(void* memory, size_t memory_size, const void* blob, size_t blob_size,
                                      const sharp_engine_options* options, sharp_world_engine** engine);
 
+/* As sharp_world_engine_init, with the blob's companion file of packed weight
+ * panels (`codegen/sharp-pack blob.bin blob.pack`; docs/packed_weights.md):
+ * the engine's matrix products read the panels in `pack` instead of packing
+ * them on every step (same bits, faster steps; nothing is copied). `pack`
+ * (pack_size bytes, the file's exact length) must be 64-byte aligned and,
+ * like the blob, stay resident and unchanged while the engine is used; it may
+ * be read-only memory or flash. pack NULL: SHARP_STATUS_INVALID_ARGUMENT with
+ * *engine = NULL (without a companion call sharp_world_engine_init). A
+ * refused companion (SHARP_STATUS_PACK_*: misaligned, truncated, corrupt,
+ * made from another blob, a matrix missing) leaves an engine that refuses
+ * every step, as a refused blob does. */
+sharp_status sharp_world_engine_init_packed(void* memory, size_t memory_size, const void* blob, size_t blob_size,
+                                            const void* pack, size_t pack_size, const sharp_engine_options* options,
+                                            sharp_world_engine** engine);
+
 /* One step: the targets are scene->target_ids (at most SHARP_WORLD_MAX_TARGETS,
  * else SHARP_STATUS_ENGINE_RESULT_TOO_SMALL). Returns result->status. A step
  * can return SHARP_STATUS_OK while a target failed: check every row's status
@@ -294,6 +313,10 @@ size_t sharp_ma_engine_alignment(void);
  * SHARP_STATUS_BLOB_VARIANT_MISMATCH). */
 sharp_status sharp_ma_engine_init(void* memory, size_t memory_size, const void* blob, size_t blob_size,
                                   const sharp_engine_options* options, sharp_ma_engine** engine);
+/* As sharp_world_engine_init_packed, with the multi-agent blob's companion. */
+sharp_status sharp_ma_engine_init_packed(void* memory, size_t memory_size, const void* blob, size_t blob_size,
+                                         const void* pack, size_t pack_size, const sharp_engine_options* options,
+                                         sharp_ma_engine** engine);
 /* One step over the rows scene->target_ids[0 .. num_targets) (1..SHARP_MA_MAX_ROWS);
  * a bad row refuses the whole step (result->bad_row names it). */
 sharp_status sharp_ma_engine_step(sharp_ma_engine* engine, const sharp_scene_input* scene,

@@ -1,7 +1,8 @@
 // The C API (sharp/c/sharp.h) over the C++ world-frame engines.
 //
 // Each C engine is a C++ engine plus the C++ scene and result it converts
-// from and to, placed in the caller's memory. Conversions copy field by
+// from and to and the views of the caller's blob and (optional) companion
+// file of packed panels, placed in the caller's memory. Conversions copy field by
 // field (no layout punning), so the C structs need not match the C++ ones;
 // they cost ~0.3 MB of copies per step, nothing beside a step's compute.
 #include "sharp/c/sharp.h"
@@ -12,9 +13,11 @@
 #include <new>
 
 #include "sharp/blob/blob_loader.h"
+#include "sharp/blob/packed_weights.h"
 #include "sharp/engine/multi_agent_engine.h"
 #include "sharp/engine/world_engine.h"
 #include "sharp/engine_config.h"
+#include "sharp/model/weights.h"
 #include "sharp/scene/scene_input.h"
 #include "sharp/status.h"
 
@@ -159,17 +162,46 @@ bool MemoryFits(const void* memory, size_t size, size_t need, size_t align) {
   return memory != nullptr && size >= need && reinterpret_cast<uintptr_t>(memory) % align == 0;
 }
 
+// The fields a world target row and a multi-agent row share (the C++ rows and
+// the C rows use the same names, so one copy serves both engines).
+template <class CppRow, class CRow>
+void CopyRow(const CppRow& a, CRow* b) {
+  b->track_id = a.track_id;
+  b->status = static_cast<int32_t>(a.status);
+  b->slot = a.slot;
+  b->new_stream = a.new_stream ? 1 : 0;
+  b->evicted = a.evicted ? 1 : 0;
+  b->evicted_track_id = a.evicted_track_id;
+  b->truncated = a.truncated ? 1 : 0;
+  b->origin[0] = a.origin[0];
+  b->origin[1] = a.origin[1];
+  b->theta = a.theta;
+  std::memcpy(b->trajectories, a.trajectories, sizeof b->trajectories);
+  std::memcpy(b->probabilities, a.probabilities, sizeof b->probabilities);
+}
+
 template <int N>
 void CopyDropped(int32_t num, const int64_t (&ids)[N], int32_t* out_num, int64_t* out_ids) {
   *out_num = num;
   for (int i = 0; i < num && i < N; ++i) out_ids[i] = ids[i];
 }
 
+// The step-level fields every result has; the rows are CopyRow's.
+template <class CppResult, class CResult>
+void CopyStepHeader(const CppResult& r, CResult* out) {
+  out->status = static_cast<int32_t>(r.status);
+  out->time_s = r.time_s;
+  CopyDropped(r.num_dropped, r.dropped_track_ids, &out->num_dropped, out->dropped_track_ids);
+}
+
 }  // namespace
 
+// The PackedWeights view lives beside the blob's: the engine's panels point
+// into the caller's companion bytes through it (unused without a companion).
 struct sharp_world_engine {
   engine::WorldEngine<CWorldCfg> engine;
   sharp::WeightBlob blob;
+  sharp::PackedWeights pack;
   scene::SceneInput scene;
   engine::WorldStepResult<CWorldCfg, SHARP_WORLD_MAX_TARGETS> result;
 };
@@ -177,15 +209,18 @@ struct sharp_world_engine {
 struct sharp_ma_engine {
   engine::MultiAgentWorldEngine<CMaCfg> engine;
   sharp::WeightBlob blob;
+  sharp::PackedWeights pack;
   scene::SceneInput scene;
   engine::MultiAgentStepResult<CMaCfg> result;
 };
 
 namespace {
 
+// pack null: no companion, the GEMMs pack their panels on the fly (the public
+// *_init_packed refuse a null pack before they get here).
 template <class E, class Options>
-sharp_status Init(void* memory, size_t memory_size, const void* blob, size_t blob_size,
-                  const sharp_engine_options* options, E** out, const sharp::ModelConfig& config) {
+sharp_status Init(void* memory, size_t memory_size, const void* blob, size_t blob_size, const void* pack,
+                  size_t pack_size, const sharp_engine_options* options, E** out, const sharp::ModelConfig& config) {
   if (out == nullptr) return SHARP_STATUS_INVALID_ARGUMENT;
   *out = nullptr;
   if (!MemoryFits(memory, memory_size, sizeof(E), alignof(E))) return SHARP_STATUS_INVALID_ARGUMENT;
@@ -193,12 +228,43 @@ sharp_status Init(void* memory, size_t memory_size, const void* blob, size_t blo
   *out = e;
   Status s = sharp::LoadWeightBlob(blob, blob_size, config, &e->blob);
   if (s != Status::kOk) return static_cast<sharp_status>(s);
+  sharp::model::WeightPanels panels;
+  if (pack != nullptr) {
+    s = sharp::LoadPackedWeights(pack, pack_size, e->blob, &e->pack);
+    if (s != Status::kOk) return static_cast<sharp_status>(s);
+    panels.companion = &e->pack;
+  }
   Options o;
   if (options != nullptr) {
     o.slot_retention_s = options->slot_retention_s;
     o.max_time_jump_s = options->max_time_jump_s;
   }
-  s = e->engine.Init(e->blob, o);
+  s = e->engine.Init(e->blob, panels, o);
+  return static_cast<sharp_status>(s);
+}
+
+// A null pack is the caller's mistake here (a file that failed to load), not
+// "no companion": refused like bad memory, before any engine is placed.
+template <class E, class Options>
+sharp_status InitPacked(void* memory, size_t memory_size, const void* blob, size_t blob_size, const void* pack,
+                        size_t pack_size, const sharp_engine_options* options, E** out,
+                        const sharp::ModelConfig& config) {
+  if (pack == nullptr) {
+    if (out != nullptr) *out = nullptr;
+    return SHARP_STATUS_INVALID_ARGUMENT;
+  }
+  return Init<E, Options>(memory, memory_size, blob, blob_size, pack, pack_size, options, out, config);
+}
+
+// Converts the scene, steps, and copies the step-level fields; copy_rows
+// copies the engine's own part of the result.
+template <class E, class CResult, class CopyRows>
+sharp_status Step(E* e, const sharp_scene_input* scene, CResult* result, CopyRows copy_rows) {
+  if (e == nullptr || scene == nullptr || result == nullptr) return SHARP_STATUS_INVALID_ARGUMENT;
+  ToScene(*scene, &e->scene);
+  const Status s = e->engine.Step(e->scene, &e->result);
+  CopyStepHeader(e->result, result);
+  copy_rows(e->result, result);
   return static_cast<sharp_status>(s);
 }
 
@@ -233,42 +299,32 @@ size_t sharp_world_engine_alignment(void) { return alignof(sharp_world_engine); 
 
 sharp_status sharp_world_engine_init(void* memory, size_t memory_size, const void* blob, size_t blob_size,
                                      const sharp_engine_options* options, sharp_world_engine** engine) {
-  return Init<sharp_world_engine, engine::WorldEngineOptions>(memory, memory_size, blob, blob_size, options, engine,
-                                                              CWorldCfg::kModel);
+  return Init<sharp_world_engine, engine::WorldEngineOptions>(memory, memory_size, blob, blob_size, nullptr, 0, options,
+                                                              engine, CWorldCfg::kModel);
+}
+
+sharp_status sharp_world_engine_init_packed(void* memory, size_t memory_size, const void* blob, size_t blob_size,
+                                            const void* pack, size_t pack_size, const sharp_engine_options* options,
+                                            sharp_world_engine** engine) {
+  return InitPacked<sharp_world_engine, engine::WorldEngineOptions>(memory, memory_size, blob, blob_size, pack,
+                                                                    pack_size, options, engine, CWorldCfg::kModel);
 }
 
 sharp_status sharp_world_engine_step(sharp_world_engine* e, const sharp_scene_input* scene,
                                      sharp_world_step_result* result) {
-  if (e == nullptr || scene == nullptr || result == nullptr) return SHARP_STATUS_INVALID_ARGUMENT;
-  ToScene(*scene, &e->scene);
-  const auto& r = e->result;
-  const Status s = e->engine.Step(e->scene, &e->result);
-  result->status = static_cast<int32_t>(r.status);
-  result->time_s = r.time_s;
-  result->num_targets = r.num_targets;
-  CopyDropped(r.num_dropped, r.dropped_track_ids, &result->num_dropped, result->dropped_track_ids);
-  for (int t = 0; t < r.num_targets; ++t) {
-    const auto& a = r.targets[t];
-    sharp_world_target_result& b = result->targets[t];
-    b.track_id = a.track_id;
-    b.status = static_cast<int32_t>(a.status);
-    b.slot = a.slot;
-    b.new_stream = a.new_stream ? 1 : 0;
-    b.evicted = a.evicted ? 1 : 0;
-    b.evicted_track_id = a.evicted_track_id;
-    b.truncated = a.truncated ? 1 : 0;
-    b.origin[0] = a.origin[0];
-    b.origin[1] = a.origin[1];
-    b.theta = a.theta;
-    std::memcpy(b.trajectories, a.trajectories, sizeof b.trajectories);
-    std::memcpy(b.probabilities, a.probabilities, sizeof b.probabilities);
-    b.num_others = a.num_others;
-    for (int j = 0; j < a.num_others; ++j) {
-      b.other_track_ids[j] = a.other_track_ids[j];
-      std::memcpy(b.others[j], a.others[j], sizeof b.others[j]);
+  return Step(e, scene, result, [](const auto& r, sharp_world_step_result* out) {
+    out->num_targets = r.num_targets;
+    for (int t = 0; t < r.num_targets; ++t) {
+      const auto& a = r.targets[t];
+      sharp_world_target_result& b = out->targets[t];
+      CopyRow(a, &b);
+      b.num_others = a.num_others;
+      for (int j = 0; j < a.num_others; ++j) {
+        b.other_track_ids[j] = a.other_track_ids[j];
+        std::memcpy(b.others[j], a.others[j], sizeof b.others[j]);
+      }
     }
-  }
-  return static_cast<sharp_status>(s);
+  });
 }
 
 void sharp_world_engine_reset(sharp_world_engine* e) {
@@ -282,42 +338,28 @@ size_t sharp_ma_engine_alignment(void) { return alignof(sharp_ma_engine); }
 
 sharp_status sharp_ma_engine_init(void* memory, size_t memory_size, const void* blob, size_t blob_size,
                                   const sharp_engine_options* options, sharp_ma_engine** engine) {
-  return Init<sharp_ma_engine, engine::MultiAgentEngineOptions>(memory, memory_size, blob, blob_size, options, engine,
-                                                                CMaCfg::kModel);
+  return Init<sharp_ma_engine, engine::MultiAgentEngineOptions>(memory, memory_size, blob, blob_size, nullptr, 0,
+                                                                options, engine, CMaCfg::kModel);
+}
+
+sharp_status sharp_ma_engine_init_packed(void* memory, size_t memory_size, const void* blob, size_t blob_size,
+                                         const void* pack, size_t pack_size, const sharp_engine_options* options,
+                                         sharp_ma_engine** engine) {
+  return InitPacked<sharp_ma_engine, engine::MultiAgentEngineOptions>(memory, memory_size, blob, blob_size, pack,
+                                                                      pack_size, options, engine, CMaCfg::kModel);
 }
 
 sharp_status sharp_ma_engine_step(sharp_ma_engine* e, const sharp_scene_input* scene, sharp_ma_step_result* result) {
-  if (e == nullptr || scene == nullptr || result == nullptr) return SHARP_STATUS_INVALID_ARGUMENT;
-  ToScene(*scene, &e->scene);
-  const auto& r = e->result;
-  const Status s = e->engine.Step(e->scene, &e->result);
-  result->status = static_cast<int32_t>(r.status);
-  result->time_s = r.time_s;
-  result->num_rows = r.num_rows;
-  result->bad_row = r.bad_row;
-  CopyDropped(r.num_dropped, r.dropped_track_ids, &result->num_dropped, result->dropped_track_ids);
-  for (int i = 0; i < r.num_rows; ++i) {
-    const auto& a = r.rows[i];
-    sharp_ma_row_result& b = result->rows[i];
-    b.track_id = a.track_id;
-    b.status = static_cast<int32_t>(a.status);
-    b.slot = a.slot;
-    b.new_stream = a.new_stream ? 1 : 0;
-    b.evicted = a.evicted ? 1 : 0;
-    b.evicted_track_id = a.evicted_track_id;
-    b.truncated = a.truncated ? 1 : 0;
-    b.origin[0] = a.origin[0];
-    b.origin[1] = a.origin[1];
-    b.theta = a.theta;
-    std::memcpy(b.trajectories, a.trajectories, sizeof b.trajectories);
-    std::memcpy(b.probabilities, a.probabilities, sizeof b.probabilities);
-  }
-  for (int k = 0; k < SHARP_NUM_MODES; ++k) {
-    result->worlds[k].probability = r.worlds[k].probability;
-    result->worlds[k].logit = r.worlds[k].logit;
-    std::memcpy(result->worlds[k].trajectories, r.worlds[k].trajectories, sizeof result->worlds[k].trajectories);
-  }
-  return static_cast<sharp_status>(s);
+  return Step(e, scene, result, [](const auto& r, sharp_ma_step_result* out) {
+    out->num_rows = r.num_rows;
+    out->bad_row = r.bad_row;
+    for (int i = 0; i < r.num_rows; ++i) CopyRow(r.rows[i], &out->rows[i]);
+    for (int k = 0; k < SHARP_NUM_MODES; ++k) {
+      out->worlds[k].probability = r.worlds[k].probability;
+      out->worlds[k].logit = r.worlds[k].logit;
+      std::memcpy(out->worlds[k].trajectories, r.worlds[k].trajectories, sizeof out->worlds[k].trajectories);
+    }
+  });
 }
 
 void sharp_ma_engine_reset(sharp_ma_engine* e) {
