@@ -7,7 +7,10 @@
  * broken or mismatched companion is refused with its status, and the probe
  * sequence gives the hashes of the run without one ("sa_packed_hash", checked
  * here). Exit 0 only if every check passed.
- * Usage: sharp_c_api_test SA_BLOB MA_BLOB SA_PACK MA_PACK */
+ * Usage: sharp_c_api_test SA_BLOB MA_BLOB [SA_PACK MA_PACK]
+ * (ctest c_api always passes the companions; the consumer projects,
+ * tests/consumer/, build this file against an installed library and pass the
+ * blobs only, which skips the companion checks and says so.) */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -385,6 +388,10 @@ static void run_world(file_bytes* blob, file_bytes* pack, const file_bytes* ma_b
 
   /* With the companion file: a refused one leaves an engine that refuses to
    * step; the good one gives the bits of the run without it. */
+  if (pack == NULL) {
+    free(raw);
+    return;
+  }
   CHECK_STATUS(sharp_world_engine_init_packed(memory, size, blob->data, blob->size, NULL, 0, NULL, &e),
                SHARP_STATUS_INVALID_ARGUMENT);
   CHECK(e == NULL);
@@ -421,6 +428,10 @@ static void run_ma(file_bytes* blob, file_bytes* pack, const file_bytes* sa_blob
   probe_scene_fill(5.0, &scene);
   scene.num_targets = SHARP_MA_MAX_ROWS + 1;
   CHECK_STATUS(sharp_ma_engine_step(e, &scene, &ma_result), SHARP_STATUS_STEP_BAD_ROW_COUNT);
+  if (pack == NULL) {
+    free(raw);
+    return;
+  }
 
   CHECK_STATUS(sharp_ma_engine_init_packed(memory, 16, blob->data, blob->size, pack->data, pack->size, NULL, &e),
                SHARP_STATUS_INVALID_ARGUMENT);
@@ -440,15 +451,22 @@ static void run_ma(file_bytes* blob, file_bytes* pack, const file_bytes* sa_blob
 
 int main(int argc, char** argv) {
   file_bytes sa, ma, sa_pack, ma_pack;
+  const int packed = argc == 5;
   int ok;
-  if (argc != 5) {
-    fprintf(stderr, "usage: %s SA_BLOB MA_BLOB SA_PACK MA_PACK\n", argv[0]);
+  if (argc != 3 && argc != 5) {
+    fprintf(stderr, "usage: %s SA_BLOB MA_BLOB [SA_PACK MA_PACK]\n", argv[0]);
     return 2;
   }
+  memset(&sa_pack, 0, sizeof sa_pack);
+  memset(&ma_pack, 0, sizeof ma_pack);
   ok = read_file(argv[1], &sa);
   ok = read_file(argv[2], &ma) && ok;
-  ok = read_file(argv[3], &sa_pack) && ok;
-  ok = read_file(argv[4], &ma_pack) && ok;
+  if (packed) {
+    ok = read_file(argv[3], &sa_pack) && ok;
+    ok = read_file(argv[4], &ma_pack) && ok;
+  } else {
+    printf("companion files: not given, their checks not run\n");
+  }
   if (!ok) {
     fprintf(stderr, "cannot read the blobs and their companion files\n");
     return 2;
@@ -457,8 +475,8 @@ int main(int argc, char** argv) {
   CHECK(strcmp(sharp_status_name(SHARP_STATUS_PACK_TENSOR_MISSING), "SHARP_STATUS_PACK_TENSOR_MISSING") == 0);
   CHECK(strcmp(sharp_status_name(SHARP_STATUS_OK), "SHARP_STATUS_OK") == 0);
   CHECK(strcmp(sharp_status_name(-7), "SHARP_STATUS_UNKNOWN") == 0);
-  run_world(&sa, &sa_pack, &ma, &ma_pack);
-  run_ma(&ma, &ma_pack, &sa, &sa_pack);
+  run_world(&sa, packed ? &sa_pack : NULL, &ma, &ma_pack);
+  run_ma(&ma, packed ? &ma_pack : NULL, &sa, &sa_pack);
   free(sa.raw);
   free(ma.raw);
   free(sa_pack.raw);
