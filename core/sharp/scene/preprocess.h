@@ -128,11 +128,8 @@ struct PreparedScene {
   int64_t dropped_track_id[kMaxTracks] = {};  // their ids, in input order
 };
 
-// Per-target scratch (about 16 KiB); contents are meaningless between calls.
-// lane_pass and order are not used; they stay until the next layout change so
-// that the sizes documented in docs/integration.md hold.
+// Per-target scratch (about 15 KiB); contents are meaningless between calls.
 struct PreprocessScratch {
-  bool lane_pass[kMaxLanes];
   uint32_t lane_valid_bits[kMaxLanes];
   float lane_dist[kMaxLanes];
   float lane_box[kMaxLanes][4];  // min x, min y, max x, max y of the 20 points (zeroed invalid ones included)
@@ -140,7 +137,6 @@ struct PreprocessScratch {
   int16_t agent_list[kMaxTracks];
   float agent_dist[kMaxTracks];
   float agent_xy[kMaxTracks][2];  // rotated frame-9 position
-  int16_t order[kMaxLanes > kMaxTracks ? kMaxLanes : kMaxTracks];
 };
 
 template <class Cfg>
