@@ -14,7 +14,9 @@
 // context or relay) and StreamingStep (every later step: memory read,
 // target-centric encoder, trajectory relay; timestamps 1 s apart), each with
 // the argument `threads` (1: serial; 2: a platform WorkerPool of 2 threads
-// as the model's TaskRunner); StreamingBatch: B streams of the full scene
+// as the model's TaskRunner); StreamingStepBlocks: StreamingStep with the
+// engine's timing hook on, per-block wall time per step as counters;
+// StreamingBatch: B streams of the full scene
 // stepped by one StepMany call (time per batch), with `threads` as above.
 // Threads are not pinned (the machine may be shared); --sharp_pin=1 pins them.
 // The model, its input and output live in static storage. Scenes and the
@@ -27,6 +29,7 @@
 // built now with codegen/sharp-random-checkpoint and sharp-convert.
 #include <benchmark/benchmark.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -44,6 +47,7 @@
 #include "sharp/ops/gemm.h"
 #include "sharp/parallel.h"
 #include "sharp/status.h"
+#include "sharp/timing_hook.h"
 #include "sharp_platform/file.h"
 #include "sharp_platform/kernel_env.h"
 #include "sharp_platform/worker_pool.h"
@@ -186,6 +190,71 @@ void BM_StreamingBatch(benchmark::State& state) {
                                                          benchmark::Counter::kInvert);
 }
 
+// Per-block wall time inside real streaming steps (the engine's timing hook,
+// steady_clock on the calling thread; a block's time spans its parallel
+// part). Counters: mean ms per step of each model block, and "other" (the
+// step minus its blocks: compaction, x = tokens + pos, memory reprojection).
+struct BlockClock {
+  static constexpr int kBlocks = 32;
+  std::chrono::steady_clock::time_point start[kBlocks];
+  double total_ns[kBlocks] = {};
+  static void Mark(void* ctx, const sharp::TimingMark& m) {
+    if (m.worker != 0) return;
+    BlockClock* c = static_cast<BlockClock*>(ctx);
+    const int b = static_cast<int>(m.block);
+    if (b < 0 || b >= kBlocks) return;
+    const auto now = std::chrono::steady_clock::now();
+    if (!m.end) {
+      c->start[b] = now;
+    } else {
+      c->total_ns[b] += static_cast<double>(std::chrono::duration_cast<std::chrono::nanoseconds>(now - c->start[b]).count());
+    }
+  }
+};
+
+void BM_StreamingStepBlocks(benchmark::State& state) {
+  Scene(state);
+  static BlockClock clock;
+  clock = BlockClock{};
+  const float t0 = g_input.timestamp;
+  g_model.ResetStream(0);
+  if (!StepOk(state, g_model.Step(0, g_input, &g_output))) return;
+  g_model.SetTimingHook(sharp::TimingHook{&BlockClock::Mark, &clock});
+  int since_reset = 0;
+  int64_t steps = 0;
+  for (auto _ : state) {
+    if (++since_reset > 50) {
+      state.PauseTiming();
+      g_model.SetTimingHook(sharp::TimingHook{});
+      g_model.ResetStream(0);
+      g_input.timestamp = t0;
+      g_model.Step(0, g_input, &g_output);
+      g_model.SetTimingHook(sharp::TimingHook{&BlockClock::Mark, &clock});
+      since_reset = 1;
+      state.ResumeTiming();
+    }
+    g_input.timestamp += 1.0f;
+    if (!StepOk(state, g_model.Step(0, g_input, &g_output))) break;
+    ++steps;
+    benchmark::DoNotOptimize(g_output.y_hat[0][0][0]);
+  }
+  g_model.SetTimingHook(sharp::TimingHook{});
+  if (steps == 0) return;
+  using B = sharp::TimedBlock;
+  const B blocks[] = {B::kEncoders, B::kTargetCentricEncoder, B::kContextStreamer, B::kSceneEncoder,
+                      B::kMultimodalDecoder, B::kAuxiliaryPredictor, B::kTrajectoryRelay, B::kOutputs};
+  double inside = 0.0;
+  for (B b : blocks) {
+    const double ms = clock.total_ns[static_cast<int>(b)] * 1e-6 / static_cast<double>(steps);
+    inside += ms;
+    std::string name = sharp::TimedBlockName(b) + 1;  // drop the leading 'k'
+    state.counters[name] = ms;
+  }
+  const double step_ms = clock.total_ns[static_cast<int>(B::kModelStep)] * 1e-6 / static_cast<double>(steps);
+  state.counters["step"] = step_ms;
+  state.counters["other"] = step_ms - inside;
+}
+
 void Scenes(benchmark::internal::Benchmark* b) {
   b->ArgNames({"agents", "lanes", "spread_m", "threads"});
   for (int threads : {1, 2}) {
@@ -202,6 +271,16 @@ void Scenes(benchmark::internal::Benchmark* b) {
 
 BENCHMARK(BM_FirstStep)->Apply(Scenes);
 BENCHMARK(BM_StreamingStep)->Apply(Scenes);
+BENCHMARK(BM_StreamingStepBlocks)
+    ->ArgNames({"agents", "lanes", "spread_m", "threads"})
+    ->Args({64, 256, 80, 1})
+    ->Args({64, 256, 80, 2})
+    ->Args({40, 180, 80, 1})
+    ->Args({40, 180, 80, 2})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true);
 BENCHMARK(BM_StreamingBatch)
     ->ArgNames({"B", "threads"})
     ->Args({16, 1})

@@ -323,7 +323,7 @@ TEST(EngineDeterminismTest, GoldenBits) {
   REQUIRE_BLOB(blob);
   constexpr uint32_t kBlobCrc = 0xcc1a3c49u;  // rt_seed1.bin the hashes were recorded with
   constexpr uint64_t kGoldenPortable = 0x71a2e49e3c563cf0ull;  // multiply then add (SSE2 set)
-  constexpr uint64_t kGoldenFma = 0xa801f4e82a0ecf21ull;       // fused multiply-add (AVX2+FMA, AVX-512, NEON+FMA)
+  constexpr uint64_t kGoldenFma = 0x15a831c0f5da8fa8ull;       // fused multiply-add (AVX2+FMA, AVX-512, NEON+FMA)
   // Per kernel set (sharp/ops/kernel_set.h order): the portable set has one
   // hash on x86-64 (SSE2), AArch64 and armhf (generic); the FMA sets share one
   // on x86-64 and AArch64 (.ci/cross.sh runs this test under qemu).

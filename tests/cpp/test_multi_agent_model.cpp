@@ -433,7 +433,7 @@ TEST(MultiAgentDeterminismTest, GoldenBits) {
   REQUIRE_MA_BLOB(ma);
   constexpr uint32_t kBlobCrc = 0x811ae766u;  // rt_ma_seed4.bin the hashes were recorded with
   constexpr uint64_t kGoldenPortable = 0x86a051e6b6578bdfull;  // multiply then add (SSE2 set)
-  constexpr uint64_t kGoldenFma = 0x1811bb4dc2921d8eull;       // fused multiply-add (AVX2+FMA, AVX-512, NEON+FMA)
+  constexpr uint64_t kGoldenFma = 0x9a8da348d04ccf0dull;       // fused multiply-add (AVX2+FMA, AVX-512, NEON+FMA)
   // Per kernel set (sharp/ops/kernel_set.h order), each set this CPU runs
   // (x86-64 and, under qemu in .ci/cross.sh, AArch64 and armhf).
   constexpr uint64_t kGolden[ops::kKernelSetCount] = {kGoldenPortable, kGoldenFma, kGoldenFma, kGoldenFma};

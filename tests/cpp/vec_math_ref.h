@@ -1,16 +1,17 @@
 // Scalar twins of the kernel sets' 16-lane exp and GELU, for tests that
 // write an op out element by element and compare bits.
 //
-// The FMA sets' vector forms fuse every multiply-add of ExpF's and GeluF's
-// polynomials (core/src/ops/kernels/vec_math.inc, MulAdd); ExpFusedRef and
-// GeluFusedRef do exactly that with std::fmaf (correctly rounded, as the
-// hardware FMA), everything else as float_math.h. The SSE2 set's forms are
-// float_math.h's ExpF / GeluF bit for bit.
+// The FMA sets' vector forms fuse every multiply-add of ExpF's polynomial
+// (core/src/ops/kernels/vec_math.inc, MulAdd) and compute GELU with a
+// one-exp erfc; ExpFusedRef and GeluFusedRef do exactly that with std::fmaf
+// (correctly rounded, as the hardware FMA), everything else as float_math.h.
+// The SSE2 set's forms are float_math.h's ExpF / GeluF bit for bit.
 #pragma once
 
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <initializer_list>
 #include <limits>
 
 #include "sharp/ops/float_math.h"
@@ -41,29 +42,18 @@ inline float ExpFusedRef(float x) {
   return x != x ? x : y;
 }
 
+// The FMA sets' GELU is a different formula from float_math.h's GeluF (one
+// exp instead of two polynomials: Abramowitz & Stegun 7.1.26, see vec_math.inc).
 inline float GeluFusedRef(float x) {
   const float zs = x * 0.707106781186547524f;
   const float a = std::fabs(zs);
-  const float z = a * a;
-  float r = 7.923307567e-05f;
-  for (float c : {-8.030983736e-04f, 5.190676078e-03f, -2.685504965e-02f, 1.128361523e-01f, -3.761262894e-01f}) {
-    r = std::fmaf(r, z, c);
-  }
-  r = std::fmaf(z, r, 1.283791661e-01f);
-  const float small = std::fmaf(a, r, a);
-  const float u = 1.0f / (a > 1.0f ? a : 1.0f);
-  float q = -3.880796582e-02f;
-  for (float c : {2.680993974e-01f, -8.193753362e-01f, 1.436904311e+00f, -1.536136627e+00f, 9.070028067e-01f,
-                  -7.240765542e-02f, -2.843190730e-01f, 2.864077687e-03f, 5.637342930e-01f, 2.531619793e-05f}) {
-    q = std::fmaf(q, u, c);
-  }
-  const float mz = -z;
-  float erfc = (mz != mz ? mz : ExpFusedRef(mz)) * q;
-  erfc = a < 4.0f ? erfc : 0.0f;
-  const bool is_small = a < 1.0f;
-  const float pos = is_small ? 1.0f + small : 2.0f - erfc;
-  const float neg = is_small ? 1.0f - small : erfc;
-  return (x * 0.5f) * (zs >= 0.0f ? pos : neg);
+  const float mz = -(a * a);
+  const float e = mz != mz ? mz : ExpFusedRef(mz);
+  const float t = 1.0f / std::fmaf(a, 0.3275911f, 1.0f);
+  float p = 1.061405429f;
+  for (float c : {-1.453152027f, 1.421413741f, -0.284496736f, 0.254829592f}) p = std::fmaf(p, t, c);
+  const float erfc = (t * p) * e;
+  return x != x ? x : (x * 0.5f) * (zs >= 0.0f ? 2.0f - erfc : erfc);
 }
 
 // What the active kernel set's ExpInPlace / GeluInPlace give for one element.

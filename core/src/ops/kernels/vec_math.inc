@@ -138,9 +138,32 @@ inline F16 ExpF(F16 x) { return ExpImpl<false>(x); }
 // e^x for x <= 0 or NaN (anything else is a caller error): the same bits as vec::ExpF.
 inline F16 ExpNonPositiveF(F16 x) { return ExpImpl<true>(x); }
 
-// GeluF on 16 floats: in the SSE2 set the same operations lane by lane as
-// float_math.h's GeluF (the same bits); in the FMA sets the 17 Horner steps
-// and small's a + a * r are fused (MulAdd), 18 roundings fewer.
+#if SHARP_KSET_FMA
+// GeluF on 16 floats in the FMA sets: one exp, one division and a degree-5
+// polynomial per element instead of two polynomials (7 and 11 steps), a
+// division and an exp. With a = |x| / sqrt(2): erfc(a) = t P(t) exp(-a^2),
+// t = 1 / (1 + p a) (Abramowitz & Stegun 7.1.26, |error| <= 1.5e-7), and
+// 2 Phi(x) = 2 - erfc(a) for x >= 0, erfc(a) below. exp(-a^2) does not wait
+// for the division and the polynomial, which keeps the chain short (GELU runs
+// in the GEMM epilogue, 4 vectors per tile row). Error against double:
+// 1.8e-7 max(1, |x|) (float_math.h's bound for GeluF is 2e-7).
+inline F16 GeluF(F16 x) {
+  const F16 zs = x * Splat(0.707106781186547524f);
+  const F16 a = (F16)((U16)zs & 0x7fffffffu);
+  const F16 e = ExpNonPositiveF(-(a * a));  // -a^2 <= 0 or NaN
+  const F16 t = Splat(1.0f) / MulAdd(a, Splat(0.3275911f), Splat(1.0f));
+  F16 p = Splat(1.061405429f);
+  p = MulAdd(p, t, Splat(-1.453152027f));
+  p = MulAdd(p, t, Splat(1.421413741f));
+  p = MulAdd(p, t, Splat(-0.284496736f));
+  p = MulAdd(p, t, Splat(0.254829592f));
+  const F16 erfc = (t * p) * e;
+  const F16 phi2 = Select(zs >= Splat(0.0f), Splat(2.0f) - erfc, erfc);
+  return Select(x != x, x, (x * Splat(0.5f)) * phi2);  // NaN: x itself (its bits on every ISA)
+}
+#else
+// GeluF on 16 floats: in the SSE2 / generic set the same operations lane by
+// lane as float_math.h's GeluF (the same bits).
 inline F16 GeluF(F16 x) {
   const F16 one = Splat(1.0f);
   const F16 zs = x * Splat(0.707106781186547524f);
@@ -173,6 +196,7 @@ inline F16 GeluF(F16 x) {
   const F16 neg = Select(is_small, one - small, erfc);
   return (x * Splat(0.5f)) * Select(zs >= Splat(0.0f), pos, neg);
 }
+#endif
 }  // namespace vec
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic pop
