@@ -39,7 +39,7 @@ struct MhaWeights {
 };
 
 // Queries per block of the softmax scratch.
-inline constexpr int kAttentionQueryBlock = 32;
+inline constexpr int kAttentionQueryBlock = 16;
 
 // Scratch of Attend for sequences of up to `keys_per_sequence` keys.
 constexpr size_t AttendScratchFloats(int keys_per_sequence) {

@@ -68,7 +68,7 @@ float BiasAndMax(float* row, int n, const float* bias, const float* key_bias) {
       std::memcpy(&b, key_bias + j, sizeof b);
       v = v + b;
     }
-    std::memcpy(row + j, &v, sizeof v);
+    if (bias != nullptr || key_bias != nullptr) std::memcpy(row + j, &v, sizeof v);  // else unchanged
     lanes = j == 0 ? v : vec::MaxKeepSecond(v, lanes);
   }
   float t[16];

@@ -45,12 +45,12 @@ void AttendQueryGroup(int nk, const __m512* ktv, __m512 key_bias, bool has_pad, 
     }
     const vec::F16 d = static_cast<vec::F16>(_mm512_sub_ps(x, _mm512_set1_ps(m)));
     const __m512 e = _mm512_maskz_mov_ps(valid, static_cast<__m512>(vec::ExpNonPositiveF(d)));
-    // SumFixed: elements j and j + 8 into partial sum j, then ((0+4)+(2+6))+((1+5)+(3+7)).
-    alignas(64) float ev[16];
-    _mm512_store_ps(ev, e);
-    float l[8];
-    for (int j = 0; j < 8; ++j) l[j] = ev[j] + ev[j + 8];  // + 0 past nk is exact (e >= 0)
-    const float sum = ((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7]));
+    // SumFixed: elements j and j + 8 into partial sum j (+ 0 past nk is exact:
+    // e >= 0), then ((0+4)+(2+6))+((1+5)+(3+7)), as vector halves (the same additions).
+    const __m256 l8 = _mm256_add_ps(_mm512_castps512_ps256(e), _mm512_extractf32x8_ps(e, 1));
+    const __m128 l4 = _mm_add_ps(_mm256_castps256_ps128(l8), _mm256_extractf128_ps(l8, 1));  // l0+l4 .. l3+l7
+    const __m128 l2 = _mm_add_ps(l4, _mm_movehl_ps(l4, l4));  // (l0+l4)+(l2+l6), (l1+l5)+(l3+l7)
+    const float sum = _mm_cvtss_f32(_mm_add_ss(l2, _mm_shuffle_ps(l2, l2, 1)));
     _mm512_store_ps(pr[i], _mm512_mul_ps(e, _mm512_set1_ps(1.0f / sum)));
   }
   __m512 o[G];
@@ -62,15 +62,47 @@ void AttendQueryGroup(int nk, const __m512* ktv, __m512 key_bias, bool has_pad, 
   for (int i = 0; i < G; ++i) _mm512_storeu_ps(out + static_cast<long>(i) * ldo, o[i]);
 }
 
+// r[j] (row j of a 16 x 16 block) -> r[p] (column p: lane j = old r[j][p]).
+// Element moves only (4 stages of shuffles instead of 256 scalar stores
+// that a vector load would then wait for).
+inline void Transpose16(__m512 r[16]) {
+  __m512 t[16];
+  for (int i = 0; i < 8; ++i) {
+    t[2 * i] = _mm512_unpacklo_ps(r[2 * i], r[2 * i + 1]);
+    t[2 * i + 1] = _mm512_unpackhi_ps(r[2 * i], r[2 * i + 1]);
+  }
+  __m512 u[16];
+  for (int i = 0; i < 4; ++i) {
+    const __m512d a = _mm512_castps_pd(t[4 * i]), b = _mm512_castps_pd(t[4 * i + 2]);
+    const __m512d c = _mm512_castps_pd(t[4 * i + 1]), d = _mm512_castps_pd(t[4 * i + 3]);
+    u[4 * i + 0] = _mm512_castpd_ps(_mm512_unpacklo_pd(a, b));
+    u[4 * i + 1] = _mm512_castpd_ps(_mm512_unpackhi_pd(a, b));
+    u[4 * i + 2] = _mm512_castpd_ps(_mm512_unpacklo_pd(c, d));
+    u[4 * i + 3] = _mm512_castpd_ps(_mm512_unpackhi_pd(c, d));
+  }
+  // u[4i + q], 128-bit lane L: rows 4i..4i+3 of column 4L + q.
+  __m512 v[16];
+  for (int i = 0; i < 2; ++i) {
+    for (int q = 0; q < 4; ++q) {
+      v[8 * i + q] = _mm512_shuffle_f32x4(u[8 * i + q], u[8 * i + 4 + q], 0x88);
+      v[8 * i + 4 + q] = _mm512_shuffle_f32x4(u[8 * i + q], u[8 * i + 4 + q], 0xdd);
+    }
+  }
+  for (int q = 0; q < 4; ++q) {
+    r[q] = _mm512_shuffle_f32x4(v[q], v[8 + q], 0x88);
+    r[8 + q] = _mm512_shuffle_f32x4(v[q], v[8 + q], 0xdd);
+    r[4 + q] = _mm512_shuffle_f32x4(v[4 + q], v[12 + q], 0x88);
+    r[12 + q] = _mm512_shuffle_f32x4(v[4 + q], v[12 + q], 0xdd);
+  }
+}
+
 // One sequence, one head: nq queries over nk <= 16 keys.
 void AttendShortHead(int nq, int nk, const float* q, int ldq, const float* k, int ldk, const float* v, int ldv,
                      const uint8_t* pad, const float* bias, int ld_bias, float* out, int ldo) {
-  alignas(64) float kt[kHeadDim][16];
-  for (int j = 0; j < 16; ++j) {
-    for (int p = 0; p < kHeadDim; ++p) kt[p][j] = j < nk ? k[static_cast<long>(j) * ldk + p] : 0.0f;
-  }
+  // K^T in registers: the key rows (zero past nk), transposed in place.
   __m512 ktv[kHeadDim];
-  for (int p = 0; p < kHeadDim; ++p) ktv[p] = _mm512_load_ps(kt[p]);
+  for (int j = 0; j < 16; ++j) ktv[j] = j < nk ? _mm512_loadu_ps(k + static_cast<long>(j) * ldk) : _mm512_setzero_ps();
+  Transpose16(ktv);
   alignas(64) float kb[16] = {};
   if (pad != nullptr) {
     for (int j = 0; j < nk; ++j) kb[j] = pad[j] ? -std::numeric_limits<float>::infinity() : 0.0f;
