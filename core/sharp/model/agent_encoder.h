@@ -30,7 +30,8 @@ class AgentEncoder {
   static constexpr int kD = Cfg::kEmbedDim;
   static constexpr int kT = Cfg::kHistorySteps;
   static constexpr int kF = Cfg::kHistFeatures;
-  static constexpr int kChunk = Cfg::kMaxAgents < 16 ? Cfg::kMaxAgents : 16;
+  // 18 agents: 18 T_h token rows (180 on AV2), a multiple of the 6-row GEMM tile (16 left a narrow tile).
+  static constexpr int kChunk = Cfg::kMaxAgents < 18 ? Cfg::kMaxAgents : 18;
   static constexpr int kRows = kChunk * kT;
   static constexpr BlockDims kDims{Cfg::kEmbedDim, Cfg::kNumHeads, Cfg::kMlpHidden};
   // Scratch of one chunk (one task).

@@ -42,7 +42,8 @@ class LaneEncoder {
   static constexpr int kC1 = 128;  // first_conv hidden
   static constexpr int kC2 = 256;  // first_conv output = half of second_conv input
   static constexpr int kC3 = 256;  // second_conv hidden
-  static constexpr int kChunk = Cfg::kMaxLanes < 16 ? Cfg::kMaxLanes : 16;
+  // 15 lanes: 15 P point rows (300 on AV2), a multiple of the 6-row GEMM tile (16 left a narrow tile).
+  static constexpr int kChunk = Cfg::kMaxLanes < 15 ? Cfg::kMaxLanes : 15;
   static constexpr int kRows = kChunk * kP;
   // Scratch of one chunk (one task).
   static constexpr size_t kChunkScratchFloats =
