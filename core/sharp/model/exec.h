@@ -45,11 +45,15 @@ struct Exec {
   }
 
   // Row ranges for `rows` rows: tasks of whole multiples of `grain` rows, at
-  // most 2 per worker (one task when serial).
+  // most one per worker (one task when serial). One, not two: a block's
+  // phases (projections, then out-projection and MLP) then split the rows
+  // the same way, so a worker usually goes on with the rows it wrote, and
+  // 3-4 % of a 2-thread step (64/256 and 40/180) is saved against two per
+  // worker (sharp_bench_step, interleaved rounds).
   int RowTasks(int rows, int grain) const {
     if (!parallel() || rows <= grain) return 1;
     const int max_tasks = (rows + grain - 1) / grain;
-    const int want = 2 * workers;
+    const int want = workers;
     return want < max_tasks ? want : max_tasks;
   }
   // [*begin, *end) of task t of RowTasks(rows, grain).
