@@ -130,26 +130,39 @@ void BM_FirstStep(benchmark::State& state) {
   SetCounters(state, false);
 }
 
-// A later step: the stream has memory of the previous step (1 s earlier).
-void BM_StreamingStep(benchmark::State& state) {
-  Scene(state);
+// Streaming steps of the scene (1 s apart) with `hook` on the timed steps
+// only (not on the untimed first steps of the restarts); the number timed.
+int64_t StreamingLoop(benchmark::State& state, const sharp::TimingHook& hook) {
   const float t0 = g_input.timestamp;
   g_model.ResetStream(0);
-  if (!StepOk(state, g_model.Step(0, g_input, &g_output))) return;
+  if (!StepOk(state, g_model.Step(0, g_input, &g_output))) return 0;
+  g_model.SetTimingHook(hook);
   int since_reset = 0;
+  int64_t steps = 0;
   for (auto _ : state) {
     if (++since_reset > 50) {  // keep timestamps small: restart the stream now and then
       state.PauseTiming();
+      g_model.SetTimingHook(sharp::TimingHook{});
       g_model.ResetStream(0);
       g_input.timestamp = t0;
       g_model.Step(0, g_input, &g_output);
+      g_model.SetTimingHook(hook);
       since_reset = 1;
       state.ResumeTiming();
     }
     g_input.timestamp += 1.0f;
     if (!StepOk(state, g_model.Step(0, g_input, &g_output))) break;
+    ++steps;
     benchmark::DoNotOptimize(g_output.y_hat[0][0][0]);
   }
+  g_model.SetTimingHook(sharp::TimingHook{});
+  return steps;
+}
+
+// A later step: the stream has memory of the previous step (1 s earlier).
+void BM_StreamingStep(benchmark::State& state) {
+  Scene(state);
+  StreamingLoop(state, sharp::TimingHook{});
   SetCounters(state, true);
 }
 
@@ -216,29 +229,7 @@ void BM_StreamingStepBlocks(benchmark::State& state) {
   Scene(state);
   static BlockClock clock;
   clock = BlockClock{};
-  const float t0 = g_input.timestamp;
-  g_model.ResetStream(0);
-  if (!StepOk(state, g_model.Step(0, g_input, &g_output))) return;
-  g_model.SetTimingHook(sharp::TimingHook{&BlockClock::Mark, &clock});
-  int since_reset = 0;
-  int64_t steps = 0;
-  for (auto _ : state) {
-    if (++since_reset > 50) {
-      state.PauseTiming();
-      g_model.SetTimingHook(sharp::TimingHook{});
-      g_model.ResetStream(0);
-      g_input.timestamp = t0;
-      g_model.Step(0, g_input, &g_output);
-      g_model.SetTimingHook(sharp::TimingHook{&BlockClock::Mark, &clock});
-      since_reset = 1;
-      state.ResumeTiming();
-    }
-    g_input.timestamp += 1.0f;
-    if (!StepOk(state, g_model.Step(0, g_input, &g_output))) break;
-    ++steps;
-    benchmark::DoNotOptimize(g_output.y_hat[0][0][0]);
-  }
-  g_model.SetTimingHook(sharp::TimingHook{});
+  const int64_t steps = StreamingLoop(state, sharp::TimingHook{&BlockClock::Mark, &clock});
   if (steps == 0) return;
   using B = sharp::TimedBlock;
   const B blocks[] = {B::kEncoders, B::kTargetCentricEncoder, B::kContextStreamer, B::kSceneEncoder,

@@ -2,7 +2,8 @@
 // tail of fewer than 16 elements goes through the same vector form, padded
 // with zeros, so every element gets the same operations wherever it sits
 // (in the SSE2 set that is float_math.h's GeluF / ExpF bit for bit; the FMA
-// sets fuse the polynomials' multiply-adds). Part of a kernel set.
+// sets fuse exp's multiply-adds and use a one-exp GELU, see vec_math.inc).
+// Part of a kernel set.
 
 // Op::Apply is the vector form (a type, not a function pointer: nothing
 // takes the address of a function with a 64-byte vector parameter).

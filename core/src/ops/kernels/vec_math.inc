@@ -1,4 +1,5 @@
-// 16-float vector forms of float_math.h's ExpF and GeluF for the kernel sets.
+// 16-float vector forms of ExpF and GeluF for the kernel sets (float_math.h's
+// functions, except the FMA sets' GeluF: a formula of its own, below).
 // Included inside each set's namespace (kernels_<set>.cpp), so every set has
 // its own copy compiled for its instructions and no inline function is shared
 // between sets (a shared one could be emitted with AVX-512 instructions and
@@ -71,7 +72,7 @@ inline F16 MulAdd(F16 a, F16 b, F16 c) {
 inline F16 Pow2I(I16 n) { return (F16)((U16)(n + 127) << 23); }
 
 // kNonPositive: the caller guarantees x <= 0 or NaN (softmax's x - max, GELU's
-// -z). The upper clamp and the overflow select are then identities, and
+// -a^2). The upper clamp and the overflow select are then identities, and
 // leaving them out gives the same bits for every such x.
 template <bool kNonPositive>
 inline F16 ExpImpl(F16 x) {
@@ -146,7 +147,7 @@ inline F16 ExpNonPositiveF(F16 x) { return ExpImpl<true>(x); }
 // 2 Phi(x) = 2 - erfc(a) for x >= 0, erfc(a) below. exp(-a^2) does not wait
 // for the division and the polynomial, which keeps the chain short (GELU runs
 // in the GEMM epilogue, 4 vectors per tile row). Error against double:
-// 1.8e-7 max(1, |x|) (float_math.h's bound for GeluF is 2e-7).
+// 1.70e-7 max(1, |x|) (OpsMathTest; float_math.h's bound for GeluF is 2e-7).
 inline F16 GeluF(F16 x) {
   const F16 zs = x * Splat(0.707106781186547524f);
   const F16 a = (F16)((U16)zs & 0x7fffffffu);
