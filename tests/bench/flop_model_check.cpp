@@ -5,10 +5,10 @@
 //
 // The link wraps sharp::ops::GemmNT, GemmNN and GemmPacked (ld --wrap,
 // see tests/bench/CMakeLists.txt): every call adds 2*m*n*k to a counter, then
-// runs the real kernel. It also wraps sharp::ops::AttendShortSequences, the
-// register kernel that computes short attention sequences without GEMM calls:
-// a call that computes its arguments adds both products (Q K^T and P V) of
-// every sequence and head it covers. For first and streaming steps of several scenes
+// runs the real kernel. It also wraps sharp::ops::AttendShortSequences and
+// AttendLongSequences, the register kernels that compute attention without
+// GEMM calls: a call that computes its arguments adds both products (Q K^T
+// and P V) of every sequence and head it covers. For first and streaming steps of several scenes
 // (full, typical, worst, a small one, partially valid ones with padding rows)
 // the counted FLOPs must equal CountStepFlops of the step's token and
 // target-set counts exactly. Deterministic, about a second: a ctest test.
@@ -29,6 +29,13 @@
 namespace {
 double g_counted = 0.0;
 long g_calls = 0;
+
+// Both products (Q K^T and P V) of every sequence and head the arguments cover.
+void CountAttention(const sharp::ops::AttendArgs& a) {
+  const int heads = a.head_count < 0 ? a.heads - a.head_begin : a.head_count;
+  g_counted += 2.0 * 2.0 * a.batch * heads * a.queries_per_seq * a.keys_per_seq * a.head_dim;
+  ++g_calls;
+}
 }  // namespace
 
 // ld --wrap=<mangled name> (tests/bench/CMakeLists.txt) for every GEMM entry
@@ -42,6 +49,7 @@ long g_calls = 0;
 #define SHARP_NN _ZN5sharp3ops6GemmNNEiiiPKfiS2_iPfiRKNS0_8EpilogueEPNS0_11GemmScratchE
 #define SHARP_PACKED _ZN5sharp3ops10GemmPackedEiiiPKfiRKNS0_10PackedViewEPfiRKNS0_8EpilogueE
 #define SHARP_SHORT _ZN5sharp3ops20AttendShortSequencesERKNS0_10AttendArgsE
+#define SHARP_LONG _ZN5sharp3ops19AttendLongSequencesERKNS0_10AttendArgsEPf
 #define SHARP_CAT2(a, b) a##b
 #define SHARP_CAT(a, b) SHARP_CAT2(a, b)
 extern "C" {
@@ -53,14 +61,17 @@ void SHARP_CAT(__real_, SHARP_PACKED)(int, int, int, const float*, int, const vo
                                       const void*) __attribute__((weak));
 
 bool SHARP_CAT(__real_, SHARP_SHORT)(const sharp::ops::AttendArgs&);
+bool SHARP_CAT(__real_, SHARP_LONG)(const sharp::ops::AttendArgs&, float*);
 
 bool SHARP_CAT(__wrap_, SHARP_SHORT)(const sharp::ops::AttendArgs& a) {
   const bool computed = SHARP_CAT(__real_, SHARP_SHORT)(a);
-  if (computed) {
-    const int heads = a.head_count < 0 ? a.heads - a.head_begin : a.head_count;
-    g_counted += 2.0 * 2.0 * a.batch * heads * a.queries_per_seq * a.keys_per_seq * a.head_dim;
-    ++g_calls;
-  }
+  if (computed) CountAttention(a);
+  return computed;
+}
+
+bool SHARP_CAT(__wrap_, SHARP_LONG)(const sharp::ops::AttendArgs& a, float* scratch) {
+  const bool computed = SHARP_CAT(__real_, SHARP_LONG)(a, scratch);
+  if (computed) CountAttention(a);
   return computed;
 }
 

@@ -214,12 +214,14 @@ TEST(OpsLayersTest, CrossAttentionWithBiasAndSeparateKeyValue) {
 // + bias, + padding (0 or -inf), MaxFixed, exp(x - max) (ActiveExpRef), SumFixed, * (1 / sum)
 // (all weights 0 when every key is padding).
 // Written out in scalar code, it must give Attend's bits exactly, for the
-// short-sequence register kernel (<= 16 keys on AVX-512 builds) and for the
-// general path with its fused softmax passes (row tails included).
+// short-sequence register kernel (<= 16 keys on AVX-512 builds), the
+// long-sequence one (> 16 keys without bias, AVX-512) and the general path
+// with its fused softmax passes (row tails included), with and without bias.
 float MulAddStep(float a, float b, float acc) { return GemmFusedMultiplyAdd() ? std::fma(a, b, acc) : acc + a * b; }
 
 TEST(OpsLayersTest, AttendEqualsItsOperationSequenceBitForBit) {
   const int heads = 8, hd = 16, d = heads * hd, batch = 2;
+  for (const bool with_bias : {true, false})
   for (int nk : {1, 7, 10, 16, 17, 40, 333}) {
     const int nq = nk == 333 ? 37 : nk;  // self-attention-like, and one long cross case
     const int ld_bias = nk + 5;
@@ -246,7 +248,7 @@ TEST(OpsLayersTest, AttendEqualsItsOperationSequenceBitForBit) {
     a.v = v.data();
     a.ldv = d;
     a.key_padding_mask = pad.data();
-    a.bias = bias.data();
+    a.bias = with_bias ? bias.data() : nullptr;
     a.ld_bias = ld_bias;
     a.out = out.data();
     a.ldo = d;
@@ -261,7 +263,7 @@ TEST(OpsLayersTest, AttendEqualsItsOperationSequenceBitForBit) {
             const float* kj = k.data() + (static_cast<size_t>(b) * nk + j) * d + h * hd;
             float acc = 0.0f;
             for (int p = 0; p < hd; ++p) acc = MulAddStep(qi[p], kj[p], acc);
-            acc = acc + bias[(static_cast<size_t>(b) * nq + i) * ld_bias + j];
+            if (with_bias) acc = acc + bias[(static_cast<size_t>(b) * nq + i) * ld_bias + j];
             acc = acc + (pad[static_cast<size_t>(b) * nk + j] ? -std::numeric_limits<float>::infinity() : 0.0f);
             x[j] = acc;
           }
@@ -280,7 +282,8 @@ TEST(OpsLayersTest, AttendEqualsItsOperationSequenceBitForBit) {
         }
       }
     }
-    EXPECT_EQ(mismatches, 0) << "keys per sequence " << nk << " (" << GemmIsaName() << ")";
+    EXPECT_EQ(mismatches, 0) << "keys per sequence " << nk << (with_bias ? ", bias" : ", no bias") << " ("
+                             << GemmIsaName() << ")";
   }
 }
 
