@@ -73,8 +73,10 @@ inline F16 Pow2I(I16 n) { return (F16)((U16)(n + 127) << 23); }
 
 // kNonPositive: the caller guarantees x <= 0 or NaN (softmax's x - max, GELU's
 // -a^2). The upper clamp and the overflow select are then identities, and
-// leaving them out gives the same bits for every such x.
-template <bool kNonPositive>
+// leaving them out gives the same bits for every such x. kNaNIsX = false:
+// the caller replaces the lanes whose x is NaN itself (GELU), so the NaN
+// select is left out (those lanes then hold exp(-104)).
+template <bool kNonPositive, bool kNaNIsX = true>
 inline F16 ExpImpl(F16 x) {
 #if defined(SHARP_KSET_AVX512)
   // The same values with AVX-512 instructions: max/min are the clamps'
@@ -102,7 +104,7 @@ inline F16 ExpImpl(F16 x) {
     y = _mm512_mask_mov_ps(y, _mm512_cmp_ps_mask(xv, _mm512_set1_ps(88.7228394f), _CMP_GT_OQ),
                            _mm512_set1_ps(__builtin_inff()));
   }
-  y = _mm512_mask_mov_ps(y, _mm512_cmp_ps_mask(xv, xv, _CMP_UNORD_Q), xv);
+  if (kNaNIsX) y = _mm512_mask_mov_ps(y, _mm512_cmp_ps_mask(xv, xv, _CMP_UNORD_Q), xv);
   return static_cast<F16>(y);
 #else
   const F16 kLog2e = Splat(1.44269504089f);
@@ -131,7 +133,7 @@ inline F16 ExpImpl(F16 x) {
   F16 y = p * Pow2I(n1);
   y = y * Pow2I(n - n1);
   if (!kNonPositive) y = Select(x > Splat(88.7228394f), Splat(__builtin_inff()), y);
-  return Select(x != x, x, y);
+  return kNaNIsX ? Select(x != x, x, y) : y;
 #endif
 }
 
@@ -148,10 +150,36 @@ inline F16 ExpNonPositiveF(F16 x) { return ExpImpl<true>(x); }
 // for the division and the polynomial, which keeps the chain short (GELU runs
 // in the GEMM epilogue, 4 vectors per tile row). Error against double:
 // 1.70e-7 max(1, |x|) (OpsMathTest; float_math.h's bound for GeluF is 2e-7).
+#if defined(SHARP_KSET_AVX512)
+// The same operations with AVX-512 instructions (the same bits): -(a a) as
+// one fnmadd (-0 for +0 changes nothing: exp gives 1 for both), the selects
+// as blends on compare masks (the vector-extension select is two
+// instructions here), exp without its NaN select (the last select returns x
+// for those lanes).
+inline F16 GeluF(F16 xf) {
+  const __m512 x = static_cast<__m512>(xf);
+  const __m512 zero = _mm512_setzero_ps();
+  const __m512 zs = _mm512_mul_ps(x, _mm512_set1_ps(0.707106781186547524f));
+  const __m512 a = _mm512_abs_ps(zs);
+  const __m512 e = static_cast<__m512>(ExpImpl<true, false>(static_cast<F16>(_mm512_fnmadd_ps(a, a, zero))));
+  const __m512 one = _mm512_set1_ps(1.0f);
+  const __m512 t = _mm512_div_ps(one, _mm512_fmadd_ps(a, _mm512_set1_ps(0.3275911f), one));
+  __m512 p = _mm512_set1_ps(1.061405429f);
+  p = _mm512_fmadd_ps(p, t, _mm512_set1_ps(-1.453152027f));
+  p = _mm512_fmadd_ps(p, t, _mm512_set1_ps(1.421413741f));
+  p = _mm512_fmadd_ps(p, t, _mm512_set1_ps(-0.284496736f));
+  p = _mm512_fmadd_ps(p, t, _mm512_set1_ps(0.254829592f));
+  const __m512 erfc = _mm512_mul_ps(_mm512_mul_ps(t, p), e);
+  const __m512 phi2 = _mm512_mask_blend_ps(_mm512_cmp_ps_mask(zs, zero, _CMP_GE_OQ), erfc,
+                                           _mm512_sub_ps(_mm512_set1_ps(2.0f), erfc));
+  const __m512 y = _mm512_mul_ps(_mm512_mul_ps(x, _mm512_set1_ps(0.5f)), phi2);
+  return static_cast<F16>(_mm512_mask_mov_ps(y, _mm512_cmp_ps_mask(x, x, _CMP_UNORD_Q), x));  // NaN: x itself
+}
+#else
 inline F16 GeluF(F16 x) {
   const F16 zs = x * Splat(0.707106781186547524f);
   const F16 a = (F16)((U16)zs & 0x7fffffffu);
-  const F16 e = ExpNonPositiveF(-(a * a));  // -a^2 <= 0 or NaN
+  const F16 e = ExpImpl<true, false>(-(a * a));  // -a^2 <= 0 or NaN (NaN lanes: x below)
   const F16 t = Splat(1.0f) / MulAdd(a, Splat(0.3275911f), Splat(1.0f));
   F16 p = Splat(1.061405429f);
   p = MulAdd(p, t, Splat(-1.453152027f));
@@ -162,6 +190,7 @@ inline F16 GeluF(F16 x) {
   const F16 phi2 = Select(zs >= Splat(0.0f), Splat(2.0f) - erfc, erfc);
   return Select(x != x, x, (x * Splat(0.5f)) * phi2);  // NaN: x itself (its bits on every ISA)
 }
+#endif
 #else
 // GeluF on 16 floats: in the SSE2 / generic set the same operations lane by
 // lane as float_math.h's GeluF (the same bits).
