@@ -60,14 +60,14 @@ endif()
 
 sharp_bench_tool(sharp_time_steps sharp_time_steps.cpp ${SHARP_BENCH_NPY_LIB})
 
-# GemmNT / GemmNN / GemmPacked / AttendShortSequences / AttendLongSequences wrapped at link time to count the FLOPs they perform.
+# GemmNT / GemmNN / GemmPacked / AttendShortSequences / AttendKeyMajor wrapped at link time to count the FLOPs they perform.
 sharp_bench_tool(sharp_flop_model_check flop_model_check.cpp)
 target_link_options(sharp_flop_model_check PRIVATE
   "LINKER:--wrap=_ZN5sharp3ops6GemmNTEiiiPKfiS2_iPfiRKNS0_8EpilogueEPNS0_11GemmScratchE"
   "LINKER:--wrap=_ZN5sharp3ops6GemmNNEiiiPKfiS2_iPfiRKNS0_8EpilogueEPNS0_11GemmScratchE"
   "LINKER:--wrap=_ZN5sharp3ops10GemmPackedEiiiPKfiRKNS0_10PackedViewEPfiRKNS0_8EpilogueE"
   "LINKER:--wrap=_ZN5sharp3ops20AttendShortSequencesERKNS0_10AttendArgsE"
-  "LINKER:--wrap=_ZN5sharp3ops19AttendLongSequencesERKNS0_10AttendArgsEPf")
+  "LINKER:--wrap=_ZN5sharp3ops14AttendKeyMajorERKNS0_10AttendArgsEPf")
 
 # Fast deterministic checks only (no timing assertions): the FLOP model and
 # the stack bound. They use the test suite's blob fixture when tests are built.

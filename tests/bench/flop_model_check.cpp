@@ -6,7 +6,7 @@
 // The link wraps sharp::ops::GemmNT, GemmNN and GemmPacked (ld --wrap,
 // see tests/bench/CMakeLists.txt): every call adds 2*m*n*k to a counter, then
 // runs the real kernel. It also wraps sharp::ops::AttendShortSequences and
-// AttendLongSequences, the register kernels that compute attention without
+// AttendKeyMajor, the register kernels that compute attention without
 // GEMM calls: a call that computes its arguments adds both products (Q K^T
 // and P V) of every sequence and head it covers. For first and streaming steps of several scenes
 // (full, typical, worst, a small one, partially valid ones with padding rows)
@@ -49,7 +49,7 @@ void CountAttention(const sharp::ops::AttendArgs& a) {
 #define SHARP_NN _ZN5sharp3ops6GemmNNEiiiPKfiS2_iPfiRKNS0_8EpilogueEPNS0_11GemmScratchE
 #define SHARP_PACKED _ZN5sharp3ops10GemmPackedEiiiPKfiRKNS0_10PackedViewEPfiRKNS0_8EpilogueE
 #define SHARP_SHORT _ZN5sharp3ops20AttendShortSequencesERKNS0_10AttendArgsE
-#define SHARP_LONG _ZN5sharp3ops19AttendLongSequencesERKNS0_10AttendArgsEPf
+#define SHARP_KEY_MAJOR _ZN5sharp3ops14AttendKeyMajorERKNS0_10AttendArgsEPf
 #define SHARP_CAT2(a, b) a##b
 #define SHARP_CAT(a, b) SHARP_CAT2(a, b)
 extern "C" {
@@ -61,7 +61,7 @@ void SHARP_CAT(__real_, SHARP_PACKED)(int, int, int, const float*, int, const vo
                                       const void*) __attribute__((weak));
 
 bool SHARP_CAT(__real_, SHARP_SHORT)(const sharp::ops::AttendArgs&);
-bool SHARP_CAT(__real_, SHARP_LONG)(const sharp::ops::AttendArgs&, float*);
+bool SHARP_CAT(__real_, SHARP_KEY_MAJOR)(const sharp::ops::AttendArgs&, float*);
 
 bool SHARP_CAT(__wrap_, SHARP_SHORT)(const sharp::ops::AttendArgs& a) {
   const bool computed = SHARP_CAT(__real_, SHARP_SHORT)(a);
@@ -69,8 +69,8 @@ bool SHARP_CAT(__wrap_, SHARP_SHORT)(const sharp::ops::AttendArgs& a) {
   return computed;
 }
 
-bool SHARP_CAT(__wrap_, SHARP_LONG)(const sharp::ops::AttendArgs& a, float* scratch) {
-  const bool computed = SHARP_CAT(__real_, SHARP_LONG)(a, scratch);
+bool SHARP_CAT(__wrap_, SHARP_KEY_MAJOR)(const sharp::ops::AttendArgs& a, float* scratch) {
+  const bool computed = SHARP_CAT(__real_, SHARP_KEY_MAJOR)(a, scratch);
   if (computed) CountAttention(a);
   return computed;
 }

@@ -86,20 +86,20 @@ struct AttendArgs {
 // covers), so callers may split heads or query rows between threads.
 void Attend(const AttendArgs& args, float* scratch, GemmScratch* gs);
 
-// The register kernel Attend uses for head_dim 16 and at most 16 keys per
+// The register kernel Attend uses next (with a bias) for head_dim 16 and at most 16 keys per
 // sequence (AVX-512 FMA builds; kernels/attention_short_kernels.inc): computes
 // `args` and returns true, or returns false (other shapes and targets) and
 // leaves Attend's general path to do it. Same bits either way. Its own entry
 // point so that tests/bench/flop_model_check can count its products.
 bool AttendShortSequences(const AttendArgs& args);
 
-// The register kernel Attend uses for head_dim 16, more than 16 keys per
-// sequence and no additive bias (AVX-512 FMA builds; kernels/
-// attention_long_kernels.inc): the block of 16 queries held key-major, so
-// that the softmax runs down vectors and P V needs one load per key. Returns
-// false for other shapes and targets. Same bits as the general path; its own
-// entry point for the FLOP check, as above. `scratch` as Attend's.
-bool AttendLongSequences(const AttendArgs& args, float* scratch);
+// The register kernel Attend uses first: head_dim 16, any number of keys, no
+// additive bias (AVX-512 FMA builds; kernels/attention_key_major_kernels.inc):
+// a block of 16 queries held key-major, so that the softmax runs down vectors
+// and P V needs one load per key. Returns false for other shapes and targets.
+// Same bits as the general path; its own entry point for the FLOP check, as
+// above. `scratch` as Attend's.
+bool AttendKeyMajor(const AttendArgs& args, float* scratch);
 
 // out (+)= attn Wo^T + bo.
 void ProjectOutput(const MhaWeights& w, int dim, const float* attn, int lda, int rows, float* out, int ldo,

@@ -183,8 +183,8 @@ void Attend(const AttendArgs& args, float* scratch, GemmScratch* gs) { Active().
 
 bool AttendShortSequences(const AttendArgs& args) { return Active().attend_short_sequences(args); }
 
-bool AttendLongSequences(const AttendArgs& args, float* scratch) {
-  return Active().attend_long_sequences(args, scratch);
+bool AttendKeyMajor(const AttendArgs& args, float* scratch) {
+  return Active().attend_key_major(args, scratch);
 }
 
 void ProjectOutput(const MhaWeights& w, int dim, const float* attn, int lda, int rows, float* out, int ldo,

@@ -233,8 +233,8 @@ void Attend(const AttendArgs& a, float* scratch, GemmScratch* gs) {
   const Epilogue plain;
   const int h_begin = a.head_begin;
   const int h_end = a.head_count < 0 ? a.heads : a.head_begin + a.head_count;
+  if (::sharp::ops::AttendKeyMajor(a, scratch)) return;
   if (::sharp::ops::AttendShortSequences(a)) return;
-  if (::sharp::ops::AttendLongSequences(a, scratch)) return;
   // K_h of one sequence packed once for all its query blocks (when it fits the GEMM scratch).
   const bool pack_keys = PackedWeightFloats(nk, a.head_dim) <= sizeof(gs->pack) / sizeof(float);
   for (int b = 0; b < a.batch; ++b) {

@@ -7,7 +7,8 @@
 // Same bits as the general path of Attend: per element the same operations in
 // the same order (the FMA chains of the two products in ascending order from
 // +0, the additions of bias then padding, MaxFixed's value (MaxOf below 16
-// keys), vec::ExpF, SumFixed's order, the same scaling).
+// keys; rows of NaN logits give NaN either way, which NaN may differ),
+// vec::ExpF, SumFixed's order, the same scaling).
 //
 // Part of a kernel set: the register kernel exists in the AVX-512 set only.
 
@@ -36,9 +37,10 @@ void AttendQueryGroup(int nk, const __m512* ktv, __m512 key_bias, bool has_pad, 
     __m512 x = acc[i];
     if (bias != nullptr) x = _mm512_add_ps(x, _mm512_maskz_loadu_ps(valid, bias + static_cast<long>(i) * ld_bias));
     if (has_pad) x = _mm512_add_ps(x, key_bias);
-    alignas(64) float lv[16];
-    _mm512_store_ps(lv, x);
-    const float m = nk < 16 ? MaxOf(lv, nk) : MaxFixed(lv, 16);
+    // MaxFixed's value over the nk keys as a vector reduction (a maximum
+    // does not depend on the order; lanes past nk count as -inf).
+    const __m512 neg_inf = _mm512_set1_ps(-std::numeric_limits<float>::infinity());
+    const float m = _mm512_reduce_max_ps(_mm512_mask_mov_ps(neg_inf, valid, x));
     if (m == -std::numeric_limits<float>::infinity()) {  // every key is padding: zero weights (as SoftmaxRow)
       _mm512_store_ps(pr[i], _mm512_setzero_ps());
       continue;

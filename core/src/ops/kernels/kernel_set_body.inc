@@ -9,7 +9,7 @@
 #include "gemm_kernels.inc"
 #include "layer_norm_kernels.inc"
 #include "attention_short_kernels.inc"
-#include "attention_long_kernels.inc"
+#include "attention_key_major_kernels.inc"
 #include "attention_kernels.inc"
 
 extern const KernelTable kTable;
@@ -29,7 +29,7 @@ const KernelTable kTable = {
     &self::ProjectQkv,
     &self::Attend,
     &self::AttendShortSequences,
-    &self::AttendLongSequences,
+    &self::AttendKeyMajor,
     &self::ProjectOutput,
     &self::MultiHeadAttention,
 };

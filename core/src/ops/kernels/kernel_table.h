@@ -27,7 +27,7 @@ struct KernelTable {
   void (*project_qkv)(const MhaWeights&, int, int, const float*, int, int, float*, int, GemmScratch*);
   void (*attend)(const AttendArgs&, float*, GemmScratch*);
   bool (*attend_short_sequences)(const AttendArgs&);
-  bool (*attend_long_sequences)(const AttendArgs&, float*);
+  bool (*attend_key_major)(const AttendArgs&, float*);
   void (*project_output)(const MhaWeights&, int, const float*, int, int, float*, int, bool, GemmScratch*);
   void (*multi_head_attention)(const MhaWeights&, const MhaShape&, const float*, int, const float*, int,
                                const float*, int, const uint8_t*, const float*, int, float*, int, bool, float*,
