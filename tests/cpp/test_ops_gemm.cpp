@@ -57,22 +57,32 @@ TEST_P(GemmNtTest, EqualsNaiveLoopBitForBit) {
   auto a = Random(static_cast<size_t>(c.m) * lda, 1);
   auto w = Random(static_cast<size_t>(c.n) * ldw, 2);
   auto bias = Random(c.n, 3);
+  // Variant 4: rows shared by 3 consecutive rows of C added in the epilogue
+  // (Epilogue::row_add), as accumulate would add them from C.
+  const int ld_add = c.n + 4, every = 3;
+  auto row_add = Random(static_cast<size_t>((c.m + every - 1) / every) * ld_add, 8);
   auto gs = std::make_unique<GemmScratch>();
-  for (int variant = 0; variant < 4; ++variant) {
+  for (int variant = 0; variant < 5; ++variant) {
     Epilogue ep;
-    ep.bias = variant & 1 ? bias.data() : nullptr;
+    ep.bias = variant & 1 || variant == 4 ? bias.data() : nullptr;
     ep.accumulate = variant & 2;
-    ep.act = variant == 3 ? Activation::kGelu : variant == 1 ? Activation::kRelu : Activation::kNone;
+    ep.act = variant == 3 ? Activation::kGelu : variant == 1 || variant == 4 ? Activation::kRelu : Activation::kNone;
+    if (variant == 4) {
+      ep.row_add = row_add.data();
+      ep.row_add_ld = ld_add;
+      ep.row_add_every = every;
+    }
     auto cbuf = Random(static_cast<size_t>(c.m) * ldc, 4);
     const auto old = cbuf;
     GemmNT(c.m, c.n, c.k, a.data(), lda, w.data(), ldw, cbuf.data(), ldc, ep, gs.get());
     double worst_vs_double = 0.0;
     for (int i = 0; i < c.m; ++i) {
       for (int j = 0; j < c.n; ++j) {
-        const float want = NaiveElement(c.k, &a[i * lda], 1, &w[j * ldw], 1, ep.bias, j, ep.accumulate,
-                                        old[i * ldc + j], ep.act);
+        const bool adds = ep.accumulate || ep.row_add != nullptr;
+        const float added = ep.row_add != nullptr ? row_add[(i / every) * ld_add + j] : old[i * ldc + j];
+        const float want = NaiveElement(c.k, &a[i * lda], 1, &w[j * ldw], 1, ep.bias, j, adds, added, ep.act);
         ASSERT_EQ(cbuf[i * ldc + j], want) << "variant " << variant << " at " << i << "," << j;
-        if (ep.act == Activation::kNone && !ep.accumulate) {
+        if (ep.act == Activation::kNone && !adds) {
           double ref = 0.0, mag = 0.0;
           for (int p = 0; p < c.k; ++p) {
             ref += double{a[i * lda + p]} * w[j * ldw + p];

@@ -11,7 +11,8 @@
 // (in real arithmetic; they change rounding):
 //   * the global half of conv0' is the same for all points of a lane, so it is
 //     computed once per lane (W[:, :256] g + b) and the per-point half is
-//     accumulated onto it;
+//     added to it in the GEMM's epilogue (Epilogue::row_add: the lane's row
+//     for its P point rows, no copy per point);
 //   * the per-point half W[:, 256:] f1 = W[:, 256:] (W3 h1 + b3) is computed as
 //     (W[:, 256:] W3) h1, with W[:, 256:] b3 added to the per-lane bias: conv3
 //     and the per-point half of conv0' are two consecutive linear maps, and the
@@ -135,15 +136,12 @@ class LaneEncoder {
       } else {
         ops::GemmNT(nl, kC3, kC2, g, kC2, lw.second0.weight, 2 * kC2, gp, kC3, ep, gs);
       }
-      for (int l = 0; l < nl; ++l) {
-        for (int p = 0; p < kP; ++p) {
-          float* hr = h2 + static_cast<size_t>(l * kP + p) * kC3;
-          for (int i = 0; i < kC3; ++i) hr[i] = gp[l * kC3 + i];
-        }
-      }
-      // Per-point half through the folded matrix (from h1), accumulated, then ReLU.
+      // Per-point half through the folded matrix (from h1), plus the lane's
+      // global half (gp row l for its kP point rows), then ReLU.
       ops::Epilogue acc;
-      acc.accumulate = true;
+      acc.row_add = gp;
+      acc.row_add_ld = kC3;
+      acc.row_add_every = kP;
       acc.act = ops::Activation::kRelu;
       ops::GemmPacked(np, kC3, kC1, h1, kC1, ops::PackedRows(fold, kC1, 0), h2, kC3, acc);
       ops::Linear(lw.second3, h2, kC3, np, f2, kD, gs);

@@ -181,6 +181,10 @@ struct TileArgs {
   const float* bias;  // at the tile's first column, or null
   bool accumulate;
   Activation act;
+  const float* row_add;  // Epilogue::row_add at the tile's first column, or null
+  int row_add_ld;
+  int row_add_every;
+  int row0;  // the tile's first row within C (selects the row_add rows)
 };
 
 // One MR x NV tile; the last vector has t.tail valid columns when kTail.
@@ -228,6 +232,10 @@ void Tile(const TileArgs& t) {
       V x = acc[r][v];
       if (t.bias != nullptr) x = Isa::Add(x, bias[v]);
       if (t.accumulate) x = Isa::Add(part ? Isa::LoadN(cr + v * kW, t.tail) : Isa::Load(cr + v * kW), x);
+      if (t.row_add != nullptr) {
+        const float* ra = t.row_add + static_cast<long>((t.row0 + r) / t.row_add_every) * t.row_add_ld;
+        x = Isa::Add(part ? Isa::LoadN(ra + v * kW, t.tail) : Isa::Load(ra + v * kW), x);
+      }
       if (t.act == Activation::kRelu) x = Isa::Relu(x);
       if (part) {
         Isa::StoreN(cr + v * kW, x, t.tail);
@@ -260,11 +268,13 @@ void RunPanelNv(int m, TileArgs t) {
   for (; i0 + kMr <= m; i0 += kMr) {
     t.a = a + static_cast<long>(i0) * t.lda;
     t.c = c + static_cast<long>(i0) * t.ldc;
+    t.row0 = i0;
     Tile<kMr, NV, kTail>(t);
   }
   if (i0 < m) {
     t.a = a + static_cast<long>(i0) * t.lda;
     t.c = c + static_cast<long>(i0) * t.ldc;
+    t.row0 = i0;
     TileFor<NV, kTail, kMr - 1>(m - i0)(t);
   }
 }
@@ -301,6 +311,7 @@ void RunPanel(int m, int cols, const TileArgs& base) {
     t.b += s;
     t.c += s;
     if (t.bias != nullptr) t.bias += s;
+    if (t.row_add != nullptr) t.row_add += s;
     RunSlice(m, cols - s < kSlice ? cols - s : kSlice, t);
   }
 }
@@ -310,12 +321,14 @@ void RunPanel(int m, int cols, const TileArgs& base) {
 void GemmPacked(int m, int n, int k, const float* a, int lda, const PackedView& w, float* c, int ldc,
                 const Epilogue& ep) {
   if (m <= 0 || n <= 0) return;
-  TileArgs t{k, a, lda, nullptr, kGemmPanel, kW, nullptr, ldc, nullptr, ep.accumulate, ep.act};
+  TileArgs t{k, a, lda, nullptr, kGemmPanel, kW, nullptr, ldc, nullptr, ep.accumulate, ep.act,
+              nullptr, ep.row_add_ld, ep.row_add_every, 0};
   for (int j0 = 0; j0 < n; j0 += kGemmPanel) {
     const int cols = n - j0 < kGemmPanel ? n - j0 : kGemmPanel;
     t.b = w.data + static_cast<size_t>(j0) * w.k_stride;
     t.c = c + j0;
     t.bias = ep.bias != nullptr ? ep.bias + j0 : nullptr;
+    t.row_add = ep.row_add != nullptr ? ep.row_add + j0 : nullptr;
     RunPanel(m, cols, t);
   }
 }
@@ -325,7 +338,8 @@ void GemmNT(int m, int n, int k, const float* a, int lda, const float* w, int ld
   if (m <= 0 || n <= 0) return;
   if (k > kGemmMaxK) __builtin_trap();
   float* pack = scratch->pack;
-  TileArgs t{k, a, lda, pack, kGemmPanel, kW, nullptr, ldc, nullptr, ep.accumulate, ep.act};
+  TileArgs t{k, a, lda, pack, kGemmPanel, kW, nullptr, ldc, nullptr, ep.accumulate, ep.act,
+              nullptr, ep.row_add_ld, ep.row_add_every, 0};
   for (int j0 = 0; j0 < n; j0 += kGemmPanel) {
     const int cols = n - j0 < kGemmPanel ? n - j0 : kGemmPanel;
     // pack[p][j] = W[j0 + j][p] (the tiles read no column past `cols`).
@@ -335,6 +349,7 @@ void GemmNT(int m, int n, int k, const float* a, int lda, const float* w, int ld
     }
     t.c = c + j0;
     t.bias = ep.bias != nullptr ? ep.bias + j0 : nullptr;
+    t.row_add = ep.row_add != nullptr ? ep.row_add + j0 : nullptr;
     RunPanel(m, cols, t);
   }
 }
@@ -343,12 +358,14 @@ void GemmNN(int m, int n, int k, const float* a, int lda, const float* b, int ld
             const Epilogue& ep, GemmScratch* scratch) {
   (void)scratch;
   if (m <= 0 || n <= 0) return;
-  TileArgs t{k, a, lda, nullptr, ldb, kW, nullptr, ldc, nullptr, ep.accumulate, ep.act};
+  TileArgs t{k, a, lda, nullptr, ldb, kW, nullptr, ldc, nullptr, ep.accumulate, ep.act,
+              nullptr, ep.row_add_ld, ep.row_add_every, 0};
   for (int j0 = 0; j0 < n; j0 += kGemmPanel) {
     const int cols = n - j0 < kGemmPanel ? n - j0 : kGemmPanel;
     t.b = b + j0;
     t.c = c + j0;
     t.bias = ep.bias != nullptr ? ep.bias + j0 : nullptr;
+    t.row_add = ep.row_add != nullptr ? ep.row_add + j0 : nullptr;
     RunPanel(m, cols, t);
   }
 }
