@@ -214,9 +214,9 @@ TEST(OpsLayersTest, CrossAttentionWithBiasAndSeparateKeyValue) {
 // + bias, + padding (0 or -inf), MaxFixed, exp(x - max) (ActiveExpRef), SumFixed, * (1 / sum)
 // (all weights 0 when every key is padding).
 // Written out in scalar code, it must give Attend's bits exactly, for the
-// short-sequence register kernel (<= 16 keys on AVX-512 builds), the
-// long-sequence one (> 16 keys without bias, AVX-512) and the general path
-// with its fused softmax passes (row tails included), with and without bias.
+// short-sequence register kernel (<= 16 keys with bias on AVX-512 builds),
+// the key-major one (any number of keys without bias, AVX-512) and the
+// general path with its fused softmax passes (row tails included).
 float MulAddStep(float a, float b, float acc) { return GemmFusedMultiplyAdd() ? std::fma(a, b, acc) : acc + a * b; }
 
 TEST(OpsLayersTest, AttendEqualsItsOperationSequenceBitForBit) {

@@ -41,9 +41,10 @@ struct Epilogue {
   const float* bias = nullptr;  // [n] or null
   bool accumulate = false;      // add the result to C's previous contents
   Activation act = Activation::kNone;
-  // Instead of C's previous contents (accumulate), add row i / row_add_every
-  // of row_add ([.. x row_add_ld]): the same addition, without first copying
-  // a row shared by consecutive rows of C into each of them. Null: off.
+  // Instead of C's previous contents (accumulate, which must then be false),
+  // add row i / row_add_every of row_add ([.. x row_add_ld]) to row i: the
+  // same addition, without first copying a row shared by consecutive rows of
+  // C into each of them. Null: off.
   const float* row_add = nullptr;
   int row_add_ld = 0;
   int row_add_every = 1;

@@ -241,9 +241,7 @@ void Attend(const AttendArgs& a, float* scratch, GemmScratch* gs) {
     const long q_row0 = static_cast<long>(b) * a.queries_per_seq;
     const long k_row0 = static_cast<long>(b) * nk;
     const uint8_t* pad = a.key_padding_mask != nullptr ? a.key_padding_mask + k_row0 : nullptr;
-    if (pad != nullptr) {
-      for (int j = 0; j < nk; ++j) key_bias[j] = pad[j] ? -std::numeric_limits<float>::infinity() : 0.0f;
-    }
+    if (pad != nullptr) KeyPaddingTerms(pad, nk, key_bias);
     for (int h = h_begin; h < h_end; ++h) {
       const int col = h * a.head_dim;
       const float* kh = a.k + k_row0 * a.ldk + col;

@@ -64,8 +64,8 @@ inline void LogitsGroup(const __m512* qt, const float* kr, int ldk, const float*
 
 // One sequence, one head, nq <= 16 queries (rows q, q + ldq, ...) over nk keys.
 // lt: nk x 16 floats of scratch; kb: the keys' padding terms or null.
-void AttendKeyMajorBlock(int nq, int nk, const float* q, int ldq, const float* k, int ldk, const float* v, int ldv,
-                     const float* kb, float* lt, float* out, int ldo) {
+void AttendKeyMajorBlock(int nq, int nk, const float* q, int ldq, const float* k, int ldk, const float* v,
+                         int ldv, const float* kb, float* lt, float* out, int ldo) {
   // Q^T: vector p holds dimension p of the 16 queries (0 past nq).
   __m512 qt[kKeyMajorHeadDim];
   for (int i = 0; i < 16; ++i) qt[i] = i < nq ? _mm512_loadu_ps(q + static_cast<long>(i) * ldq) : _mm512_setzero_ps();
@@ -145,16 +145,15 @@ bool AttendKeyMajor(const AttendArgs& a, float* scratch) {
   for (int b = 0; b < a.batch; ++b) {
     const long q0 = static_cast<long>(b) * a.queries_per_seq, k0 = static_cast<long>(b) * nk;
     const uint8_t* pad = a.key_padding_mask != nullptr ? a.key_padding_mask + k0 : nullptr;
-    if (pad != nullptr) {
-      for (int j = 0; j < nk; ++j) kb[j] = pad[j] ? -std::numeric_limits<float>::infinity() : 0.0f;
-    }
+    if (pad != nullptr) KeyPaddingTerms(pad, nk, kb);
     for (int h = a.head_begin; h < h_end; ++h) {
       const int col = h * a.head_dim;
       for (int i0 = 0; i0 < a.queries_per_seq; i0 += 16) {
         const int nq = a.queries_per_seq - i0 < 16 ? a.queries_per_seq - i0 : 16;
         const long qi = q0 + i0;
-        AttendKeyMajorBlock(nq, nk, a.q + qi * a.ldq + col, a.ldq, a.k + k0 * a.ldk + col, a.ldk, a.v + k0 * a.ldv + col,
-                        a.ldv, pad != nullptr ? kb : nullptr, lt, a.out + qi * a.ldo + col, a.ldo);
+        AttendKeyMajorBlock(nq, nk, a.q + qi * a.ldq + col, a.ldq, a.k + k0 * a.ldk + col, a.ldk,
+                            a.v + k0 * a.ldv + col, a.ldv, pad != nullptr ? kb : nullptr, lt, a.out + qi * a.ldo + col,
+                            a.ldo);
       }
     }
   }

@@ -12,6 +12,15 @@
 //
 // Part of a kernel set: the register kernel exists in the AVX-512 set only.
 
+namespace {
+// The padding term of each of n keys, 0 or -inf (torch's masked_fill of
+// padding keys): shared by this set's attention paths (short, key-major,
+// general).
+inline void KeyPaddingTerms(const uint8_t* pad, int n, float* terms) {
+  for (int j = 0; j < n; ++j) terms[j] = pad[j] ? -std::numeric_limits<float>::infinity() : 0.0f;
+}
+}  // namespace
+
 #if defined(SHARP_KSET_AVX512)
 namespace {
 
@@ -107,7 +116,7 @@ void AttendShortHead(int nq, int nk, const float* q, int ldq, const float* k, in
   Transpose16(ktv);
   alignas(64) float kb[16] = {};
   if (pad != nullptr) {
-    for (int j = 0; j < nk; ++j) kb[j] = pad[j] ? -std::numeric_limits<float>::infinity() : 0.0f;
+    KeyPaddingTerms(pad, nk, kb);
   }
   const __m512 key_bias = _mm512_load_ps(kb);
   const bool has_pad = pad != nullptr;

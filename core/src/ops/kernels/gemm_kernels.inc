@@ -226,16 +226,17 @@ void Tile(const TileArgs& t) {
 #pragma GCC unroll 8
   for (int r = 0; r < MR; ++r) {
     float* cr = t.c + static_cast<long>(r) * t.ldc;
+    // The row added after the bias: C's own (accumulate) or a shared one (row_add).
+    const float* add = t.accumulate ? cr
+                       : t.row_add != nullptr
+                           ? t.row_add + static_cast<long>((t.row0 + r) / t.row_add_every) * t.row_add_ld
+                           : nullptr;
 #pragma GCC unroll 4
     for (int v = 0; v < NV; ++v) {
       const bool part = kTail && v == NV - 1;
       V x = acc[r][v];
       if (t.bias != nullptr) x = Isa::Add(x, bias[v]);
-      if (t.accumulate) x = Isa::Add(part ? Isa::LoadN(cr + v * kW, t.tail) : Isa::Load(cr + v * kW), x);
-      if (t.row_add != nullptr) {
-        const float* ra = t.row_add + static_cast<long>((t.row0 + r) / t.row_add_every) * t.row_add_ld;
-        x = Isa::Add(part ? Isa::LoadN(ra + v * kW, t.tail) : Isa::Load(ra + v * kW), x);
-      }
+      if (add != nullptr) x = Isa::Add(part ? Isa::LoadN(add + v * kW, t.tail) : Isa::Load(add + v * kW), x);
       if (t.act == Activation::kRelu) x = Isa::Relu(x);
       if (part) {
         Isa::StoreN(cr + v * kW, x, t.tail);

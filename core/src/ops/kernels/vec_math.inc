@@ -150,6 +150,9 @@ inline F16 ExpNonPositiveF(F16 x) { return ExpImpl<true>(x); }
 // for the division and the polynomial, which keeps the chain short (GELU runs
 // in the GEMM epilogue, 4 vectors per tile row). Error against double:
 // 1.70e-7 max(1, |x|) (OpsMathTest; float_math.h's bound for GeluF is 2e-7).
+// The constants of A&S 7.1.26: p, then a1..a5 (erfc(a) = t (a1 + t (a2 + ...)) exp(-a^2)).
+constexpr float kGeluP = 0.3275911f;
+constexpr float kGeluA[5] = {0.254829592f, -0.284496736f, 1.421413741f, -1.453152027f, 1.061405429f};
 #if defined(SHARP_KSET_AVX512)
 // The same operations with AVX-512 instructions (the same bits): -(a a) as
 // one fnmadd (-0 for +0 changes nothing: exp gives 1 for both), the selects
@@ -163,12 +166,10 @@ inline F16 GeluF(F16 xf) {
   const __m512 a = _mm512_abs_ps(zs);
   const __m512 e = static_cast<__m512>(ExpImpl<true, false>(static_cast<F16>(_mm512_fnmadd_ps(a, a, zero))));
   const __m512 one = _mm512_set1_ps(1.0f);
-  const __m512 t = _mm512_div_ps(one, _mm512_fmadd_ps(a, _mm512_set1_ps(0.3275911f), one));
-  __m512 p = _mm512_set1_ps(1.061405429f);
-  p = _mm512_fmadd_ps(p, t, _mm512_set1_ps(-1.453152027f));
-  p = _mm512_fmadd_ps(p, t, _mm512_set1_ps(1.421413741f));
-  p = _mm512_fmadd_ps(p, t, _mm512_set1_ps(-0.284496736f));
-  p = _mm512_fmadd_ps(p, t, _mm512_set1_ps(0.254829592f));
+  const __m512 t = _mm512_div_ps(one, _mm512_fmadd_ps(a, _mm512_set1_ps(kGeluP), one));
+  __m512 p = _mm512_set1_ps(kGeluA[4]);
+#pragma GCC unroll 4
+  for (int i = 3; i >= 0; --i) p = _mm512_fmadd_ps(p, t, _mm512_set1_ps(kGeluA[i]));
   const __m512 erfc = _mm512_mul_ps(_mm512_mul_ps(t, p), e);
   const __m512 phi2 = _mm512_mask_blend_ps(_mm512_cmp_ps_mask(zs, zero, _CMP_GE_OQ), erfc,
                                            _mm512_sub_ps(_mm512_set1_ps(2.0f), erfc));
@@ -180,12 +181,10 @@ inline F16 GeluF(F16 x) {
   const F16 zs = x * Splat(0.707106781186547524f);
   const F16 a = (F16)((U16)zs & 0x7fffffffu);
   const F16 e = ExpImpl<true, false>(-(a * a));  // -a^2 <= 0 or NaN (NaN lanes: x below)
-  const F16 t = Splat(1.0f) / MulAdd(a, Splat(0.3275911f), Splat(1.0f));
-  F16 p = Splat(1.061405429f);
-  p = MulAdd(p, t, Splat(-1.453152027f));
-  p = MulAdd(p, t, Splat(1.421413741f));
-  p = MulAdd(p, t, Splat(-0.284496736f));
-  p = MulAdd(p, t, Splat(0.254829592f));
+  const F16 t = Splat(1.0f) / MulAdd(a, Splat(kGeluP), Splat(1.0f));
+  F16 p = Splat(kGeluA[4]);
+#pragma GCC unroll 4
+  for (int i = 3; i >= 0; --i) p = MulAdd(p, t, Splat(kGeluA[i]));
   const F16 erfc = (t * p) * e;
   const F16 phi2 = Select(zs >= Splat(0.0f), Splat(2.0f) - erfc, erfc);
   return Select(x != x, x, (x * Splat(0.5f)) * phi2);  // NaN: x itself (its bits on every ISA)
