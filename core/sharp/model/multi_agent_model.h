@@ -1,45 +1,18 @@
 // MultiAgentModel: the official multi-agent SHARP (AV2 MA benchmark) as a
 // streaming step over one scene of R rows.
 //
-//   MultiAgentModel<Av2MaDefault> model;   // fixed size (megabytes): static storage
-//   Status s = model.Init(blob, panels);   // an MA blob (config multi_agent == 1); panels:
-//                                          // model::WeightPanels (as SharpModel::Init)
-//   int streams[] = {0, 3, 5};             // one stream per row, distinct
-//   const ModelInput<Cfg>* rows[] = {&ref, &a, &b};  // row 0: the reference agent
-//   s = model.Step(streams, rows, 3, &out);
-//   model.ResetStream(3);                  // forget an agent that left
+//   MultiAgentModel<Av2MaDefault> model;   // compile-time size (megabytes): static storage
+//   Status s = model.Init(blob, panels);   // an MA blob (config multi_agent == 1)
+//   s = model.Step(streams, rows, n, &out);  // rows[i] in its own frame, streams[i] its memory
 //
-// A step (pl_modules.py validation_step with one scene per batch):
-//   1. each row is the single-agent forward (SharpModel) in its own frame with
-//      its own stream memory; row 0 starts the decoder from mode_embed, the
-//      other rows from new_mode_embed. Rows run in parallel on the task runner
-//      (one row per worker), with bits independent of the worker count;
-//   2. the consistency module (sharp/model/consistency_module.h) across the
-//      rows, in row order;
-//   3. each row's memory is overwritten with the world-level results:
-//      glo_y_hat := world-oriented consistency y_hat of that row (with that
-//      row's theta, as the single-agent memory write), x_mode := consistency
-//      x_mode (after `norm`). Every other memory entry stays as the row wrote it.
-// A row whose stream has no previous step runs as a first step (memory = the
-// current scene) even when other rows have memory: this is how an agent that
-// joins late works. With the same streams in the same rows at every step this
-// equals the official model exactly. The consistency module keeps no memory.
-//
-// Contract of Step (as SharpModel::Step): validates everything first; on ANY
-// error the output and every stream state are left untouched (byte for byte)
-// and bad_row() names the refused row (-1 when the error is not a row's).
-// Refuses, in this order: kStepNotInitialized; kInvalidArgument (null
-// streams, rows or output); kStepBadRowCount (num_rows outside [1, kMaxRows]);
-// per row in order: kInvalidArgument (null row), kStepBadStream (stream
-// outside [0, kMaxStreams)), kInvalidArgument (a stream already used by an
-// earlier row), then every check of SharpModel::Step on that row. After the
-// network: kStepNonFiniteOutput when a row's outputs or memory (SharpModel's
-// check; bad_row() = that row) or the consistency module's outputs or the
-// overwritten memory (bad_row() = -1) hold NaN/Inf: the output is untouched
-// but every row's stream is RESET (its memory was partly overwritten; a
-// reset stream is never reused: the next step of that stream is a first step).
-// No heap, no exceptions, no locks, deterministic; trace (optional) receives
-// the consistency module's per-block values.
+// A step: each row's single-agent forward (SharpModel's row API; row 0 starts
+// the decoder from mode_embed, the others from new_mode_embed), the
+// consistency module across the rows, then each row's memory overwritten
+// with the world-level results (docs/multi_agent.md). Contract: a refused
+// step leaves output and streams untouched, except kStepNonFiniteOutput,
+// which resets the rows' streams; bad_row() names the refused row (statuses
+// and their order: docs/robustness.md). No heap, no exceptions, no locks;
+// bit-identical for every worker count.
 #pragma once
 
 #include <cstring>
@@ -47,6 +20,7 @@
 #include "sharp/model/consistency_module.h"
 #include "sharp/model/consistency_trace.h"
 #include "sharp/model/multi_agent_io.h"
+#include "sharp/model/output_checks.h"
 #include "sharp/model/sharp_model.h"
 
 namespace sharp {
@@ -122,6 +96,7 @@ class MultiAgentModel {
   // Per-block timing marks (sharp/timing_hook.h): every row's model blocks
   // and the consistency module.
   void SetTimingHook(const TimingHook& hook) { rows_.SetTimingHook(hook); }
+  const TimingHook& timing_hook() const { return rows_.timing_hook(); }
 
   // Forgets a stream's memory (out of range: ignored).
   void ResetStream(int stream) { rows_.ResetStream(stream); }
@@ -133,10 +108,24 @@ class MultiAgentModel {
   // Floats of packed weights Init wrote (network + consistency module).
   size_t packed_weight_floats() const { return rows_.packed_weight_floats() + packed_used_; }
 
-  // One step of one scene (see the contract above). rows[i] is the input of
-  // row i in its own frame; streams[i] the stream that keeps its memory.
+  // One step of one scene: rows[i] is the input of row i in its own frame,
+  // streams[i] the stream that keeps its memory.
   Status Step(const int* streams, const Input* const* rows, int num_rows, Output* out, Trace* trace = nullptr) {
     bad_row_ = -1;
+    const Status checked = CheckRows(streams, rows, num_rows, out);
+    if (checked != Status::kOk) return checked;
+    const int overflowed = RunRows(streams, rows, num_rows);
+    if (overflowed >= 0) return RefuseNonFinite(streams, num_rows, overflowed);
+    if (!RunConsistency(streams, rows, num_rows, trace) || !OverwriteMemory(streams, num_rows)) {
+      return RefuseNonFinite(streams, num_rows, -1);
+    }
+    WriteOutputs(num_rows, out);
+    return Status::kOk;
+  }
+
+ private:
+  // Every check before anything runs, in the order docs/robustness.md lists.
+  Status CheckRows(const int* streams, const Input* const* rows, int num_rows, const Output* out) {
     if (!initialized()) return Status::kStepNotInitialized;
     if (streams == nullptr || rows == nullptr || out == nullptr) return Status::kInvalidArgument;
     if (num_rows < 1 || num_rows > kMaxRows) return Status::kStepBadRowCount;
@@ -150,19 +139,21 @@ class MultiAgentModel {
         for (int j = 0; j < i; ++j) {
           if (streams[j] == streams[i]) s = Status::kInvalidArgument;
         }
-        if (s == Status::kOk) s = Rows::Validate(*rows[i], rows_.streams_[streams[i]]);
+        if (s == Status::kOk) s = rows_.CheckRow(streams[i], *rows[i]);
       }
       if (s != Status::kOk) {
         bad_row_ = i;
         return s;
       }
     }
-    const int overflowed = RunRows(streams, rows, num_rows);
-    if (overflowed >= 0) return RefuseNonFinite(streams, num_rows, overflowed);
+    return Status::kOk;
+  }
 
-    // Consistency module over the rows' post-relay modes and SA outputs.
+  // The consistency module over the rows' post-relay modes and SA outputs;
+  // false when its outputs are not finite.
+  bool RunConsistency(const int* streams, const Input* const* rows, int num_rows, Trace* trace) {
     for (int i = 0; i < num_rows; ++i) {
-      const State& st = rows_.streams_[streams[i]];
+      const State& st = *rows_.stream_state(streams[i]);
       std::memcpy(x_modes_[i], st.x_mode, sizeof x_modes_[i]);
       std::memcpy(sa_y_hat_[i], row_out_[i].y_hat, sizeof sa_y_hat_[i]);
       origin_[i][0] = rows[i]->origin[0];
@@ -172,27 +163,32 @@ class MultiAgentModel {
     detail::Mark(rows_.timing_hook(), TimedBlock::kConsistencyModule, false, -1, -1, 0);
     Consistency::Forward(w_.consistency, num_rows, &x_modes_[0][0][0], origin_, theta_, &sa_y_hat_[0][0][0][0],
                          &world_y_hat_[0][0][0][0], &world_x_mode_[0][0][0], world_pi_,
-                         model::Scratch(arena_, kConsistencyArenaFloats), rows_.StepExec(), trace);
+                         model::Scratch(arena_, kConsistencyArenaFloats), rows_.BlockExec(), trace);
     detail::Mark(rows_.timing_hook(), TimedBlock::kConsistencyModule, true, -1, -1, 0);
     for (int k = 0; k < kK; ++k) {
-      if (!Rows::AllFinite(&world_y_hat_[k][0][0][0], num_rows * kTf * 2) ||
-          !Rows::AllFinite(&world_x_mode_[k][0][0], num_rows * kD)) {
-        return RefuseNonFinite(streams, num_rows, -1);
+      if (!model::AllFinite(&world_y_hat_[k][0][0][0], num_rows * kTf * 2) ||
+          !model::AllFinite(&world_x_mode_[k][0][0], num_rows * kD)) {
+        return false;
       }
     }
-    if (!Rows::AllFinite(world_pi_, kK)) return RefuseNonFinite(streams, num_rows, -1);
+    return model::AllFinite(world_pi_, kK);
+  }
 
-    // Memory overwrite with the world-level trajectories and features.
+  // Each row's memory takes the world-level trajectories (world-oriented with
+  // that row's theta) and features; false when a trajectory is not finite.
+  bool OverwriteMemory(const int* streams, int num_rows) {
     for (int i = 0; i < num_rows; ++i) {
-      State& st = rows_.streams_[streams[i]];
+      State& st = rows_.row_state(streams[i]);
       for (int k = 0; k < kK; ++k) {
         model::WorldOriented(&world_y_hat_[k][i][0][0], kTf, theta_[i], &st.glo_y_hat[k][0][0]);
         std::memcpy(st.x_mode[k], world_x_mode_[k][i], sizeof(float) * kD);
       }
-      if (!Rows::AllFinite(&st.glo_y_hat[0][0][0], kK * kTf * 2)) return RefuseNonFinite(streams, num_rows, -1);
+      if (!model::AllFinite(&st.glo_y_hat[0][0][0], kK * kTf * 2)) return false;
     }
+    return true;
+  }
 
-    // Outputs.
+  void WriteOutputs(int num_rows, Output* out) const {
     std::memset(static_cast<void*>(out), 0, sizeof(Output));
     out->num_rows = num_rows;
     for (int i = 0; i < num_rows; ++i) {
@@ -204,11 +200,9 @@ class MultiAgentModel {
       std::memcpy(out->world_y_hat[k], world_y_hat_[k], sizeof(float) * num_rows * kTf * 2);
     }
     std::memcpy(out->world_pi, world_pi_, sizeof out->world_pi);
-    Softmax(world_pi_, out->world_probability);
-    return Status::kOk;
+    model::ModeProbabilities(world_pi_, kK, out->world_probability);
   }
 
- private:
   // The network overflowed in a row (bad_row) or in the consistency module
   // (-1): the rows' memories were partly overwritten, so every row's stream
   // is reset (never reused); the output is untouched.
@@ -223,12 +217,9 @@ class MultiAgentModel {
   // with the runner splitting each row's blocks. Same bits either way.
   // Returns the first row whose network overflowed (its Run wrote nothing), or -1.
   int RunRows(const int* streams, const Input* const* rows, int n) {
-    TaskRunner* runner = rows_.runner_;
+    TaskRunner* runner = rows_.task_runner();
     if (runner == nullptr || runner->workers() < 2 || n < 2) {
-      for (int i = 0; i < n; ++i) {
-        row_status_[i] = rows_.Run(*rows[i], rows_.streams_[streams[i]], &row_out_[i], nullptr, rows_.ctx_[0],
-                                   rows_.StepExec(), Queries(i));
-      }
+      for (int i = 0; i < n; ++i) row_status_[i] = rows_.RunRow(streams[i], *rows[i], &row_out_[i], Queries(i));
       return FirstFailedRow(n);
     }
     struct Batch {
@@ -241,11 +232,9 @@ class MultiAgentModel {
         n,
         [](void* ctx, int i, int worker) {
           Batch* bt = static_cast<Batch*>(ctx);
-          Rows& m = bt->self->rows_;
-          model::Exec ex;
-          ex.gemm = &m.gemm_[worker];
-          bt->self->row_status_[i] = m.Run(*bt->rows[i], m.streams_[bt->streams[i]], &bt->self->row_out_[i],
-                                           nullptr, m.ctx_[worker], ex, bt->self->Queries(i));
+          MultiAgentModel* m = bt->self;
+          m->row_status_[i] =
+              m->rows_.RunRowOnWorker(worker, bt->streams[i], *bt->rows[i], &m->row_out_[i], m->Queries(i));
         },
         &b);
     return FirstFailedRow(n);
@@ -260,17 +249,6 @@ class MultiAgentModel {
 
   // Row 0 (the reference agent) starts from mode_embed, the others from new_mode_embed.
   const float* Queries(int row) const { return row == 0 ? nullptr : w_.new_mode_embed; }
-
-  static void Softmax(const float* logits, float* p) {
-    float m = logits[0];
-    for (int k = 1; k < kK; ++k) m = logits[k] > m ? logits[k] : m;
-    float sum = 0.0f;
-    for (int k = 0; k < kK; ++k) {
-      p[k] = ops::ExpF(logits[k] - m);
-      sum = sum + p[k];
-    }
-    for (int k = 0; k < kK; ++k) p[k] = p[k] / sum;
-  }
 
   Rows rows_;
   model::MultiAgentWeights w_{};

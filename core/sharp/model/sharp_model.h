@@ -1,75 +1,17 @@
 // SharpModel: the SHARP network (Prutsch et al., CVPR 2026) as a streaming
 // step function over the official model tensors of one focal agent.
 //
-//   SharpModel<Cfg> model;                 // one object of compile-time size: all scratch
-//                                          // and Cfg::kMaxStreams stream states; place it in
-//                                          // static storage (it is megabytes)
-//   Status s = model.Init(blob, panels);   // resolves tensor pointers; the only call that
-//                                          // can fail for weight reasons; panels: where the
-//                                          // packed weights are (model::WeightPanels)
+//   SharpModel<Cfg> model;                 // compile-time size (megabytes): static storage
+//   Status s = model.Init(blob, panels);   // resolves the weights; the only weight check
 //   s = model.Step(stream, input, &out);   // one step of one stream
-//   model.ResetStream(stream);             // forget the stream's memory
-//   model.SetTaskRunner(&runner);          // optional: threads (sharp/parallel.h)
-//   s = model.StepMany(requests, n);       // several streams' steps together
+//   s = model.StepMany(requests, n);       // several streams' steps, one per worker
 //
-// Threads: with a TaskRunner of W <= kMaxWorkers workers, Step splits its
-// work (encoder chunks, GEMM rows, attention heads, decoder modes) between
-// the workers, and StepMany runs different streams' steps on different
-// workers (each worker has its own step buffers). Outputs and stream states
-// are bit-identical for every W and for Step vs StepMany.
-//
-// Step order (paper terms): agent encoder, lane encoder, type embeddings,
-// [target-centric encoder], + positional embedding, instance-aware context
-// streamer, scene encoder, multimodal decoder, auxiliary predictor,
-// [trajectory relay], memory write. Bracketed stages run when the stream has
-// a previous step (StreamState::has_previous); a stream's first step uses the
-// current scene as memory, as the official model does without memory_dict.
-//
-// Contract of Step:
-//   * validates first (statuses kStep*, kInvalidArgument); on ANY error the
-//     output and the stream state are left untouched (byte for byte);
-//   * computes only over key-valid agents and lanes (capacity-bounded work);
-//   * no heap, no exceptions, no locks; deterministic: the same inputs and
-//     state give bit-identical outputs and state on every run;
-//   * `trace` (optional) receives per-block outputs (sharp/model/step_trace.h);
-//     null costs nothing.
-// Outputs are in the focal frame of the input (official y_hat, pi,
-// y_hat_others); ModelOutput rows of padding agents are zero.
-//
-// What Step refuses (in this order; see sharp/status.h):
-//   kStepNotInitialized, kStepBadStream, kInvalidArgument (null output),
-//   kStepBadAgentCount / kStepBadLaneCount (num_agents in [1, kMaxAgents],
-//   num_lanes in [1, kMaxLanes]), kStepFocalAgentInvalid (row 0 not key-valid),
-//   per key-valid agent: kStepAgentWithoutValidStep, kStepBadAgentType,
-//   kStepNonFiniteInput (position/speed diffs at all steps, center, last
-//   heading); per key-valid lane: kStepNonFiniteInput (all 20 points, valid
-//   or not, center, angle, id); kStepNoValidLane; non-finite origin, theta or
-//   timestamp; with a previous step: kStepTimestampNotIncreasing and
-//   kStepTimestampGapTooLarge (relay index int(dt / 0.1) - 1 beyond the last
-//   predicted step, i.e. dt >= 10.1 s at AV2: the official model would index
-//   out of range; ResetStream and step again). Padding rows are never read.
-//   After the network, before anything is written: kStepNonFiniteOutput when
-//   an output (y_hat, pi, y_hat_others) or the memory to be written (tokens,
-//   modes, world-oriented y_hat) holds NaN/Inf. Finite inputs far outside the
-//   training range can overflow; then out and the stream stay untouched, so
-//   the stream's next step uses its last finite memory. kOk therefore always
-//   means finite outputs (probabilities are a softmax of finite logits).
-//
-// Numerics: every float operation is a fixed IEEE-754 sequence (own
-// exp/erf/sin/cos/atan2 in sharp/ops/float_math.h, fixed-order GEMMs and sums),
-// so the same binary gives bit-identical outputs for the same inputs, run to
-// run and for any worker count. The GEMMs use FMA when the active kernel set
-// has it (chosen at run time inside the library, sharp/ops/kernel_set.h; no
-// header depends on the application's ISA flags): the FMA sets (AVX2+FMA,
-// AVX-512) agree with each other bit for bit, and the SSE2 set differs from
-// them by float rounding (docs/determinism.md). Both match the official
-// PyTorch model to float rounding (about 1e-5 m on y_hat; tests/python parity).
-// Init refuses an application built with value-changing float flags
-// (kBuildConfigMismatch, sharp/build_fingerprint.h).
-//
-// Not thread-safe per object: Step/StepMany on one SharpModel must not run
-// concurrently with themselves (streams share the scratch); the model's own
-// workers are the TaskRunner's.
+// Contract: a refused step leaves the output and the stream state untouched
+// (statuses and their order: docs/robustness.md); kOk means finite outputs.
+// No heap, no exceptions, no locks; not thread-safe per object (the model's
+// own workers are the TaskRunner's). Bit-identical for every worker count
+// and for Step vs StepMany (docs/determinism.md). The forward pass is one
+// stage per paper block (Forward below); docs/architecture.md walks it.
 #pragma once
 
 #include <cmath>
@@ -89,6 +31,7 @@
 #include "sharp/model/lane_encoder.h"
 #include "sharp/model/model_io.h"
 #include "sharp/model/multimodal_decoder.h"
+#include "sharp/model/output_checks.h"
 #include "sharp/model/positional_embedding.h"
 #include "sharp/model/scene_encoder.h"
 #include "sharp/model/scene_tokens.h"
@@ -127,9 +70,6 @@ struct MultiAgentOf<C, std::void_t<decltype(C::kMultiAgent)>> {
   static constexpr bool value = C::kMultiAgent;
 };
 }  // namespace detail
-
-template <class Cfg>
-class MultiAgentModel;
 
 template <class Cfg>
 class SharpModel {
@@ -204,21 +144,10 @@ class SharpModel {
   SharpModel(const SharpModel&) = delete;
   SharpModel& operator=(const SharpModel&) = delete;
 
-  // Resolves every tensor of the network in `blob` (which must outlive the
-  // model). kInvalidArgument: blob not loaded; kBlobTensorMissing /
-  // kBlobTensorShapeMismatch: a tensor absent or of another size;
-  // kBlobConfigMismatch: the blob's biased_interaction differs from Cfg's;
-  // kBlobVariantMismatch: a multi-agent blob for a single-agent Cfg or vice versa;
-  // kBuildConfigMismatch (checked first): this code was compiled with other
-  // float flags than the library (sharp/build_fingerprint.h).
-  // `panels` says where the packed weight panels are (model::WeightPanels;
-  // the default: none, packed on the fly): kInvalidArgument for a companion
-  // that is not loaded, kPackTensorMissing for one without a matrix this
-  // model needs, kPackBufferTooSmall for a buffer under kPackedWeightFloats.
-  // The model keeps pointers into `blob` (and the companion or buffer), which
-  // must outlive it. On failure the model is not initialized (Step refuses).
-  // Stream states are not touched.
-  // kKernelSetUnsupported: the library's kernel set does not run on this CPU.
+  // Resolves every tensor of the network in `blob`; `panels` says where the
+  // packed weight panels are (model::WeightPanels; default: packed on the
+  // fly). The model keeps pointers into both, which must outlive it. On
+  // failure the model is not initialized; stream states are never touched.
   Status Init(const WeightBlob& blob, const model::WeightPanels& panels = model::WeightPanels()) {
     initialized_ = false;
     if (CheckBuildFingerprint() != Status::kOk) return Status::kBuildConfigMismatch;
@@ -283,15 +212,15 @@ class SharpModel {
     return stream >= 0 && stream < kStreams ? &streams_[stream] : nullptr;
   }
 
-  // One step of `stream` (see the contract above).
+  // One step of `stream`; `trace` (optional) receives every block's output
+  // (step_trace.h; null costs nothing).
   Status Step(int stream, const Input& in, Output* out, Trace* trace = nullptr) {
     if (!initialized_) return Status::kStepNotInitialized;
     if (stream < 0 || stream >= kStreams) return Status::kStepBadStream;
     if (out == nullptr) return Status::kInvalidArgument;
-    State& state = streams_[stream];
-    const Status valid = Validate(in, state);
+    const Status valid = Validate(in, streams_[stream]);
     if (valid != Status::kOk) return valid;
-    return Run(in, state, out, trace, ctx_[0], StepExec());
+    return RunRow(stream, in, out, nullptr, trace);
   }
 
   // The steps of n requests, each exactly as Step(r.stream, *r.input,
@@ -310,48 +239,16 @@ class SharpModel {
     int runnable = 0;
     for (int i = 0; i < n; ++i) {
       StepRequest& r = requests[i];
-      if (!initialized_) {
-        r.status = Status::kStepNotInitialized;
-      } else if (r.stream < 0 || r.stream >= kStreams) {
-        r.status = Status::kStepBadStream;
-      } else if (r.input == nullptr || r.output == nullptr) {
-        r.status = Status::kInvalidArgument;
-      } else {
-        r.status = Validate(*r.input, streams_[r.stream]);
-      }
+      r.status = CheckRequest(r);
       if (r.status == Status::kOk) ++runnable;
     }
-    const bool across = runner_ != nullptr && runner_->workers() > 1 && runnable > 1;
-    if (!across) {
+    if (runner_ == nullptr || runner_->workers() < 2 || runnable < 2) {
       for (int i = 0; i < n; ++i) {
         StepRequest& r = requests[i];
-        if (r.status == Status::kOk) r.status = Run(*r.input, streams_[r.stream], r.output, nullptr, ctx_[0], StepExec());
+        if (r.status == Status::kOk) r.status = RunRow(r.stream, *r.input, r.output, nullptr);
       }
     } else {
-      struct Batch {
-        SharpModel* self;
-        StepRequest* requests;
-        int order[64];
-      };
-      // Runnable requests in order, 64 per parallel round.
-      Batch b{this, requests, {}};
-      for (int i0 = 0; i0 < n;) {
-        int count = 0;
-        for (; i0 < n && count < 64; ++i0) {
-          if (requests[i0].status == Status::kOk) b.order[count++] = i0;
-        }
-        runner_->ParallelFor(
-            count,
-            [](void* ctx, int task, int worker) {
-              Batch* bt = static_cast<Batch*>(ctx);
-              StepRequest& r = bt->requests[bt->order[task]];
-              model::Exec ex;
-              ex.gemm = &bt->self->gemm_[worker];
-              r.status =
-                  bt->self->Run(*r.input, bt->self->streams_[r.stream], r.output, nullptr, bt->self->ctx_[worker], ex);
-            },
-            &b);
-      }
+      RunAcrossWorkers(requests, n);
     }
     for (int i = 0; i < n; ++i) {
       if (requests[i].status != Status::kOk) return requests[i].status;
@@ -359,47 +256,112 @@ class SharpModel {
     return Status::kOk;
   }
 
- private:
-  // The multi-agent model runs its rows through Validate and Run.
-  template <class>
-  friend class MultiAgentModel;
+  // Row API: for models that run SharpModel rows themselves and add their
+  // own blocks (MultiAgentModel). A caller checks a row with CheckRow, then
+  // runs it with RunRow (blocks split over the task runner) or RunRowOnWorker
+  // (the whole row on one worker, inside that worker's task).
 
-  static bool Finite(float v) { return std::isfinite(v); }
-
-  static bool AllFinite(const float* p, int n) {
-    for (int i = 0; i < n; ++i) {
-      if (!Finite(p[i])) return false;
+  // Step's checks of one row against `stream`'s memory (kStepBadStream for a
+  // stream out of range; nothing is changed).
+  Status CheckRow(int stream, const Input& in) const {
+    if (stream < 0 || stream >= kStreams) return Status::kStepBadStream;
+    return Validate(in, streams_[stream]);
+  }
+  // The forward pass of a checked row; mode_queries: the decoder's initial
+  // queries (null: mode_embed). kStepNonFiniteOutput: out and memory untouched.
+  Status RunRow(int stream, const Input& in, Output* out, const float* mode_queries, Trace* trace = nullptr) {
+    return Run(in, streams_[stream], out, trace, 0, BlockExec(), mode_queries);
+  }
+  Status RunRowOnWorker(int worker, int stream, const Input& in, Output* out, const float* mode_queries) {
+    model::Exec ex;
+    ex.gemm = &gemm_[worker];
+    return Run(in, streams_[stream], out, nullptr, worker, ex, mode_queries);
+  }
+  // A stream's memory, writable (the multi-agent memory overwrite); stream in range.
+  State& row_state(int stream) { return streams_[stream]; }
+  // One block's execution: the runner's workers (each with its GEMM scratch), or serial.
+  model::Exec BlockExec() {
+    model::Exec ex;
+    if (runner_ != nullptr && runner_->workers() > 1) {
+      ex.runner = runner_;
+      ex.workers = runner_->workers();
     }
-    return true;
+    ex.gemm = gemm_;
+    return ex;
   }
 
-  static Status Validate(const Input& in, const State& state) {
-    if (in.num_agents < 1 || in.num_agents > kA) return Status::kStepBadAgentCount;
-    if (in.num_lanes < 1 || in.num_lanes > kL) return Status::kStepBadLaneCount;
-    if (!in.x_key_valid_mask[0]) return Status::kStepFocalAgentInvalid;
+ private:
+  Status CheckRequest(const StepRequest& r) const {
+    if (!initialized_) return Status::kStepNotInitialized;
+    if (r.stream < 0 || r.stream >= kStreams) return Status::kStepBadStream;
+    if (r.input == nullptr || r.output == nullptr) return Status::kInvalidArgument;
+    return Validate(*r.input, streams_[r.stream]);
+  }
+
+  // StepMany's runnable requests, in order, one per worker, 64 per parallel round.
+  void RunAcrossWorkers(StepRequest* requests, int n) {
+    struct Batch {
+      SharpModel* self;
+      StepRequest* requests;
+      int order[64];
+    };
+    Batch b{this, requests, {}};
+    for (int i0 = 0; i0 < n;) {
+      int count = 0;
+      for (; i0 < n && count < 64; ++i0) {
+        if (requests[i0].status == Status::kOk) b.order[count++] = i0;
+      }
+      runner_->ParallelFor(
+          count,
+          [](void* ctx, int task, int worker) {
+            Batch* bt = static_cast<Batch*>(ctx);
+            StepRequest& r = bt->requests[bt->order[task]];
+            r.status = bt->self->RunRowOnWorker(worker, r.stream, *r.input, r.output, nullptr);
+          },
+          &b);
+    }
+  }
+
+  static Status ValidateAgents(const Input& in) {
     for (int r = 0; r < in.num_agents; ++r) {
       if (!in.x_key_valid_mask[r]) continue;
       bool any = false;
       for (int t = 0; t < kT; ++t) any = any || in.x_valid_mask[r][t];
       if (!any) return Status::kStepAgentWithoutValidStep;
       if (in.x_type[r] < 0 || in.x_type[r] >= Cfg::kActorTypes) return Status::kStepBadAgentType;
-      if (!AllFinite(&in.x_positions_diff[r][0][0], kT * 2) ||
-          (Cfg::kHasSpeedFeature && !AllFinite(in.x_velocity_diff[r], kT)) || !AllFinite(in.x_centers[r], 2) ||
-          !Finite(in.x_angles[r][Cfg::kAngleSteps - 1])) {
+      if (!model::AllFinite(&in.x_positions_diff[r][0][0], kT * 2) ||
+          (Cfg::kHasSpeedFeature && !model::AllFinite(in.x_velocity_diff[r], kT)) ||
+          !model::AllFinite(in.x_centers[r], 2) || !std::isfinite(in.x_angles[r][Cfg::kAngleSteps - 1])) {
         return Status::kStepNonFiniteInput;
       }
     }
+    return Status::kOk;
+  }
+
+  static Status ValidateLanes(const Input& in) {
     bool any_lane = false;
     for (int r = 0; r < in.num_lanes; ++r) {
       if (!in.lane_key_valid_mask[r]) continue;
       any_lane = true;
-      if (!AllFinite(&in.lane_positions[r][0][0], kP * 2) || !AllFinite(in.lane_centers[r], 2) ||
-          !Finite(in.lane_angles[r]) || !Finite(in.lane_ids[r])) {
+      if (!model::AllFinite(&in.lane_positions[r][0][0], kP * 2) || !model::AllFinite(in.lane_centers[r], 2) ||
+          !std::isfinite(in.lane_angles[r]) || !std::isfinite(in.lane_ids[r])) {
         return Status::kStepNonFiniteInput;
       }
     }
-    if (!any_lane) return Status::kStepNoValidLane;
-    if (!AllFinite(in.origin, 2) || !Finite(in.theta) || !Finite(in.timestamp)) return Status::kStepNonFiniteInput;
+    return any_lane ? Status::kOk : Status::kStepNoValidLane;
+  }
+
+  // Step's input checks, in the order docs/robustness.md lists.
+  static Status Validate(const Input& in, const State& state) {
+    if (in.num_agents < 1 || in.num_agents > kA) return Status::kStepBadAgentCount;
+    if (in.num_lanes < 1 || in.num_lanes > kL) return Status::kStepBadLaneCount;
+    if (!in.x_key_valid_mask[0]) return Status::kStepFocalAgentInvalid;
+    Status s = ValidateAgents(in);
+    if (s == Status::kOk) s = ValidateLanes(in);
+    if (s != Status::kOk) return s;
+    if (!model::AllFinite(in.origin, 2) || !std::isfinite(in.theta) || !std::isfinite(in.timestamp)) {
+      return Status::kStepNonFiniteInput;
+    }
     if (state.has_previous) {
       const float dt = in.timestamp - state.timestamp;
       if (!(dt > 0.0f)) return Status::kStepTimestampNotIncreasing;
@@ -423,54 +385,20 @@ class SharpModel {
     alignas(64) float arena[kArenaFloats];
   };
 
-  // Step's execution: the runner's workers (each with its GEMM scratch), or serial.
-  model::Exec StepExec() {
-    model::Exec ex;
-    if (runner_ != nullptr && runner_->workers() > 1) {
-      ex.runner = runner_;
-      ex.workers = runner_->workers();
-    }
-    ex.gemm = gemm_;
-    return ex;
-  }
-
-  // Agent encoder, lane encoder and positional embedding as one set of tasks
-  // (agent chunks, the positional embedding, lane chunks), after the lane
-  // encoder's folded weights (arena start; the tasks' scratch follows).
-  static void Encode(const model::SharpWeights& w, const Input& in, model::SceneTokens<Cfg>& tok, float* pos,
-                     float* arena, const model::Exec& ex) {
-    using AgentEnc = model::AgentEncoder<Cfg>;
-    using LaneEnc = model::LaneEncoder<Cfg>;
-    const int na = tok.num_agents, nl = tok.num_lanes;
-    const int agent_chunks = AgentEnc::Chunks(na);
-    const int lane_chunks = LaneEnc::Chunks(nl);
-    float* fold = arena;
-    float* tasks = arena + LaneEnc::kFoldFloats;
-    if (nl > 0) LaneEnc::Fold(w.lane_embed, fold, tasks, ex.gemm);
-    auto task = [&](int t, int wk) {
-      model::Scratch s(tasks + static_cast<size_t>(wk) * kEncoderTaskFloats, kEncoderTaskFloats);
-      const model::Exec serial = ex.Serial(wk);
-      if (t < agent_chunks) {
-        AgentEnc::Chunk(w, in, tok.row, na, t, &tok.embed[0][0], s, serial);
-      } else if (t == agent_chunks) {
-        model::PositionalEmbedding<Cfg>::Forward(w.pos_embed, tok.center, tok.angle, na + nl, pos, s, serial.gemm);
-      } else {
-        LaneEnc::Chunk(w, in, tok.row + na, nl, t - agent_chunks - 1, fold, &tok.embed[na][0], s, serial);
-      }
-    };
-    ex.For(agent_chunks + 1 + lane_chunks, task);
-  }
-
-  // mode_queries: the decoder's initial queries (null: mode_embed); see MultiAgentModel.
-  // kStepNonFiniteOutput (out and state untouched) when the network overflowed.
-  Status Run(const Input& in, State& state, Output* out, Trace* trace, Context& c, const model::Exec& ex,
-             const float* mode_queries = nullptr) {
-    const Marker mark{hook_, static_cast<int>(&state - streams_), static_cast<int>(&c - ctx_)};
-    mark(TimedBlock::kModelStep, false);
-    const Status s = RunBlocks(in, state, out, trace, c, ex, mode_queries, mark);
-    mark(TimedBlock::kModelStep, true);
-    return s;
-  }
+  // One model step as it passes from stage to stage.
+  struct Pass {
+    const Input& in;
+    State& state;
+    Output* out;
+    Context& c;
+    const model::Exec& ex;
+    const float* mode_queries;  // the decoder's initial queries (null: mode_embed)
+    bool has_prev;              // the stream has memory: target-centric encoder and relay run
+    int relay_index = 0;
+    float pose[4] = {0.0f, 0.0f, 0.0f, 0.0f};  // memory pose [dt, dtheta, dx, dy]
+    Status status = Status::kOk;
+    model::Scratch arena() const { return model::Scratch(c.arena, kArenaFloats); }
+  };
 
   // Marks of one model step (a no-op without a hook).
   struct Marker {
@@ -480,13 +408,81 @@ class SharpModel {
     void operator()(TimedBlock b, bool end) const { detail::Mark(hook, b, end, -1, stream, worker); }
   };
 
-  Status RunBlocks(const Input& in, State& state, Output* out, Trace* trace, Context& c, const model::Exec& ex,
-                   const float* mode_queries, const Marker& mark) {
-    model::Scratch arena(c.arena, kArenaFloats);
-    ops::GemmScratch* gs = ex.gemm;
-    model::SceneTokens<Cfg>& tok = c.tokens;
+  Status Run(const Input& in, State& state, Output* out, Trace* trace, int worker, const model::Exec& ex,
+             const float* mode_queries) {
+    const Marker mark{hook_, static_cast<int>(&state - streams_), worker};
+    Pass p{in, state, out, ctx_[worker], ex, mode_queries, state.has_previous};
+    mark(TimedBlock::kModelStep, false);
+    if (trace != nullptr) BeginTrace(in, trace);
+    Forward(p, trace, mark);
+    mark(TimedBlock::kModelStep, true);
+    return p.status;
+  }
 
-    // Compact token axis: valid agents (focal first), then valid lanes.
+  // The forward pass: one stage per paper block, in order. Stage() applies
+  // the timing marks and the trace around each; the blocks know of neither.
+  void Forward(Pass& p, Trace* trace, const Marker& mark) {
+    using M = SharpModel;
+    Stage(TimedBlock::kEncoders, true, &M::Encoders, &M::RecordEncoders, p, trace, mark);
+    Stage(TimedBlock::kTargetCentricEncoder, p.has_prev, &M::TargetCentric, &M::RecordTargetCentric, p, trace, mark);
+    Stage(TimedBlock::kContextStreamer, true, &M::ContextStream, &M::RecordStreamed, p, trace, mark);
+    Stage(TimedBlock::kSceneEncoder, true, &M::SceneEncode, &M::RecordSceneEncoded, p, trace, mark);
+    Stage(TimedBlock::kMultimodalDecoder, true, &M::Decode, &M::RecordDecoder, p, trace, mark);
+    Stage(TimedBlock::kAuxiliaryPredictor, true, &M::Auxiliary, nullptr, p, trace, mark);
+    Stage(TimedBlock::kTrajectoryRelay, p.has_prev, &M::Relay, &M::RecordRelayed, p, trace, mark);
+    Stage(TimedBlock::kOutputs, true, &M::Outputs, nullptr, p, trace, mark);
+  }
+
+  // Runs `run` between its block's marks when active, then (with a trace)
+  // `record`, which also runs for an inactive stage (it knows what to keep).
+  template <class Record>
+  void Stage(TimedBlock block, bool active, void (SharpModel::*run)(Pass&), Record record, Pass& p, Trace* trace,
+             const Marker& mark) {
+    if (active) {
+      mark(block, false);
+      (this->*run)(p);
+      mark(block, true);
+    }
+    if constexpr (!std::is_same_v<Record, std::nullptr_t>) {
+      if (trace != nullptr) record(p, trace);
+    }
+  }
+
+  // Agent encoder, lane encoder and positional embedding as one set of tasks
+  // (agent chunks, the positional embedding, lane chunks), after the lane
+  // encoder's folded weights (arena start; the tasks' scratch follows), then
+  // the type embeddings. The encoders write into x, the type embeddings
+  // make the tokens from it (so the trace sees both).
+  void Encoders(Pass& p) {
+    using AgentEnc = model::AgentEncoder<Cfg>;
+    using LaneEnc = model::LaneEncoder<Cfg>;
+    model::SceneTokens<Cfg>& tok = p.c.tokens;
+    Tokenize(p.in, tok);
+    const int na = tok.num_agents, nl = tok.num_lanes, n = na + nl;
+    const int agent_chunks = AgentEnc::Chunks(na);
+    float* fold = p.c.arena;
+    float* tasks = p.c.arena + LaneEnc::kFoldFloats;
+    float* encoded = &p.c.x[0][0];
+    if (nl > 0) LaneEnc::Fold(w_.lane_embed, fold, tasks, p.ex.gemm);
+    auto task = [&](int t, int wk) {
+      model::Scratch s(tasks + static_cast<size_t>(wk) * kEncoderTaskFloats, kEncoderTaskFloats);
+      const model::Exec serial = p.ex.Serial(wk);
+      if (t < agent_chunks) {
+        AgentEnc::Chunk(w_, p.in, tok.row, na, t, encoded, s, serial);
+      } else if (t == agent_chunks) {
+        model::PositionalEmbedding<Cfg>::Forward(w_.pos_embed, tok.center, tok.angle, n, &p.c.pos[0][0], s,
+                                                 serial.gemm);
+      } else {
+        LaneEnc::Chunk(w_, p.in, tok.row + na, nl, t - agent_chunks - 1, fold, encoded + na * kD, s, serial);
+      }
+    };
+    p.ex.For(agent_chunks + 1 + LaneEnc::Chunks(nl), task);
+    for (int i = 0; i < na; ++i) model::AddActorTypeEmbedding(w_, kD, p.in.x_type[tok.row[i]], p.c.x[i], tok.embed[i]);
+    for (int i = na; i < n; ++i) model::AddLaneTypeEmbedding(w_, kD, p.c.x[i], tok.embed[i]);
+  }
+
+  // The compact token axis: valid agents (focal first), then valid lanes.
+  static void Tokenize(const Input& in, model::SceneTokens<Cfg>& tok) {
     int na = 0, nl = 0;
     for (int r = 0; r < in.num_agents; ++r) {
       if (!in.x_key_valid_mask[r]) continue;
@@ -511,133 +507,101 @@ class SharpModel {
     }
     tok.num_agents = na;
     tok.num_lanes = nl;
-    const int n = na + nl;
-    if (trace != nullptr) BeginTrace(in, trace);
+  }
 
-    // Encoders, positional embedding, type embeddings.
-    mark(TimedBlock::kEncoders, false);
-    Encode(w_, in, tok, &c.pos[0][0], c.arena, ex);
-    if (trace != nullptr) {
-      for (int i = 0; i < na; ++i) std::memcpy(trace->agent_encoder[tok.row[i]], tok.embed[i], sizeof(float) * kD);
-      for (int i = na; i < n; ++i) std::memcpy(trace->lane_encoder[tok.row[i]], tok.embed[i], sizeof(float) * kD);
-    }
-    for (int i = 0; i < na; ++i) model::AddActorTypeEmbedding(w_, kD, in.x_type[tok.row[i]], tok.embed[i]);
-    for (int i = na; i < n; ++i) model::AddLaneTypeEmbedding(w_, kD, tok.embed[i]);
-    mark(TimedBlock::kEncoders, true);
-    if (trace != nullptr) {
-      ScatterTokens(tok, &tok.embed[0][0], &trace->tokens[0][0]);
-      ScatterTokens(tok, &c.pos[0][0], &trace->pos_embed[0][0]);
-    }
+  // Memory read (previous predictions in this frame, memory pose), then the
+  // target-centric sets around the previous endpoints.
+  void TargetCentric(Pass& p) {
+    const State& st = p.state;
+    p.relay_index = model::RelayIndex(p.in.timestamp, st.timestamp, Cfg::kFrameRate);
+    model::ReprojectPrevious(&st.glo_y_hat[0][0][0], kK, kTf, p.relay_index, p.in.theta, &p.c.previous[0][0]);
+    model::MemoryPose(p.in.timestamp, p.in.theta, p.in.origin, st.timestamp, st.theta, st.origin, p.pose);
+    model::TargetCentricEncoder<Cfg>::Forward(w_, p.c.tokens, &p.c.previous[0][0], &p.c.sets, p.arena(), p.ex);
+  }
 
-    // Memory read: previous predictions in this frame, memory pose, target-centric sets.
-    const bool has_prev = state.has_previous;
-    float pose[4] = {0.0f, 0.0f, 0.0f, 0.0f};
-    if (has_prev) {
-      const int idx = model::RelayIndex(in.timestamp, state.timestamp, Cfg::kFrameRate);
-      model::ReprojectPrevious(&state.glo_y_hat[0][0][0], kK, kTf, idx, in.theta, &c.previous[0][0]);
-      model::MemoryPose(in.timestamp, in.theta, in.origin, state.timestamp, state.theta, state.origin, pose);
-      mark(TimedBlock::kTargetCentricEncoder, false);
-      model::TargetCentricEncoder<Cfg>::Forward(w_, tok, &c.previous[0][0], &c.sets, arena, ex);
-      mark(TimedBlock::kTargetCentricEncoder, true);
-      if (trace != nullptr) {
-        trace->has_previous = true;
-        trace->relay_index = idx;
-        std::memcpy(trace->memory_pose, pose, sizeof pose);
-        std::memcpy(trace->previous_y_hat, c.previous, sizeof c.previous);
-        for (int k = 0; k < kK; ++k) {
-          trace->target_count[k] = c.sets.count[k];
-          for (int j = 0; j < c.sets.count[k]; ++j) trace->target_members[k][j] = tok.source[c.sets.member[k][j]];
-          std::memcpy(trace->target_sets[k], c.sets.feat[k],
-                      sizeof(float) * static_cast<size_t>(c.sets.count[k]) * kD);
-        }
-      }
-    }
-
-    // x = tokens + pos_embed, then the context streamer.
+  // x = tokens + pos_embed, then the instance-aware context streamer over the memory.
+  void ContextStream(Pass& p) {
+    const model::SceneTokens<Cfg>& tok = p.c.tokens;
+    const int n = tok.count();
     for (int i = 0; i < n; ++i) {
-      for (int j = 0; j < kD; ++j) c.x[i][j] = tok.embed[i][j] + c.pos[i][j];
+      for (int j = 0; j < kD; ++j) p.c.x[i][j] = tok.embed[i][j] + p.c.pos[i][j];
     }
     model::StreamerMemory memory;
-    if (has_prev) {
-      memory.tokens = &state.x_encoder[0][0];
-      memory.ids = state.ids;
-      memory.count = state.num_tokens;
-      memory.num_agents = state.num_agents;
+    if (p.has_prev) {
+      memory.tokens = &p.state.x_encoder[0][0];
+      memory.ids = p.state.ids;
+      memory.count = p.state.num_tokens;
+      memory.num_agents = p.state.num_agents;
     }
-    mark(TimedBlock::kContextStreamer, false);
-    model::ContextStreamer<Cfg>::Forward(w_, &c.x[0][0], tok.id, na, nl, memory, pose, arena, ex);
-    mark(TimedBlock::kContextStreamer, true);
-    if (trace != nullptr) ScatterTokens(tok, &c.x[0][0], &trace->streamed[0][0]);
+    model::ContextStreamer<Cfg>::Forward(w_, &p.c.x[0][0], tok.id, tok.num_agents, tok.num_lanes, memory, p.pose,
+                                         p.arena(), p.ex);
+  }
 
-    // Scene encoder.
-    mark(TimedBlock::kSceneEncoder, false);
-    model::SceneEncoder<Cfg>::Forward(w_, &c.x[0][0], n, arena, ex);
-    mark(TimedBlock::kSceneEncoder, true);
-    if (trace != nullptr) ScatterTokens(tok, &c.x[0][0], &trace->scene_encoded[0][0]);
+  void SceneEncode(Pass& p) {
+    model::SceneEncoder<Cfg>::Forward(w_, &p.c.x[0][0], p.c.tokens.count(), p.arena(), p.ex);
+  }
 
-    // Decoder and auxiliary predictor.
-    mark(TimedBlock::kMultimodalDecoder, false);
-    model::MultimodalDecoder<Cfg>::Forward(w_, &c.x[0][0], n, has_prev ? &c.sets : nullptr, &c.modes[0][0],
-                                           &c.y_hat[0][0], c.pi, arena, ex, mode_queries);
-    mark(TimedBlock::kMultimodalDecoder, true);
-    if (trace != nullptr) {
-      std::memcpy(trace->decoder_modes, c.modes, sizeof c.modes);
-      std::memcpy(trace->y_hat_decoder, c.y_hat, sizeof c.y_hat);
-      std::memcpy(trace->pi_decoder, c.pi, sizeof c.pi);
+  void Decode(Pass& p) {
+    Context& c = p.c;
+    model::MultimodalDecoder<Cfg>::Forward(w_, &c.x[0][0], c.tokens.count(), p.has_prev ? &c.sets : nullptr,
+                                           &c.modes[0][0], &c.y_hat[0][0], c.pi, p.arena(), p.ex, p.mode_queries);
+  }
+
+  // y_hat_others of the other agents (rows 1.. of the compact axis).
+  void Auxiliary(Pass& p) {
+    const int na = p.c.tokens.num_agents;
+    if (na > 1) model::AuxiliaryPredictor<Cfg>::Forward(w_, &p.c.x[1][0], na - 1, &p.c.others[0][0], p.arena(), p.ex.gemm);
+  }
+
+  void Relay(Pass& p) {
+    model::TrajectoryRelay<Cfg>::Forward(w_, &p.c.modes[0][0], &p.c.y_hat[0][0], &p.state.x_mode[0][0],
+                                         &p.c.previous[0][0], p.pose, p.arena(), p.ex);
+  }
+
+  // The finite-output check before anything is written (an overflow must
+  // neither reach the caller as kOk nor poison the stream's memory), then
+  // the outputs and the memory write. The previous predictions are no longer
+  // needed: their buffer takes the world-oriented memory trajectories.
+  void Outputs(Pass& p) {
+    Context& c = p.c;
+    const int n = c.tokens.count(), na = c.tokens.num_agents;
+    model::WorldOriented(&c.y_hat[0][0], kK * kTf, p.in.theta, &c.previous[0][0]);
+    if (!model::AllFinite(&c.y_hat[0][0], kK * 2 * kTf) || !model::AllFinite(c.pi, kK) ||
+        !model::AllFinite(&c.modes[0][0], kK * kD) || !model::AllFinite(&c.previous[0][0], kK * 2 * kTf) ||
+        !model::AllFinite(&c.x[0][0], n * kD) || !model::AllFinite(&c.others[0][0], (na - 1) * 2 * kTf)) {
+      p.status = Status::kStepNonFiniteOutput;
+      return;
     }
-    mark(TimedBlock::kAuxiliaryPredictor, false);
-    if (na > 1) model::AuxiliaryPredictor<Cfg>::Forward(w_, &c.x[1][0], na - 1, &c.others[0][0], arena, gs);
-    mark(TimedBlock::kAuxiliaryPredictor, true);
+    WriteOutputs(p);
+    WriteMemory(p);
+  }
 
-    // Trajectory relay.
-    if (has_prev) {
-      mark(TimedBlock::kTrajectoryRelay, false);
-      model::TrajectoryRelay<Cfg>::Forward(w_, &c.modes[0][0], &c.y_hat[0][0], &state.x_mode[0][0],
-                                           &c.previous[0][0], pose, arena, ex);
-      mark(TimedBlock::kTrajectoryRelay, true);
-    }
-    if (trace != nullptr) std::memcpy(trace->modes_relayed, c.modes, sizeof c.modes);
-
-    mark(TimedBlock::kOutputs, false);
-    // Finite-output check before anything is written: an overflow (inputs far
-    // outside what the model was trained on) must neither reach the caller as
-    // kOk nor poison the stream's memory. The previous predictions are no
-    // longer needed: their buffer takes the world-oriented memory trajectories.
-    model::WorldOriented(&c.y_hat[0][0], kK * kTf, in.theta, &c.previous[0][0]);
-    if (!AllFinite(&c.y_hat[0][0], kK * 2 * kTf) || !AllFinite(c.pi, kK) || !AllFinite(&c.modes[0][0], kK * kD) ||
-        !AllFinite(&c.previous[0][0], kK * 2 * kTf) || !AllFinite(&c.x[0][0], n * kD) ||
-        !AllFinite(&c.others[0][0], (na - 1) * 2 * kTf)) {
-      mark(TimedBlock::kOutputs, true);
-      return Status::kStepNonFiniteOutput;
-    }
-
-    // Outputs.
+  static void WriteOutputs(Pass& p) {
+    const Context& c = p.c;
+    Output* out = p.out;
     std::memcpy(out->y_hat, c.y_hat, sizeof out->y_hat);
     std::memcpy(out->pi, c.pi, sizeof out->pi);
-    float m = c.pi[0];
-    for (int k = 1; k < kK; ++k) m = c.pi[k] > m ? c.pi[k] : m;
-    float sum = 0.0f;
-    for (int k = 0; k < kK; ++k) {
-      out->probability[k] = ops::ExpF(c.pi[k] - m);
-      sum = sum + out->probability[k];
-    }
-    for (int k = 0; k < kK; ++k) out->probability[k] = out->probability[k] / sum;
+    model::ModeProbabilities(c.pi, kK, out->probability);
     std::memset(out->y_hat_others, 0, sizeof out->y_hat_others);
-    for (int i = 1; i < na; ++i) {
-      std::memcpy(out->y_hat_others[tok.row[i] - 1], c.others[i - 1], sizeof(float) * 2 * kTf);
+    for (int i = 1; i < c.tokens.num_agents; ++i) {
+      std::memcpy(out->y_hat_others[c.tokens.row[i] - 1], c.others[i - 1], sizeof(float) * 2 * kTf);
     }
-    out->num_others = in.num_agents - 1;
+    out->num_others = p.in.num_agents - 1;
+  }
 
-    // Memory write.
+  static void WriteMemory(Pass& p) {
+    const Context& c = p.c;
+    State& state = p.state;
+    const int n = c.tokens.count();
     state.has_previous = true;
     state.num_tokens = n;
-    state.num_agents = na;
-    state.origin[0] = in.origin[0];
-    state.origin[1] = in.origin[1];
-    state.theta = in.theta;
-    state.timestamp = in.timestamp;
-    std::memcpy(state.ids, tok.id, sizeof(float) * n);
-    std::memcpy(state.source_index, tok.source, sizeof(int16_t) * n);
+    state.num_agents = c.tokens.num_agents;
+    state.origin[0] = p.in.origin[0];
+    state.origin[1] = p.in.origin[1];
+    state.theta = p.in.theta;
+    state.timestamp = p.in.timestamp;
+    std::memcpy(state.ids, c.tokens.id, sizeof(float) * n);
+    std::memcpy(state.source_index, c.tokens.source, sizeof(int16_t) * n);
     std::memcpy(state.x_mode, c.modes, sizeof state.x_mode);
     std::memcpy(state.glo_y_hat, c.previous, sizeof state.glo_y_hat);
     std::memcpy(state.x_encoder, c.x, sizeof(float) * static_cast<size_t>(n) * kD);
@@ -647,16 +611,57 @@ class SharpModel {
       std::memset(state.source_index + n, 0, sizeof(int16_t) * (kS - n));
       std::memset(&state.x_encoder[n][0], 0, sizeof(float) * static_cast<size_t>(kS - n) * kD);
     }
-    mark(TimedBlock::kOutputs, true);
-    return Status::kOk;
   }
 
+  // Trace records, one per stage: rows on the official token axis.
   static void BeginTrace(const Input& in, Trace* trace) {
     std::memset(static_cast<void*>(trace), 0, sizeof(Trace));
     trace->num_agents = in.num_agents;
     trace->num_lanes = in.num_lanes;
     for (int r = 0; r < in.num_agents; ++r) trace->token_valid[r] = in.x_key_valid_mask[r];
     for (int r = 0; r < in.num_lanes; ++r) trace->token_valid[in.num_agents + r] = in.lane_key_valid_mask[r];
+  }
+
+  static void RecordEncoders(const Pass& p, Trace* trace) {
+    const model::SceneTokens<Cfg>& tok = p.c.tokens;
+    for (int i = 0; i < tok.count(); ++i) {
+      float* dst = i < tok.num_agents ? trace->agent_encoder[tok.row[i]] : trace->lane_encoder[tok.row[i]];
+      std::memcpy(dst, p.c.x[i], sizeof(float) * kD);
+    }
+    ScatterTokens(tok, &tok.embed[0][0], &trace->tokens[0][0]);
+    ScatterTokens(tok, &p.c.pos[0][0], &trace->pos_embed[0][0]);
+  }
+
+  static void RecordTargetCentric(const Pass& p, Trace* trace) {
+    if (!p.has_prev) return;
+    const model::TargetSets<Cfg>& sets = p.c.sets;
+    trace->has_previous = true;
+    trace->relay_index = p.relay_index;
+    std::memcpy(trace->memory_pose, p.pose, sizeof p.pose);
+    std::memcpy(trace->previous_y_hat, p.c.previous, sizeof p.c.previous);
+    for (int k = 0; k < kK; ++k) {
+      trace->target_count[k] = sets.count[k];
+      for (int j = 0; j < sets.count[k]; ++j) trace->target_members[k][j] = p.c.tokens.source[sets.member[k][j]];
+      std::memcpy(trace->target_sets[k], sets.feat[k], sizeof(float) * static_cast<size_t>(sets.count[k]) * kD);
+    }
+  }
+
+  static void RecordStreamed(const Pass& p, Trace* trace) {
+    ScatterTokens(p.c.tokens, &p.c.x[0][0], &trace->streamed[0][0]);
+  }
+
+  static void RecordSceneEncoded(const Pass& p, Trace* trace) {
+    ScatterTokens(p.c.tokens, &p.c.x[0][0], &trace->scene_encoded[0][0]);
+  }
+
+  static void RecordDecoder(const Pass& p, Trace* trace) {
+    std::memcpy(trace->decoder_modes, p.c.modes, sizeof p.c.modes);
+    std::memcpy(trace->y_hat_decoder, p.c.y_hat, sizeof p.c.y_hat);
+    std::memcpy(trace->pi_decoder, p.c.pi, sizeof p.c.pi);
+  }
+
+  static void RecordRelayed(const Pass& p, Trace* trace) {
+    std::memcpy(trace->modes_relayed, p.c.modes, sizeof p.c.modes);
   }
 
   // Compact rows -> official token rows.

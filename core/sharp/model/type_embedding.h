@@ -9,13 +9,14 @@
 
 namespace sharp::model {
 
-inline void AddActorTypeEmbedding(const SharpWeights& w, int dim, int32_t type, float* token) {
+// token = encoded + the type's embedding (token may be encoded).
+inline void AddActorTypeEmbedding(const SharpWeights& w, int dim, int32_t type, const float* encoded, float* token) {
   const float* e = w.actor_type_embed + static_cast<long>(type) * dim;
-  for (int i = 0; i < dim; ++i) token[i] = token[i] + e[i];
+  for (int i = 0; i < dim; ++i) token[i] = encoded[i] + e[i];
 }
 
-inline void AddLaneTypeEmbedding(const SharpWeights& w, int dim, float* token) {
-  for (int i = 0; i < dim; ++i) token[i] = token[i] + w.lane_type_embed[i];
+inline void AddLaneTypeEmbedding(const SharpWeights& w, int dim, const float* encoded, float* token) {
+  for (int i = 0; i < dim; ++i) token[i] = encoded[i] + w.lane_type_embed[i];
 }
 
 }  // namespace sharp::model
