@@ -20,7 +20,7 @@
 namespace sharp {
 
 enum class TimedBlock : uint8_t {
-  // World-frame engines (world_engine.h, multi_agent_engine.h).
+  // World-frame engines (engine_core.h): the first two in both, the rest WorldEngine's.
   kWorldStep = 0,        // a whole Step, validation included
   kPrepareScene = 1,     // scene checks and the per-step track table
   kPreprocessTarget = 2, // one target's model input (row = its result row)
@@ -28,9 +28,9 @@ enum class TimedBlock : uint8_t {
   kWorldFrame = 4,       // one target's outputs to the world frame
   // One model step of one stream (sharp_model.h), in order.
   kModelStep = 10,       // the whole model step
-  kEncoders = 11,        // agent and lane encoders, positional and type embeddings
-  kTargetCentricEncoder = 12,
-  kContextStreamer = 13,
+  kEncoders = 11,        // token axis, agent and lane encoders, positional and type embeddings
+  kTargetCentricEncoder = 12,  // memory read (previous predictions, memory pose) and the target sets
+  kContextStreamer = 13,       // tokens + positional embedding, then the streamer
   kSceneEncoder = 14,
   kMultimodalDecoder = 15,
   kAuxiliaryPredictor = 16,

@@ -24,8 +24,8 @@
  * Every call returns a sharp_status (the values of sharp::Status, C++
  * sharp/status.h; sharp_status_name() names them). The statuses' meaning,
  * which are step-level and which per target, and what a refused step leaves
- * (nothing changed) are those of the C++ engines: sharp/engine/world_engine.h,
- * sharp/engine/multi_agent_engine.h. docs/c_api.md is the guide.
+ * (nothing changed) are those of the C++ engines (docs/robustness.md).
+ * docs/c_api.md is the guide.
  * Not thread-safe per engine; different engines may step concurrently.
  */
 #ifndef SHARP_C_SHARP_H_

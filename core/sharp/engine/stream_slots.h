@@ -5,8 +5,8 @@
 // streams that are always reset. A new track runs on a spare (a fresh stream);
 // only when its step succeeds does it take a slot, swapping streams with it
 // (Adopt): the slot's old stream becomes the spare and must be reset by the
-// caller. So a failed new track evicts nothing. The policy (documented in
-// world_engine.h, followed by both engines):
+// caller. So a failed new track evicts nothing. The policy (why:
+// docs/robustness.md, "Streams and slots"; followed by both engines):
 //   * FreeStale: every slot whose last successful step is older than the
 //     retention is freed at the start of an accepted step;
 //   * Choose: the lowest free slot, else the least recently stepped slot that
