@@ -1,0 +1,166 @@
+"""The status table of docs/robustness.md against core/sharp/status.h and the C API.
+
+Run: /usr/bin/python3 -m unittest discover -s tests/python -p test_status_table.py
+
+docs/robustness.md holds one row per value of `enum class Status`
+(core/sharp/status.h) between the markers below: the name in backticks, then
+its number. This test fails when a status is missing from the table, a row
+names a status that does not exist (or twice), or a number differs; and when
+the C API's `enum sharp_status_code` (core/sharp/c/sharp.h) does not list
+every status under its C name (SHARP_STATUS_ + the name in upper snake case)
+with the same value.
+"""
+import os
+import re
+import unittest
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+STATUS_H = os.path.join(ROOT, "core", "sharp", "status.h")
+SHARP_C_H = os.path.join(ROOT, "core", "sharp", "c", "sharp.h")
+ROBUSTNESS_MD = os.path.join(ROOT, "docs", "robustness.md")
+
+TABLE_BEGIN = "<!-- status-table: checked by tests/python/test_status_table.py -->"
+TABLE_END = "<!-- /status-table -->"
+
+
+def _read(path):
+    with open(path, encoding="utf-8") as f:
+        return f.read()
+
+
+def _strip_comments(text):
+    text = re.sub(r"/\*.*?\*/", " ", text, flags=re.S)
+    return re.sub(r"//[^\n]*", " ", text)
+
+
+def cpp_statuses(text):
+    """[(name, value)] of `enum class Status`, in declaration order."""
+    m = re.search(r"enum\s+class\s+Status\b[^{]*\{(.*?)\};", _strip_comments(text), re.S)
+    if m is None:
+        raise AssertionError("no `enum class Status` in core/sharp/status.h")
+    out = []
+    for item in m.group(1).split(","):
+        item = item.strip()
+        if not item:
+            continue
+        e = re.fullmatch(r"(k\w+)\s*=\s*(-?\d+)", item)
+        if e is None:
+            raise AssertionError("enumerator without an explicit value: %r" % item)
+        out.append((e.group(1), int(e.group(2))))
+    return out
+
+
+def c_statuses(text):
+    """{name: value} of `enum sharp_status_code`, or None when the header has none."""
+    m = re.search(r"enum\s+sharp_status_code\s*\{(.*?)\};", _strip_comments(text), re.S)
+    if m is None:
+        return None
+    out = {}
+    for item in m.group(1).split(","):
+        item = item.strip()
+        if not item:
+            continue
+        e = re.fullmatch(r"(SHARP_STATUS_\w+)\s*=\s*(-?\d+)", item)
+        if e is None:
+            raise AssertionError("C enumerator without an explicit value: %r" % item)
+        if e.group(1) in out:
+            raise AssertionError("C enumerator twice: %s" % e.group(1))
+        out[e.group(1)] = int(e.group(2))
+    return out
+
+
+def table_rows(text):
+    """[(name, value, line)] of the status table between the markers."""
+    if text.count(TABLE_BEGIN) != 1 or text.count(TABLE_END) != 1:
+        raise AssertionError("docs/robustness.md needs exactly one pair of status-table markers")
+    begin = text.index(TABLE_BEGIN) + len(TABLE_BEGIN)
+    end = text.index(TABLE_END)
+    if end < begin:
+        raise AssertionError("the status-table end marker comes before its begin marker")
+    rows = []
+    for line in text[begin:end].splitlines():
+        line = line.strip()
+        if not line.startswith("|"):
+            if line:
+                raise AssertionError("not a table row inside the status table: %r" % line)
+            continue
+        cells = [c.strip() for c in re.split(r"(?<!\\)\|", line.strip("|"))]
+        if all(re.fullmatch(r":?-+:?", c) for c in cells if c):  # the separator row
+            continue
+        if cells[0] == "status":  # the heading row
+            continue
+        name = re.fullmatch(r"`(k\w+)`", cells[0])
+        if name is None or len(cells) < 2 or not re.fullmatch(r"-?\d+", cells[1]):
+            raise AssertionError("a status row must start with | `kName` | value |: %r" % line)
+        rows.append((name.group(1), int(cells[1]), line))
+    return rows
+
+
+def c_name(cpp_name):
+    """kBlobCrcMismatch -> SHARP_STATUS_BLOB_CRC_MISMATCH."""
+    words = re.findall(r"[A-Z][a-z0-9]*", cpp_name[1:])
+    return "SHARP_STATUS_" + "_".join(w.upper() for w in words)
+
+
+class StatusTableTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.statuses = cpp_statuses(_read(STATUS_H))
+        cls.rows = table_rows(_read(ROBUSTNESS_MD))
+
+    def test_enum_parsed(self):
+        names = [n for n, _ in self.statuses]
+        self.assertIn("kOk", names)
+        self.assertEqual(len(names), len(set(names)), "a name twice in enum class Status")
+        values = [v for _, v in self.statuses]
+        self.assertEqual(len(values), len(set(values)), "a value twice in enum class Status")
+
+    def test_every_status_has_a_row(self):
+        in_table = {n for n, _, _ in self.rows}
+        missing = [n for n, _ in self.statuses if n not in in_table]
+        self.assertEqual(missing, [], "statuses of status.h missing from the table in docs/robustness.md")
+
+    def test_every_row_is_a_status(self):
+        known = {n for n, _ in self.statuses}
+        unknown = [line for n, _, line in self.rows if n not in known]
+        self.assertEqual(unknown, [], "rows of docs/robustness.md's status table that name no status of status.h")
+
+    def test_one_row_per_status(self):
+        seen, twice = set(), []
+        for n, _, _ in self.rows:
+            if n in seen:
+                twice.append(n)
+            seen.add(n)
+        self.assertEqual(twice, [], "statuses with more than one row in the status table")
+
+    def test_values_match(self):
+        value = dict(self.statuses)
+        wrong = ["%s: table %d, status.h %d" % (n, v, value[n]) for n, v, _ in self.rows
+                 if n in value and value[n] != v]
+        self.assertEqual(wrong, [], "status values in docs/robustness.md differ from status.h")
+
+    def test_rows_in_enum_order(self):
+        order = {n: i for i, (n, _) in enumerate(self.statuses)}
+        listed = [order[n] for n, _, _ in self.rows if n in order]
+        self.assertEqual(listed, sorted(listed), "status table rows not in the order of status.h")
+
+    def test_c_api_lists_every_status(self):
+        c = c_statuses(_read(SHARP_C_H))
+        if c is None:
+            self.skipTest("core/sharp/c/sharp.h has no enum sharp_status_code")
+        expected = {c_name(n): v for n, v in self.statuses}
+        missing = sorted(n for n in expected if n not in c)
+        self.assertEqual(missing, [], "statuses of status.h without a C name in sharp.h's sharp_status_code")
+        wrong = sorted("%s: C %d, C++ %d" % (n, c[n], v) for n, v in expected.items() if c[n] != v)
+        self.assertEqual(wrong, [], "C status values differ from status.h")
+        extra = sorted(n for n in c if n not in expected)
+        self.assertEqual(extra, [], "C statuses that are no value of sharp::Status")
+
+    def test_c_name_spelling(self):
+        self.assertEqual(c_name("kOk"), "SHARP_STATUS_OK")
+        self.assertEqual(c_name("kBlobCrcMismatch"), "SHARP_STATUS_BLOB_CRC_MISMATCH")
+        self.assertEqual(c_name("kStepNonFiniteOutput"), "SHARP_STATUS_STEP_NON_FINITE_OUTPUT")
+
+
+if __name__ == "__main__":
+    unittest.main()
