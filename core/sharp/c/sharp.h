@@ -1,32 +1,17 @@
 /* sharp/c/sharp.h: the C99 API of sharp-embedded over the world-frame engines.
  *
  * For C and AUTOSAR code bases that cannot include the C++ headers. It wraps
- * the two world-frame engines at fixed, documented capacities (below):
- *   sharp_world_engine: WorldEngine<Av2WorldDefault> (single-agent AV2,
- *     64 agents / 256 lanes, 16 target streams, up to 16 targets per step);
- *   sharp_ma_engine:    MultiAgentWorldEngine<Av2MaDefault> (8 rows).
- * The scene and the results are plain C structs with fixed-width fields only
- * (no bool, no enum-typed fields), so their layout does not depend on the
- * application's compiler flags. Memory is the caller's: query the engine's
- * size and alignment, hand in that block, and the engine lives there (no
- * heap, no exceptions; no call allocates). The weight blob is the caller's
- * too: 64-byte aligned, resident and unchanged while the engine is used; so
- * is its companion file of packed weight panels (codegen/sharp-pack), which
- * the *_init_packed calls take for full-speed steps with the same bits.
- *
- *   size_t n = sharp_world_engine_size();            // ~15 MB: static storage
- *   sharp_world_engine* e;
- *   sharp_status s = sharp_world_engine_init(memory, n, blob, blob_size, NULL, &e);
- *   // or, with the blob's companion (faster steps): sharp_world_engine_init_packed(
- *   //   memory, n, blob, blob_size, pack, pack_size, NULL, &e)
- *   s = sharp_world_engine_step(e, &scene, &result); // every observation window
- *
- * Every call returns a sharp_status (the values of sharp::Status, C++
- * sharp/status.h; sharp_status_name() names them). The statuses' meaning,
- * which are step-level and which per target, and what a refused step leaves
- * (nothing changed) are those of the C++ engines (docs/robustness.md).
- * docs/c_api.md is the guide.
+ * the two world-frame engines at fixed capacities (below): sharp_world_engine
+ * is WorldEngine<Av2WorldDefault> (single-agent AV2, 64 agents / 256 lanes,
+ * 16 target streams, up to 16 targets per step), sharp_ma_engine is
+ * MultiAgentWorldEngine<Av2MaDefault> (8 rows). Plain C structs with
+ * fixed-width fields only (no bool, no enum-typed fields). Memory, the weight
+ * blob and its companion file are the caller's; no call allocates or throws.
  * Not thread-safe per engine; different engines may step concurrently.
+ * Every call returns a sharp_status (the values of sharp::Status): what each
+ * means, which calls return it and the order of the checks are
+ * docs/robustness.md (this API's own: section 7.8). The guide, with the
+ * calls in order and the memory they need: docs/c_api.md.
  */
 #ifndef SHARP_C_SHARP_H_
 #define SHARP_C_SHARP_H_

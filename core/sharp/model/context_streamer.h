@@ -9,14 +9,9 @@
 //     has biased interaction (ids compared in float32, agent queries against
 //     every memory id, lanes included);
 //   * lane tokens attend to the memory lanes only, without bias.
-// The official code runs the module twice (agents, lanes) with the same
-// weights; both query sets are one residual stream here and share the memory
-// key/value projection, which is the same arithmetic. Padding tokens keep
-// their pre-stream values in the official code; they are not on the compact
-// axis at all here.
-//
 // At a stream's first step the memory is the current scene itself with zero
 // pose (official `memory_dict is None`), so its MLN equals the current MLN.
+// How the official two passes map onto one residual stream: above the class.
 #pragma once
 
 #include <cstring>
@@ -36,6 +31,11 @@ struct StreamerMemory {
   int num_agents = 0;             // memory rows [0, num_agents) are agents
 };
 
+// The official code runs the module twice (agents, lanes) with the same
+// weights; both query sets are one residual stream here and share the memory
+// key/value projection, which is the same arithmetic. Padding tokens keep
+// their pre-stream values in the official code; they are not on the compact
+// axis at all here.
 template <class Cfg>
 class ContextStreamer {
  public:

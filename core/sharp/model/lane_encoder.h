@@ -7,22 +7,11 @@
 //   g  = max over points of f1
 //   h  = ReLU(BN(conv0'([g, f1])))          second conv sees [global, per point]
 //   out = max over points of conv3'(h)
-// BatchNorms are folded into conv0/conv0' by the converter. Exact rewrites
-// (in real arithmetic; they change rounding):
-//   * the global half of conv0' is the same for all points of a lane, so it is
-//     computed once per lane (W[:, :256] g + b) and the per-point half is
-//     added to it in the GEMM's epilogue (Epilogue::row_add: the lane's row
-//     for its P point rows, no copy per point);
-//   * the per-point half W[:, 256:] f1 = W[:, 256:] (W3 h1 + b3) is computed as
-//     (W[:, 256:] W3) h1, with W[:, 256:] b3 added to the per-lane bias: conv3
-//     and the per-point half of conv0' are two consecutive linear maps, and the
-//     folded one reads the 128-wide h1 instead of the 256-wide f1 (a quarter of
-//     the encoder's FLOPs). f1 is still computed for its max over points.
-// The folded matrix depends on the weights only. It is recomputed at every
-// step into the step's scratch (Fold: 16.8 MFLOP, 0.5 % of a step) instead of
-// being kept from Init, so the engine holds no weight-derived copy.
-// Lanes are independent: chunks of kChunk lanes are independent tasks, and
-// the chunking never changes a result.
+// BatchNorms are folded into conv0/conv0' by the converter; two exact
+// rewrites of conv0' (the global half once per lane, the per-point half
+// folded with conv3) are described above the class. Lanes are independent:
+// chunks of kChunk lanes are independent tasks, and the chunking never
+// changes a result.
 #pragma once
 
 #include <cstdint>
@@ -35,6 +24,19 @@
 
 namespace sharp::model {
 
+// Exact rewrites (in real arithmetic; they change rounding):
+//   * the global half of conv0' is the same for all points of a lane, so it is
+//     computed once per lane (W[:, :256] g + b) and the per-point half is
+//     added to it in the GEMM's epilogue (Epilogue::row_add: the lane's row
+//     for its P point rows, no copy per point);
+//   * the per-point half W[:, 256:] f1 = W[:, 256:] (W3 h1 + b3) is computed as
+//     (W[:, 256:] W3) h1, with W[:, 256:] b3 added to the per-lane bias: conv3
+//     and the per-point half of conv0' are two consecutive linear maps, and the
+//     folded one reads the 128-wide h1 instead of the 256-wide f1 (a quarter of
+//     the encoder's FLOPs). f1 is still computed for its max over points.
+// The folded matrix depends on the weights only. It is recomputed at every
+// step into the step's scratch (Fold: 16.8 MFLOP, 0.5 % of a step) instead of
+// being kept from Init, so the engine holds no weight-derived copy.
 template <class Cfg>
 class LaneEncoder {
  public:

@@ -12,14 +12,7 @@
 //   official quirk `target_encoder[:, 0] = 0`: it indexes the MODE axis, so
 //   mode 0's whole set enters the blocks as zeros (copied here);
 //   2 self-attention blocks over each set, target_norm, + target_center_embed(e_k).
-//
-// The official code pads the sets to a common length and masks the padding;
-// here each set is compacted, which is the same computation without the
-// masked keys. Modes are independent tasks (run on the engine's workers).
-// Exact rewrite for mode 0: its members all enter as the same
-// (zero) vector and every block treats rows alike, so all its rows stay equal;
-// the blocks run on one row, which is copied to the others (the attention of
-// one key instead of n equal keys differs only by rounding).
+// Modes are independent tasks; how the sets are compacted: above the class.
 #pragma once
 
 #include <cmath>
@@ -46,6 +39,13 @@ struct TargetSets {
   alignas(64) float feat[kK][kS][kD];
 };
 
+// The official code pads the sets to a common length and masks the padding;
+// here each set is compacted, which is the same computation without the
+// masked keys. Modes are independent tasks (run on the engine's workers).
+// Exact rewrite for mode 0: its members all enter as the same
+// (zero) vector and every block treats rows alike, so all its rows stay equal;
+// the blocks run on one row, which is copied to the others (the attention of
+// one key instead of n equal keys differs only by rounding).
 template <class Cfg>
 class TargetCentricEncoder {
  public:

@@ -11,10 +11,8 @@
 //                       share norm1; several query segments may attend to
 //                       different key ranges of the same memory, each with an
 //                       optional additive bias.
-//
-// Sizes are run-time here (these are the shared kernels of the templated
-// blocks); every buffer comes from the caller's Scratch, sized by the
-// *ScratchFloats functions.
+// Sizes are run-time (the shared kernels of the templated blocks); every
+// buffer comes from the caller's Scratch, sized by *ScratchFloats.
 #pragma once
 
 #include <cstddef>

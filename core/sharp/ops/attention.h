@@ -7,13 +7,7 @@
 //       are not padding, O_h = A_h V_h
 //   out = concat_h(O_h) Wo^T + bo
 //
-// `bias` is torch's float attn_mask shared by all heads, indexed
-// [query row][key within its sequence]; `key_padding_mask` is torch's
-// (nonzero = ignore that key). Rows are `batch` sequences of equal length
-// laid out one after another (torch's batch dimension): query i of sequence b
-// sees only the keys of sequence b. A query whose keys are all padding gets
-// zeros (torch would give NaN; the engine never produces that case).
-//
+// `bias`, `key_padding_mask` and the batch layout: above AttendArgs below.
 // The pieces are exposed so that blocks can share a key/value projection
 // between several query sets (the context streamer does). Every product is a
 // sharp/ops/gemm.h GEMM, so results are bit-reproducible. No heap: buffers
@@ -59,6 +53,12 @@ void ProjectKeysOrValues(const MhaWeights& w, int dim, int which, const float* x
 void ProjectQkv(const MhaWeights& w, int dim, int heads, const float* x, int ldx, int rows, float* qkv, int ldqkv,
                 GemmScratch* gs);
 
+// `bias` is torch's float attn_mask shared by all heads, indexed
+// [query row][key within its sequence]; `key_padding_mask` is torch's
+// (nonzero = ignore that key). Rows are `batch` sequences of equal length
+// laid out one after another (torch's batch dimension): query i of sequence b
+// sees only the keys of sequence b. A query whose keys are all padding gets
+// zeros (torch would give NaN; the engine never produces that case).
 struct AttendArgs {
   int batch = 1;              // sequences
   int queries_per_seq = 0;

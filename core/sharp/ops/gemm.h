@@ -4,6 +4,25 @@
 //   GemmNN:     C = epilogue(A * B)     A [m x k], B [k x n]
 //   GemmPacked: C = epilogue(A * W^T)   W pre-packed once by PackWeights (weights at Init)
 //
+// Deterministic: each element of C is one fixed chain over k set by the active
+// kernel set (sharp/ops/kernel_set.h), whatever the tiling, B layout or thread
+// split (the exact sequence and the epilogue's order: above struct Epilogue
+// below; docs/determinism.md).
+// Memory: no heap. GemmNT packs a panel of W (kGemmPanel columns) into the
+// caller's GemmScratch (k <= kGemmMaxK); GemmNN reads B in place (any k);
+// GemmPacked reads panels made by PackWeights (any k). Larger k in a packing
+// case is a programming error and traps.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "sharp/ops/kernel_set.h"
+
+namespace sharp::ops {
+
+enum class Activation : uint8_t { kNone, kRelu, kGelu };
+
 // Determinism: every element of C is a chain over p = 0..k-1 in ascending p,
 // started from +0, with one step per term, fixed by the active kernel set
 // (sharp/ops/kernel_set.h):
@@ -20,23 +39,8 @@
 // (docs/determinism.md); the AVX2+FMA and AVX-512 sets agree bit for bit.
 //
 // Epilogue, in this order: t = acc; t = t + bias[j] (if bias); t = C_old + t
-// (if accumulate: residual connections); t = act(t).
-//
-// Memory: no heap. GemmNT packs a panel of W (kGemmPanel columns) into the
-// caller's GemmScratch (k <= kGemmMaxK); GemmNN reads B in place (any k);
-// GemmPacked reads panels made by PackWeights (any k). Larger k in a packing
-// case is a programming error and traps.
-#pragma once
-
-#include <cstddef>
-#include <cstdint>
-
-#include "sharp/ops/kernel_set.h"
-
-namespace sharp::ops {
-
-enum class Activation : uint8_t { kNone, kRelu, kGelu };
-
+// (if accumulate: residual connections; or the row of row_add instead);
+// t = act(t).
 struct Epilogue {
   const float* bias = nullptr;  // [n] or null
   bool accumulate = false;      // add the result to C's previous contents

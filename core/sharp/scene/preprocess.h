@@ -1,13 +1,92 @@
-// Preprocessing: world-frame SceneInput -> ModelInput<Cfg> of one target.
+// Preprocessing (AV2): world-frame SceneInput -> ModelInput<Cfg> of one target.
 //
-// This is the official `Av2Dataset.process_single_agent` (src/datamodules/
-// av2_dataset.py) for the window ending at the current frame, followed by the
+// The official `Av2Dataset.process_single_agent` (src/datamodules/
+// av2_dataset.py) for the window ending at the current frame, then the
 // official `collate_fn` for a batch of one row, preceded by the float32
 // conversion of `Av2Extractor` (av2_extractor.py). Within the model's
 // capacity the result is the official one, bit for bit on the reference
-// platform (below), masks, ids and counts included.
+// platform, masks, ids and counts included (what is computed, the capacity
+// rule and the exceptions: the comment above PreprocessTarget below).
 //
-// Use:
+//   Status s = PrepareScene(scene, prepared);                  // once per step
+//   s = PreprocessTarget(prepared, id, scratch, input, info);  // per target
+//
+// No heap, no exceptions. Statuses, in the order they are checked:
+// docs/robustness.md section 7.5; on error the outputs are undefined.
+#pragma once
+
+#include <cstdint>
+
+#include "sharp/model/model_io.h"
+#include "sharp/scene/preset_output_view.h"
+#include "sharp/scene/scene_input.h"
+#include "sharp/status.h"
+
+namespace sharp {
+namespace scene {
+
+// The scene in float32, as the official extractor stores it. Filled by
+// PrepareScene; read-only for PreprocessTarget (several targets may be
+// preprocessed from one PreparedScene concurrently, each with its own scratch).
+struct PreparedScene {
+  bool ready = false;
+  int num_tracks = 0;
+  int num_lanes = 0;
+  float timestamp = 0.0f;
+  int64_t track_id[kMaxTracks] = {};
+  int32_t combined_type[kMaxTracks] = {};
+  bool valid[kMaxTracks][kHistoryFrames] = {};
+  float xy[kMaxTracks][kHistoryFrames][2] = {};   // 0 where invalid
+  float heading[kMaxTracks][kHistoryFrames] = {};  // 0 where invalid
+  float speed[kMaxTracks][kHistoryFrames] = {};    // |v| of the float32 velocity; 0 where invalid
+  float lane_xy[kMaxLanes][kLanePoints][2] = {};
+  float lane_id[kMaxLanes] = {};  // |x9 - y9|, world frame, float32
+  // Tracks dropped for a non-finite or implausible value (scene_input.h):
+  // every frame marked invalid here, so they are no agent of any target.
+  bool dropped[kMaxTracks] = {};
+  int num_dropped = 0;
+  int64_t dropped_track_id[kMaxTracks] = {};  // their ids, in input order
+};
+
+// Per-target scratch (about 15 KiB); contents are meaningless between calls.
+struct PreprocessScratch {
+  uint32_t lane_valid_bits[kMaxLanes];
+  float lane_dist[kMaxLanes];
+  float lane_box[kMaxLanes][4];  // min x, min y, max x, max y of the 20 points (zeroed invalid ones included)
+  int16_t lane_list[kMaxLanes];
+  int16_t agent_list[kMaxTracks];
+  float agent_dist[kMaxTracks];
+  float agent_xy[kMaxTracks][2];  // rotated frame-9 position
+};
+
+template <class Cfg>
+struct PreprocessInfo {
+  bool truncated = false;        // agents_truncated || lanes_truncated
+  bool agents_truncated = false;
+  bool lanes_truncated = false;
+  int official_num_agents = 0;   // agent tokens the official pipeline produces (target included)
+  int official_num_lanes = 0;    // lane tokens the official pipeline produces
+  // For each token row: index into SceneInput::tracks / SceneInput::lanes
+  // (-1 for padding rows).
+  int16_t agent_track_index[Cfg::kMaxAgents];
+  int16_t lane_index[Cfg::kMaxLanes];
+};
+
+// Validates the scene and converts it to float32 (the extractor step).
+// Statuses, in the order they are checked: docs/robustness.md section 7.5. A
+// track with a bad value in a valid frame (NaN, Inf, beyond float32 or a
+// plausibility limit of scene_input.h) is no error: it is dropped
+// (PreparedScene::dropped).
+Status PrepareScene(const SceneInput& scene, PreparedScene& out);
+
+namespace detail {
+using OutputView = PresetOutputView<kHistoryFrames, kLanePoints>;
+Status PreprocessTarget(const PreparedScene& scene, int64_t target_id, PreprocessScratch& scratch,
+                        const OutputView& out);
+}  // namespace detail
+
+// Builds the model input of the track `target_id`.
+//
 //   static SceneInput scene;            // filled by the integrator each step
 //   static PreparedScene prepared;      // float32 scene (the extractor's output)
 //   static PreprocessScratch scratch;   // per-target scratch, reused
@@ -71,97 +150,7 @@
 //     a point within ~2e-5 m of the box edge, or an agent whose distance to
 //     the nearest lane point is within 5 mm of 5 m).
 //
-// Status codes (no call aborts or throws; on error the outputs are undefined):
-//   PrepareScene:     kSceneTooManyTracks, kSceneTooManyLanes,
-//                     kSceneTooManyTargets, kSceneNonFinite (time_s is
-//                     NaN/Inf or overflows float32), kSceneTimeOutOfRange
-//                     (|time_s| > kMaxTimeS), kSceneBadObjectType,
-//                     kSceneDuplicateTrackId, kSceneNonFinite (a lane point
-//                     is NaN/Inf or overflows float32), kSceneLaneOutOfRange
-//                     (a lane point beyond kMaxWorldCoordinateM),
-//                     kSceneDegenerateLane (float32
-//                     points 9 and 10 coincide: the official code would give
-//                     the lane angle 0 silently), kSceneNoLanes (num_lanes 0).
-//                     A track with a bad value in a valid frame (NaN, Inf,
-//                     beyond float32 or a plausibility limit of
-//                     scene_input.h) is not an error: it is dropped
-//                     (PreparedScene::dropped_track_id).
-//   PreprocessTarget: kSceneNotPrepared, kSceneTargetNotFound, kSceneBadTrack
-//                     (the target's track was dropped),
-//                     kSceneTargetNotObserved (target invalid at frame 9),
-//                     kSceneHeadingOutOfRange (|theta| >= 125 rad: outside the
-//                     range of torch_math's Sin/Cos), kSceneNoLanes (no lane
-//                     point inside the target's box: the official code fails
-//                     there and the model would produce NaN).
-#pragma once
-
-#include <cstdint>
-
-#include "sharp/model/model_io.h"
-#include "sharp/scene/preset_output_view.h"
-#include "sharp/scene/scene_input.h"
-#include "sharp/status.h"
-
-namespace sharp {
-namespace scene {
-
-// The scene in float32, as the official extractor stores it. Filled by
-// PrepareScene; read-only for PreprocessTarget (several targets may be
-// preprocessed from one PreparedScene concurrently, each with its own scratch).
-struct PreparedScene {
-  bool ready = false;
-  int num_tracks = 0;
-  int num_lanes = 0;
-  float timestamp = 0.0f;
-  int64_t track_id[kMaxTracks] = {};
-  int32_t combined_type[kMaxTracks] = {};
-  bool valid[kMaxTracks][kHistoryFrames] = {};
-  float xy[kMaxTracks][kHistoryFrames][2] = {};   // 0 where invalid
-  float heading[kMaxTracks][kHistoryFrames] = {};  // 0 where invalid
-  float speed[kMaxTracks][kHistoryFrames] = {};    // |v| of the float32 velocity; 0 where invalid
-  float lane_xy[kMaxLanes][kLanePoints][2] = {};
-  float lane_id[kMaxLanes] = {};  // |x9 - y9|, world frame, float32
-  // Tracks dropped for a non-finite or implausible value (scene_input.h):
-  // every frame marked invalid here, so they are no agent of any target.
-  bool dropped[kMaxTracks] = {};
-  int num_dropped = 0;
-  int64_t dropped_track_id[kMaxTracks] = {};  // their ids, in input order
-};
-
-// Per-target scratch (about 15 KiB); contents are meaningless between calls.
-struct PreprocessScratch {
-  uint32_t lane_valid_bits[kMaxLanes];
-  float lane_dist[kMaxLanes];
-  float lane_box[kMaxLanes][4];  // min x, min y, max x, max y of the 20 points (zeroed invalid ones included)
-  int16_t lane_list[kMaxLanes];
-  int16_t agent_list[kMaxTracks];
-  float agent_dist[kMaxTracks];
-  float agent_xy[kMaxTracks][2];  // rotated frame-9 position
-};
-
-template <class Cfg>
-struct PreprocessInfo {
-  bool truncated = false;        // agents_truncated || lanes_truncated
-  bool agents_truncated = false;
-  bool lanes_truncated = false;
-  int official_num_agents = 0;   // agent tokens the official pipeline produces (target included)
-  int official_num_lanes = 0;    // lane tokens the official pipeline produces
-  // For each token row: index into SceneInput::tracks / SceneInput::lanes
-  // (-1 for padding rows).
-  int16_t agent_track_index[Cfg::kMaxAgents];
-  int16_t lane_index[Cfg::kMaxLanes];
-};
-
-// Validates the scene and converts it to float32 (the extractor step).
-Status PrepareScene(const SceneInput& scene, PreparedScene& out);
-
-namespace detail {
-using OutputView = PresetOutputView<kHistoryFrames, kLanePoints>;
-Status PreprocessTarget(const PreparedScene& scene, int64_t target_id, PreprocessScratch& scratch,
-                        const OutputView& out);
-}  // namespace detail
-
-// Builds the model input of the track `target_id` (see the top of this file).
+// Statuses, in the order they are checked: docs/robustness.md section 7.5.
 template <class Cfg>
 Status PreprocessTarget(const PreparedScene& scene, int64_t target_id, PreprocessScratch& scratch,
                         ModelInput<Cfg>& input, PreprocessInfo<Cfg>& info) {

@@ -5,29 +5,13 @@
 // ends at log frame k - 1: positions only (no heading, velocity or object
 // type: the dataset sets every actor type to 0), 5 frames at 10 Hz, and
 // 10-point Argoverse-1 centerlines. Capacities and plausibility limits are
-// those of scene_input.h (kMaxTracks, kMaxLanes, kMaxTargets,
-// kMaxWorldCoordinateM, kMaxTimeS); the frame-to-frame displacement limit is
-// kMaxSpeedMps * 0.1 s per frame.
-//
-// Quirks (quirk_mode.h, ../../docs/presets_data.md). In QuirkMode::kCausal
-// only `frames` are read:
-//   theta   = direction from the target's first valid window frame to its
-//             last (official at k = 5: frame 0 of the log to frame 4);
-//   heading = direction from window frame 3 to frame 4 of each agent.
-// In QuirkMode::kOfficialReplay the official values are built from the extra
-// fields, which the caller fills from the log:
-//   theta_anchor  = the track's position at log frame 0 (P9: theta is the
-//                   direction from there to frame k - 1; the official code
-//                   uses the extractor's (0, 0) where frame 0 is unobserved,
-//                   and so does this when valid is false);
-//   heading_frames = its positions at log frames 2k - 7 and 2k - 6 (P10:
-//                   window indices k - 2 and k - 1 of the 50-frame slice that
-//                   starts at k - 5; the heading is 0 unless both are valid).
-//
-// Precision: as scene_input.h, the caller's doubles are rounded to float32
-// where the official extractor does (.float() of the CSV values and
-// centerlines); the frame rotation is then done in float64 as av1_dataset.py
-// does it (preprocess_av1.h).
+// those of scene_input.h (docs/robustness.md section 1); the frame-to-frame
+// displacement limit is kMaxSpeedMps * 0.1 s per frame. The caller's doubles
+// are rounded to float32 where the official extractor does (.float() of the
+// CSV values and centerlines); the frame rotation is then done in float64 as
+// av1_dataset.py does it (preprocess_av1.h).
+// The official look-ahead quirks and what QuirkMode does with them:
+// Track::theta_anchor below, quirk_mode.h, docs/presets_data.md.
 #pragma once
 
 #include <cstdint>
@@ -56,7 +40,20 @@ struct Track {
   int64_t id = 0;
   // frames[0] is the oldest frame of the window, frames[4] the current one.
   PointFrame frames[kHistoryFrames];
-  // kOfficialReplay only (see the top of this file).
+  // Quirks (quirk_mode.h, docs/presets_data.md). In QuirkMode::kCausal only
+  // `frames` are read:
+  //   theta   = direction from the target's first valid window frame to its
+  //             last (official at k = 5: frame 0 of the log to frame 4);
+  //   heading = direction from window frame 3 to frame 4 of each agent.
+  // In QuirkMode::kOfficialReplay the official values are built from the
+  // two fields below, which the caller fills from the log:
+  //   theta_anchor  = the track's position at log frame 0 (P9: theta is the
+  //                   direction from there to frame k - 1; the official code
+  //                   uses the extractor's (0, 0) where frame 0 is unobserved,
+  //                   and so does this when valid is false);
+  //   heading_frames = its positions at log frames 2k - 7 and 2k - 6 (P10:
+  //                   window indices k - 2 and k - 1 of the 50-frame slice that
+  //                   starts at k - 5; the heading is 0 unless both are valid).
   PointFrame theta_anchor;
   PointFrame heading_frames[2];  // log frames 2k - 7, 2k - 6 (earlier first)
 };

@@ -6,21 +6,10 @@
 // annotation's translation and quaternion yaw), the category, and 20-point
 // centerlines in float64 (the extractor's interp_arc(20, ...) of the
 // discretised lane; they stay float64 until the frame rotation). Capacities
-// and plausibility limits are those of scene_input.h; the frame-to-frame
-// displacement limit is kMaxSpeedMps * 0.5 s per frame.
-//
-// Quirk (quirk_mode.h, ../../docs/presets_data.md; MODEL_NOTES_PRESETS P6): the
-// model reads x_angles[:, :, -1], and nus_dataset.py never splits the heading
-// into history and future, so that is the heading at the last frame of the
-// dataset window, sample min(k + 11, 16) of the 17-sample log: a future
-// frame. kCausal uses the heading of the current frame (frames[1]) instead;
-// kOfficialReplay uses `window_end_heading`, which the caller fills from the
-// log (not valid: the official code leaves the extractor's 0, unrotated).
-//
-// Categories (P15): the model's actor type is getCatId of the nuScenes
-// category name (0 car/ego, 1 human, 2 bicycle, 3 truck/bus.rigid/motorcycle/
-// trailer/construction/other/unknown vehicle, 4 animal/object/static.manmade,
-// 5 anything else); CategoryId() below is that mapping.
+// and plausibility limits are those of scene_input.h (docs/robustness.md
+// section 1); the frame-to-frame displacement limit is kMaxSpeedMps * 0.5 s
+// per frame. The look-ahead quirk of the heading and what QuirkMode does with
+// it: Track::window_end_heading below, quirk_mode.h, docs/presets_data.md.
 #pragma once
 
 #include <cstdint>
@@ -55,7 +44,14 @@ struct Track {
   int64_t id = 0;
   int32_t category = 5;  // CategoryId(category name): 0 .. kActorTypes - 1
   TrackFrame frames[kHistoryFrames];  // frames[1] is the current sample
-  HeadingSample window_end_heading;   // kOfficialReplay only (see the top)
+  // Quirk P6 (quirk_mode.h, docs/presets_data.md): the model reads
+  // x_angles[:, :, -1], and nus_dataset.py never splits the heading into
+  // history and future, so that is the heading at the last frame of the
+  // dataset window, sample min(k + 11, 16) of the 17-sample log: a future
+  // frame. kCausal uses the heading of the current frame (frames[1]) instead;
+  // kOfficialReplay uses `window_end_heading`, which the caller fills from the
+  // log (not valid: the official code leaves the extractor's 0, unrotated).
+  HeadingSample window_end_heading;   // kOfficialReplay only
 };
 
 struct LaneSegment {
@@ -77,6 +73,9 @@ struct SceneInput {
 
 // getCatId (nus_extractor.py) of a NUL-terminated nuScenes category name:
 // the same substring tests in the same order. Never fails (unknown names: 5).
+// The model's actor type: 0 car/ego, 1 human, 2 bicycle, 3 truck/bus.rigid/
+// motorcycle/trailer/construction/other/unknown vehicle, 4 animal/object/
+// static.manmade, 5 anything else.
 int32_t CategoryId(const char* category_name);
 
 }  // namespace nuscenes
