@@ -2,9 +2,12 @@
 //
 // Nothing in core/ throws or aborts on bad input: each call returns one of
 // these (TfLiteStatus style, but specific enough that a log line names the
-// defect). Values are stable: new codes are appended within their group.
-// C programs use sharp/c/sharp.h, whose sharp_status holds the same values
-// (static_asserts in core/src/c/sharp_c_api.cpp; add a code in both).
+// defect). What each means, which calls return it, what the caller should do
+// and the order of every call's checks: docs/robustness.md (its status table
+// is checked against this enum by tests/python/test_status_table.py). Values
+// are stable: new codes are appended within their group. C programs use
+// sharp/c/sharp.h, whose sharp_status holds the same values (static_asserts
+// in core/src/c/sharp_c_api.cpp); add a code in both and in the table.
 #pragma once
 
 #include <cstdint>
@@ -82,7 +85,8 @@ enum class Status : int32_t {
   kEngineDuplicateTargetId = 400,  // step-level: a track id twice in SceneInput::target_ids
   kEngineSlotsFull = 401,          // target-level: new track id, no free slot, and every slot
                                    // holds a track that is a target of this step (none evicted)
-  kEngineBadOptions = 402,         // Init: WorldEngineOptions out of range (retention not in [0, T_f * 0.1 s])
+  kEngineBadOptions = 402,         // Init: engine options out of range (retention or max clock jump;
+                                   // docs/robustness.md)
   kEngineResultTooSmall = 403,     // step-level: more targets than the WorldStepResult has rows
   kEngineClockJump = 404,          // step-level: time_s more than max_time_jump_s after the previous
                                    // accepted step (after a real discontinuity: Reset(), then step)

@@ -1,8 +1,13 @@
-// Register kernel for attention over short sequences (sharp/ops/attention.h,
-// AttendShortSequences): the agent encoder's 10 history steps, 8 heads of 16
-// per agent, 2048 (sequence, head) pairs per full step. Through the general
-// path each pair is three tiny GEMM calls plus a softmax row per query; here
-// one pair is one pass in zmm registers.
+// Register kernel for short sequences with an additive bias
+// (sharp/ops/attention.h, AttendShortSequences): head_dim 16, at most 16 keys
+// per sequence. Attend tries the key-major kernel first
+// (attention_key_major_kernels.inc), which takes every call without a bias,
+// the agent encoder's history steps included; this kernel gets the biased
+// ones it declines: the context streamer's agent queries with the
+// same-instance bias, when the memory holds at most 16 tokens. Longer biased
+// sequences take the general path (attention_kernels.inc), where each
+// (sequence, head) pair is three tiny GEMM calls plus a softmax row per
+// query; here one pair is one pass in zmm registers.
 //
 // Same bits as the general path of Attend: per element the same operations in
 // the same order (the FMA chains of the two products in ascending order from
