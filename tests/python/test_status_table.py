@@ -33,39 +33,41 @@ def _strip_comments(text):
     return re.sub(r"//[^\n]*", " ", text)
 
 
-def cpp_statuses(text):
-    """[(name, value)] of `enum class Status`, in declaration order."""
-    m = re.search(r"enum\s+class\s+Status\b[^{]*\{(.*?)\};", _strip_comments(text), re.S)
+def _enumerators(text, enum_re, name_re, what):
+    """[(name, value)] of the enum matched by enum_re, in declaration order; None if absent."""
+    m = re.search(enum_re + r"[^{]*\{(.*?)\};", _strip_comments(text), re.S)
     if m is None:
-        raise AssertionError("no `enum class Status` in core/sharp/status.h")
+        return None
     out = []
     for item in m.group(1).split(","):
         item = item.strip()
         if not item:
             continue
-        e = re.fullmatch(r"(k\w+)\s*=\s*(-?\d+)", item)
+        e = re.fullmatch(r"(%s)\s*=\s*(-?\d+)" % name_re, item)
         if e is None:
-            raise AssertionError("enumerator without an explicit value: %r" % item)
+            raise AssertionError("%s enumerator without an explicit value: %r" % (what, item))
         out.append((e.group(1), int(e.group(2))))
+    return out
+
+
+def cpp_statuses(text):
+    """[(name, value)] of `enum class Status`, in declaration order."""
+    out = _enumerators(text, r"enum\s+class\s+Status\b", r"k\w+", "C++")
+    if out is None:
+        raise AssertionError("no `enum class Status` in core/sharp/status.h")
     return out
 
 
 def c_statuses(text):
     """{name: value} of `enum sharp_status_code`, or None when the header has none."""
-    m = re.search(r"enum\s+sharp_status_code\s*\{(.*?)\};", _strip_comments(text), re.S)
-    if m is None:
+    items = _enumerators(text, r"enum\s+sharp_status_code", r"SHARP_STATUS_\w+", "C")
+    if items is None:
         return None
     out = {}
-    for item in m.group(1).split(","):
-        item = item.strip()
-        if not item:
-            continue
-        e = re.fullmatch(r"(SHARP_STATUS_\w+)\s*=\s*(-?\d+)", item)
-        if e is None:
-            raise AssertionError("C enumerator without an explicit value: %r" % item)
-        if e.group(1) in out:
-            raise AssertionError("C enumerator twice: %s" % e.group(1))
-        out[e.group(1)] = int(e.group(2))
+    for name, value in items:
+        if name in out:
+            raise AssertionError("C enumerator twice: %s" % name)
+        out[name] = value
     return out
 
 
