@@ -13,7 +13,7 @@ bool UseKernelSetFromEnvironment() {
   using sharp::ops::KernelSet;
   KernelSet set;
   if (std::strcmp(v, "sse2") == 0 || std::strcmp(v, "generic") == 0) {
-    set = KernelSet::kSse2;
+    set = KernelSet::kPortable;
   } else if (std::strcmp(v, "avx2") == 0 || std::strcmp(v, "avx2-fma") == 0) {
     set = KernelSet::kAvx2Fma;
   } else if (std::strcmp(v, "avx512") == 0 || std::strcmp(v, "avx512-fma") == 0) {

@@ -35,7 +35,7 @@ static_assert(PackedWeightFloats(65, 3) == 128 * 3, "packed size independent of 
 
 bool ParseSet(const char* name, KernelSet* set) {
   const std::string s = name;
-  if (s == "sse2" || s == "generic") *set = KernelSet::kSse2;
+  if (s == "sse2" || s == "generic") *set = KernelSet::kPortable;
   else if (s == "avx2" || s == "avx2-fma") *set = KernelSet::kAvx2Fma;
   else if (s == "avx512" || s == "avx512-fma") *set = KernelSet::kAvx512Fma;
   else if (s == "neon" || s == "neon-fma") *set = KernelSet::kNeonFma;
@@ -47,7 +47,7 @@ bool ParseSet(const char* name, KernelSet* set) {
 // forced set; taken before main.
 struct StartupChoice {
   bool forced = false;
-  KernelSet first = KernelSet::kSse2;
+  KernelSet first = KernelSet::kPortable;
   StartupChoice() {
     const char* env = std::getenv("SHARP_KERNELS");
     if (env != nullptr && *env != '\0' && std::string(env) != "auto") {
@@ -67,7 +67,7 @@ bool CpuOffers(KernelSet set) {
 #if defined(__x86_64__)
   __builtin_cpu_init();
   switch (set) {
-    case KernelSet::kSse2: return true;
+    case KernelSet::kPortable: return true;
     case KernelSet::kAvx2Fma: return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
     case KernelSet::kAvx512Fma:
       return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
@@ -77,9 +77,9 @@ bool CpuOffers(KernelSet set) {
   }
   return false;
 #elif defined(__aarch64__)
-  return set == KernelSet::kSse2 || set == KernelSet::kNeonFma;  // both in the base architecture
+  return set == KernelSet::kPortable || set == KernelSet::kNeonFma;  // both in the base architecture
 #else
-  return set == KernelSet::kSse2;
+  return set == KernelSet::kPortable;
 #endif
 }
 
@@ -90,7 +90,7 @@ struct KeepActive {
 };
 
 TEST(KernelDispatchTest, PicksWhatTheCpuOffers) {
-  KernelSet widest = KernelSet::kSse2;
+  KernelSet widest = KernelSet::kPortable;
   bool any = false;
   for (int i = 0; i < kKernelSetCount; ++i) {
     const auto s = static_cast<KernelSet>(i);
@@ -107,12 +107,12 @@ TEST(KernelDispatchTest, PicksWhatTheCpuOffers) {
   std::printf("  active %s (%s)\n", KernelSetName(ActiveKernelSet()), g_startup.forced ? "forced" : "auto");
 #if defined(__x86_64__)
   // The default build of the library has all three sets.
-  if (KernelSetCompiled(KernelSet::kSse2) && KernelSetCompiled(KernelSet::kAvx2Fma)) {
+  if (KernelSetCompiled(KernelSet::kPortable) && KernelSetCompiled(KernelSet::kAvx2Fma)) {
     EXPECT_TRUE(KernelSetCompiled(KernelSet::kAvx512Fma));
   }
 #elif defined(__aarch64__)
   // The default AArch64 build has the portable set and NEON+FMA; no x86 set anywhere.
-  if (KernelSetCompiled(KernelSet::kSse2)) EXPECT_TRUE(KernelSetCompiled(KernelSet::kNeonFma));
+  if (KernelSetCompiled(KernelSet::kPortable)) EXPECT_TRUE(KernelSetCompiled(KernelSet::kNeonFma));
   EXPECT_FALSE(KernelSetCompiled(KernelSet::kAvx2Fma));
   EXPECT_FALSE(KernelSetCompiled(KernelSet::kAvx512Fma));
 #else
@@ -222,7 +222,7 @@ TEST(KernelDispatchTest, EverySetKeepsTheGemmContract) {
   }
   EXPECT_GE(checked, 1);
   // The FMA sets agree bit for bit; the SSE2 set's two roundings differ from them somewhere.
-  const auto& sse = out[static_cast<int>(KernelSet::kSse2)];
+  const auto& sse = out[static_cast<int>(KernelSet::kPortable)];
   const auto& avx2 = out[static_cast<int>(KernelSet::kAvx2Fma)];
   const auto& avx512 = out[static_cast<int>(KernelSet::kAvx512Fma)];
   if (!avx2.empty() && !avx512.empty()) EXPECT_EQ(0, std::memcmp(avx2.data(), avx512.data(), avx2.size() * 4));

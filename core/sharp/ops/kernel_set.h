@@ -1,17 +1,12 @@
 // Kernel sets: the instruction sets the heavy ops (GEMM, attention, softmax,
-// GELU, LayerNorm) are compiled for, all in one library, chosen at run time.
+// GELU, LayerNorm) are compiled for, all in one library, chosen at run time
+// (or fixed at configure time: -DSHARP_KERNELS=sse2|avx2|avx512|neon).
 //
-// Why: one binary runs on any x86-64 and still uses AVX2+FMA or AVX-512 where
-// the CPU has them (on AArch64: NEON with FMA); a certification build fixes
-// one set at configure time (-DSHARP_KERNELS=sse2|avx2|avx512|neon,
-// core/CMakeLists.txt). Nothing in a public
-// header depends on the set: layouts (packed weights, scratch) are the same
-// for every set, only the code behind the ops' calls differs.
-//
-// Bits: each set is deterministic on its own (any thread count, any run).
-// kSse2 multiplies then adds (two roundings per GEMM term); kAvx2Fma,
-// kAvx512Fma and kNeonFma fuse them (one rounding) and give the same bits as
-// each other, on x86-64 and AArch64 alike (docs/determinism.md).
+// Contract: nothing in a public header depends on the set (packed weights and
+// scratch have one layout); each set is deterministic on its own at any
+// thread count. kPortable multiplies then adds (two roundings per GEMM term);
+// the FMA sets fuse them and give the same bits as each other on x86-64 and
+// AArch64. Which set gives which golden hashes: docs/determinism.md.
 #pragma once
 
 #include <cstdint>
@@ -19,14 +14,14 @@
 namespace sharp::ops {
 
 enum class KernelSet : uint8_t {
-  kSse2 = 0,       // x86-64 baseline (the portable vector-extension set on other targets)
+  kPortable = 0,   // portable vector-extension code: SSE2 on x86-64, NEON on AArch64, VFP on armhf
   kAvx2Fma = 1,    // AVX2 + FMA
   kAvx512Fma = 2,  // AVX-512 F/DQ/BW/VL + FMA
   kNeonFma = 3,    // AArch64 Advanced SIMD with FMLA (armhf: not built, docs/cross_builds.md)
 };
 inline constexpr int kKernelSetCount = 4;
 
-// "sse2", "avx2-fma", "avx512-fma", "neon-fma" ("generic" for kSse2 off x86-64).
+// "sse2", "avx2-fma", "avx512-fma", "neon-fma" ("generic" for kPortable off x86-64).
 const char* KernelSetName(KernelSet set);
 
 // Whether the set's GEMM step is one fused multiply-add.

@@ -21,7 +21,7 @@ namespace {
 const KernelTable* TableOf(KernelSet set) {
   switch (set) {
 #if defined(SHARP_KERNELS_HAVE_SSE2)
-    case KernelSet::kSse2: return &kset_sse2::kTable;
+    case KernelSet::kPortable: return &kset_sse2::kTable;
 #endif
 #if defined(SHARP_KERNELS_HAVE_AVX2)
     case KernelSet::kAvx2Fma: return &kset_avx2::kTable;
@@ -40,7 +40,7 @@ bool CpuHas(KernelSet set) {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
   __builtin_cpu_init();  // the feature bits (also checks that the OS saves the vector state)
   switch (set) {
-    case KernelSet::kSse2: return true;  // part of x86-64
+    case KernelSet::kPortable: return true;  // part of x86-64
     case KernelSet::kAvx2Fma: return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
     case KernelSet::kAvx512Fma:
       return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
@@ -52,9 +52,9 @@ bool CpuHas(KernelSet set) {
 #elif defined(__aarch64__)
   // Advanced SIMD and its FMLA are part of the AArch64 base architecture
   // (every Linux AArch64 CPU has them, as every x86-64 has SSE2).
-  return set == KernelSet::kSse2 || set == KernelSet::kNeonFma;
+  return set == KernelSet::kPortable || set == KernelSet::kNeonFma;
 #else
-  return set == KernelSet::kSse2;  // the portable set runs anywhere
+  return set == KernelSet::kPortable;  // the portable set runs anywhere
 #endif
 }
 
@@ -80,7 +80,7 @@ const KernelTable& Active() {
 
 const char* KernelSetName(KernelSet set) {
   switch (set) {
-    case KernelSet::kSse2:
+    case KernelSet::kPortable:
 #if defined(__SSE2__)
       return "sse2";
 #else
@@ -93,7 +93,7 @@ const char* KernelSetName(KernelSet set) {
   return "unknown";
 }
 
-bool KernelSetFusesMultiplyAdd(KernelSet set) { return set != KernelSet::kSse2; }
+bool KernelSetFusesMultiplyAdd(KernelSet set) { return set != KernelSet::kPortable; }
 
 bool KernelSetCompiled(KernelSet set) { return TableOf(set) != nullptr; }
 
@@ -111,14 +111,14 @@ void HideKernelSetsForTesting(uint32_t mask) { g_hidden.store(mask, std::memory_
 
 KernelSet BestKernelSet() {
   constexpr KernelSet kWidestFirst[] = {KernelSet::kAvx512Fma, KernelSet::kAvx2Fma, KernelSet::kNeonFma,
-                                        KernelSet::kSse2};
+                                        KernelSet::kPortable};
   for (KernelSet s : kWidestFirst) {
     if (KernelSetSupported(s)) return s;
   }
   for (KernelSet s : kWidestFirst) {
     if (KernelSetCompiled(s)) return s;
   }
-  return KernelSet::kSse2;
+  return KernelSet::kPortable;
 }
 
 KernelSet ActiveKernelSet() { return Active().set; }

@@ -1,10 +1,10 @@
-// Kernel set kSse2: the library's baseline target (SSE2 on x86-64; the
+// Kernel set kPortable: the library's baseline target (SSE2 on x86-64; the
 // portable vector-extension code elsewhere). Multiply then add in the GEMMs.
 #include "kernels_prologue.h"
 
 #if defined(SHARP_KERNELS_HAVE_SSE2)
 
-#define SHARP_KSET_ID KernelSet::kSse2
+#define SHARP_KSET_ID KernelSet::kPortable
 #if defined(__SSE2__)
 #define SHARP_KSET_NAME "sse2"
 #else
