@@ -3,7 +3,7 @@
 // file with its status, the panels are exactly what PackWeights makes (so the
 // GEMMs read the layout they expect), and Init with it copies nothing and
 // allocates nothing. That the three panel sources give the same bits is
-// EngineDeterminismTest.GoldenBits (test_engine.cpp).
+// EngineDeterminismTest.GoldenBits (test_sharp_model.cpp).
 #include <gtest/gtest.h>
 
 #include <cstdint>
