@@ -76,43 +76,65 @@ class ConsistencyModule {
       std::memset(static_cast<void*>(trace), 0, sizeof(*trace));
       trace->num_rows = n;
     }
+    EmbedTokens(w, n, x_modes, origin, theta, sa_y_hat, x, s, gs, trace);
+    AttendAcrossScene(w, n, x, s, ex, trace);
+    AttendWithinWorlds(w, n, x, xt, s, ex, trace);
 
-    // Positions relative to row 0 and type tokens.
-    {
-      Scratch t = s;
-      float* feat = t.Take(static_cast<size_t>(kR) * 4);
-      float* pos = t.Take(static_cast<size_t>(kR) * kD);
-      float* hidden = t.Take(static_cast<size_t>(kR) * kD);
-      for (int r = 0; r < n; ++r) {
-        PoseFeatures(origin[r][0] - origin[0][0], origin[r][1] - origin[0][1], WrapAngle(theta[r] - theta[0]),
-                     feat + 4 * r);
+    Scratch h = s;
+    float* hidden = h.Take(static_cast<size_t>(kTokens) * kH);
+    float* mid = h.Take(static_cast<size_t>(kTokens) * kD);
+    float* traj = h.Take(static_cast<size_t>(kTokens) * 2 * kTf);  // [K][rows][2 T_f]
+    float* pooled = h.Take(static_cast<size_t>(kK) * kD);
+    DecodeTrajectories(w, tokens, xt, hidden, mid, traj, gs);
+    ScoreWorlds(w, n, xt, traj, hidden, mid, pooled, pi, gs, trace);
+    WriteOutputs(n, traj, xt, y_hat, x_mode);
+    if (trace != nullptr) TraceWorldTrajectories(traj, n, &trace->y_hat[0][0][0][0]);
+  }
+
+ private:
+  // x = x_modes + (pos + type): positions relative to row 0 and type tokens.
+  static void EmbedTokens(const ConsistencyWeights& w, int n, const float* x_modes, const float (*origin)[2],
+                          const float* theta, const float* sa_y_hat, float* x, Scratch t, ops::GemmScratch* gs,
+                          ConsistencyTrace<Cfg>* trace) {
+    float* feat = t.Take(static_cast<size_t>(kR) * 4);
+    float* pos = t.Take(static_cast<size_t>(kR) * kD);
+    float* hidden = t.Take(static_cast<size_t>(kR) * kD);
+    for (int r = 0; r < n; ++r) {
+      PoseFeatures(origin[r][0] - origin[0][0], origin[r][1] - origin[0][1], WrapAngle(theta[r] - theta[0]),
+                   feat + 4 * r);
+    }
+    TwoLayerGelu(w.pos_embed, feat, n, pos, kD, hidden, gs);
+    for (int r = 0; r < n; ++r) {
+      const float* yr = sa_y_hat + static_cast<size_t>(r) * kK * kTf * 2;
+      const int type = r == 0 ? 0 : (AnyEndpointWithinOneMetre(yr, kK, kTf * 2, kTf) ? 2 : 1);
+      const float* te = w.actor_type_embed + static_cast<size_t>(type) * kD;
+      const float* pr = pos + static_cast<size_t>(r) * kD;
+      for (int k = 0; k < kK; ++k) {
+        const float* m = x_modes + (static_cast<size_t>(r) * kK + k) * kD;
+        float* o = x + (static_cast<size_t>(r) * kK + k) * kD;
+        for (int j = 0; j < kD; ++j) o[j] = m[j] + (pr[j] + te[j]);
       }
-      TwoLayerGelu(w.pos_embed, feat, n, pos, kD, hidden, gs);
-      for (int r = 0; r < n; ++r) {
-        const float* yr = sa_y_hat + static_cast<size_t>(r) * kK * kTf * 2;
-        const int type = r == 0 ? 0 : (AnyEndpointWithinOneMetre(yr, kK, kTf * 2, kTf) ? 2 : 1);
-        const float* te = w.actor_type_embed + static_cast<size_t>(type) * kD;
-        const float* pr = pos + static_cast<size_t>(r) * kD;
-        for (int k = 0; k < kK; ++k) {
-          const float* m = x_modes + (static_cast<size_t>(r) * kK + k) * kD;
-          float* o = x + (static_cast<size_t>(r) * kK + k) * kD;
-          for (int j = 0; j < kD; ++j) o[j] = m[j] + (pr[j] + te[j]);
-        }
-        if (trace != nullptr) {
-          trace->type_index[r] = type;
-          std::memcpy(trace->pos_embed[r], pr, sizeof(float) * kD);
-          std::memcpy(trace->tokens[r], x + static_cast<size_t>(r) * kK * kD, sizeof(float) * kK * kD);
-        }
+      if (trace != nullptr) {
+        trace->type_index[r] = type;
+        std::memcpy(trace->pos_embed[r], pr, sizeof(float) * kD);
+        std::memcpy(trace->tokens[r], x + static_cast<size_t>(r) * kK * kD, sizeof(float) * kK * kD);
       }
     }
+  }
 
-    // blocks1: every (row, mode) token of the scene in one sequence.
+  // blocks1: every (row, mode) token of the scene in one sequence.
+  static void AttendAcrossScene(const ConsistencyWeights& w, int n, float* x, Scratch s, const Exec& ex,
+                                ConsistencyTrace<Cfg>* trace) {
+    const int tokens = n * kK;
     for (int i = 0; i < kConsistencyDepth; ++i) {
       SelfAttentionBlock(w.blocks1[i], kDims, x, 1, tokens, nullptr, s.Rest(), ex);
       if (trace != nullptr) std::memcpy(trace->blocks1[i], x, sizeof(float) * tokens * kD);
     }
+  }
 
-    // blocks2: world k = mode k of every row.
+  // blocks2: world k = mode k of every row, then norm -> x_mode (in xt).
+  static void AttendWithinWorlds(const ConsistencyWeights& w, int n, const float* x, float* xt, Scratch s,
+                                 const Exec& ex, ConsistencyTrace<Cfg>* trace) {
     for (int k = 0; k < kK; ++k) {
       for (int r = 0; r < n; ++r) {
         std::memcpy(xt + (static_cast<size_t>(k) * n + r) * kD, x + (static_cast<size_t>(r) * kK + k) * kD,
@@ -123,20 +145,23 @@ class ConsistencyModule {
       SelfAttentionBlock(w.blocks2[i], kDims, xt, kK, n, nullptr, s.Rest(), ex);
       if (trace != nullptr) TraceWorlds(xt, n, &trace->blocks2[i][0][0][0]);
     }
-    ops::LayerNorm(xt, kD, tokens, kD, w.norm.weight, w.norm.bias, xt, kD);
+    ops::LayerNorm(xt, kD, n * kK, kD, w.norm.weight, w.norm.bias, xt, kD);
     if (trace != nullptr) TraceWorlds(xt, n, &trace->x_mode[0][0][0]);
+  }
 
-    // Heads.
-    Scratch h = s;
-    float* hidden = h.Take(static_cast<size_t>(kTokens) * kH);
-    float* mid = h.Take(static_cast<size_t>(kTokens) * kD);
-    float* traj = h.Take(static_cast<size_t>(kTokens) * 2 * kTf);  // [K][rows][2 T_f]
-    float* pooled = h.Take(static_cast<size_t>(kK) * kD);
+  // loc head: y_hat per world and row, own frame ([K][rows][2 T_f]).
+  static void DecodeTrajectories(const ConsistencyWeights& w, int tokens, const float* xt, float* hidden,
+                                 float* mid, float* traj, ops::GemmScratch* gs) {
     ops::Linear(w.loc[0], xt, kD, tokens, hidden, kH, gs, ops::Activation::kRelu);
     ops::Linear(w.loc[1], hidden, kH, tokens, mid, kD, gs, ops::Activation::kRelu);
     ops::Linear(w.loc[2], mid, kD, tokens, traj, 2 * kTf, gs);
+  }
 
-    // Pool over the rows that move by the module's own endpoints (any world).
+  // pi: the pi head on the mean of x_mode over the rows that move by the
+  // module's own endpoints (any world; row 0 always counts).
+  static void ScoreWorlds(const ConsistencyWeights& w, int n, const float* xt, const float* traj, float* hidden,
+                          float* mid, float* pooled, float* pi, ops::GemmScratch* gs,
+                          ConsistencyTrace<Cfg>* trace) {
     bool pooled_row[kR];
     int count = 0;
     for (int r = 0; r < n; ++r) {
@@ -160,8 +185,15 @@ class ConsistencyModule {
     ops::Linear(w.pi[0], pooled, kD, kK, hidden, kH, gs, ops::Activation::kRelu);
     ops::Linear(w.pi[1], hidden, kH, kK, mid, kD, gs, ops::Activation::kRelu);
     ops::Linear(w.pi[2], mid, kD, kK, pi, 1, gs);
+    if (trace != nullptr) {
+      trace->pooled_count = count;
+      std::memcpy(trace->pooled, pooled, sizeof(float) * kK * kD);
+      std::memcpy(trace->pi, pi, sizeof(float) * kK);
+    }
+  }
 
-    // Outputs with row stride kR.
+  // [K][n] rows -> the outputs' row stride kR.
+  static void WriteOutputs(int n, const float* traj, const float* xt, float* y_hat, float* x_mode) {
     for (int k = 0; k < kK; ++k) {
       for (int r = 0; r < n; ++r) {
         const size_t src = static_cast<size_t>(k) * n + r, dst = static_cast<size_t>(k) * kR + r;
@@ -169,15 +201,8 @@ class ConsistencyModule {
         std::memcpy(x_mode + dst * kD, xt + src * kD, sizeof(float) * kD);
       }
     }
-    if (trace != nullptr) {
-      TraceWorldTrajectories(traj, n, &trace->y_hat[0][0][0][0]);
-      trace->pooled_count = count;
-      std::memcpy(trace->pooled, pooled, sizeof(float) * kK * kD);
-      std::memcpy(trace->pi, pi, sizeof(float) * kK);
-    }
   }
 
- private:
   // [K][n][D] -> [K][kR][D].
   static void TraceWorlds(const float* xt, int n, float* out) {
     for (int k = 0; k < kK; ++k) {
