@@ -19,7 +19,7 @@ void PrintConfig(const sharp::BlobView& view) {
   std::printf("model configuration (%u keys):\n", view.header().config_count);
   for (uint32_t i = 0; i < view.header().config_count; ++i) {
     sharp::BlobConfigEntryInfo e;
-    if (view.config_entry(i, &e) != sharp::Status::kOk) continue;
+    if (view.ConfigEntry(i, &e) != sharp::Status::kOk) continue;
     switch (static_cast<sharp::blob::ConfigType>(e.type)) {
       case sharp::blob::ConfigType::kInt:
         std::printf("  %-20s %" PRId64 "\n", e.key, e.int_value);
@@ -41,7 +41,7 @@ void PrintConfig(const sharp::BlobView& view) {
 const char* Variant(const sharp::BlobView& view) {
   for (uint32_t i = 0; i < view.header().config_count; ++i) {
     sharp::BlobConfigEntryInfo e;
-    if (view.config_entry(i, &e) != sharp::Status::kOk || std::strcmp(e.key, "multi_agent") != 0) continue;
+    if (view.ConfigEntry(i, &e) != sharp::Status::kOk || std::strcmp(e.key, "multi_agent") != 0) continue;
     if (e.type != static_cast<uint32_t>(sharp::blob::ConfigType::kInt)) return "unknown (multi_agent not an int)";
     return e.int_value != 0 ? "multi-agent" : "single-agent";
   }
@@ -55,7 +55,7 @@ uint64_t PrintTensors(const sharp::BlobView& view) {
   std::printf("tensors (%u):\n", n);
   for (uint32_t i = 0; i < n; ++i) {
     sharp::BlobTensorEntryInfo t;
-    if (view.tensor_entry(i, &t) != sharp::Status::kOk) {
+    if (view.TensorEntry(i, &t) != sharp::Status::kOk) {
       std::printf("  #%u: malformed entry\n", i);
       continue;
     }

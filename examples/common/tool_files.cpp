@@ -22,7 +22,7 @@ bool ReadBlobFlags(const sharp::platform::AlignedFile& file, BlobFlags* flags, s
   flags->multi_agent = false;  // blobs written before the variant key are single-agent
   for (uint32_t i = 0; i < view.header().config_count; ++i) {
     sharp::BlobConfigEntryInfo e;
-    if (!sharp::Ok(view.config_entry(i, &e))) continue;
+    if (!sharp::Ok(view.ConfigEntry(i, &e))) continue;
     if (std::strcmp(e.key, "biased_interaction") == 0) {
       flags->biased_interaction = e.int_value != 0;
       have_biased = true;

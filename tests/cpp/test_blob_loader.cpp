@@ -1665,8 +1665,8 @@ TEST(BlobLoader, NoHeapAllocationOnAnyPath) {
   EXPECT_EQ(InspectWeightBlob(Av2Blob().data(), Av2Blob().size(), &view), Status::kOk);
   sharp::BlobTensorEntryInfo entry;
   sharp::BlobConfigEntryInfo config;
-  EXPECT_EQ(view.tensor_entry(0, &entry), Status::kOk);
-  EXPECT_EQ(view.config_entry(0, &config), Status::kOk);
+  EXPECT_EQ(view.TensorEntry(0, &entry), Status::kOk);
+  EXPECT_EQ(view.ConfigEntry(0, &config), Status::kOk);
   EXPECT_EQ(counter.count(), 0u);
 }
 
@@ -1689,22 +1689,22 @@ TEST(BlobInspect, ReadsHeaderConfigAndTableWithoutAModelConfig) {
   EXPECT_STREQ(h.producer, "sharp-test blob_builder");
 
   sharp::BlobConfigEntryInfo c;
-  ASSERT_STATUS(view.config_entry(0, &c), Status::kOk);
+  ASSERT_STATUS(view.ConfigEntry(0, &c), Status::kOk);
   EXPECT_STREQ(c.key, "preset");
   EXPECT_EQ(c.type, 3u);
   EXPECT_STREQ(c.string_value, "tiny");
-  ASSERT_STATUS(view.config_entry(1, &c), Status::kOk);
+  ASSERT_STATUS(view.ConfigEntry(1, &c), Status::kOk);
   EXPECT_STREQ(c.key, "embed_dim");
   EXPECT_EQ(c.int_value, 8);
-  ASSERT_STATUS(view.config_entry(18, &c), Status::kOk);
+  ASSERT_STATUS(view.ConfigEntry(18, &c), Status::kOk);
   EXPECT_STREQ(c.key, "frame_rate");
   EXPECT_EQ(c.float_value, 0.1);
-  EXPECT_STATUS(view.config_entry(20, &c), Status::kInvalidArgument);
-  EXPECT_STATUS(view.config_entry(0, nullptr), Status::kInvalidArgument);
+  EXPECT_STATUS(view.ConfigEntry(20, &c), Status::kInvalidArgument);
+  EXPECT_STATUS(view.ConfigEntry(0, nullptr), Status::kInvalidArgument);
 
   for (uint32_t i = 0; i < h.tensor_count; ++i) {
     sharp::BlobTensorEntryInfo t;
-    ASSERT_STATUS(view.tensor_entry(i, &t), Status::kOk);
+    ASSERT_STATUS(view.TensorEntry(i, &t), Status::kOk);
     const auto& spec = TinySpec().tensors[i];
     EXPECT_EQ(t.name, spec.name);
     EXPECT_EQ(t.dtype, 1u);
@@ -1713,7 +1713,7 @@ TEST(BlobInspect, ReadsHeaderConfigAndTableWithoutAModelConfig) {
     EXPECT_EQ(t.offset % 64, 0u);
   }
   sharp::BlobTensorEntryInfo t;
-  EXPECT_STATUS(view.tensor_entry(h.tensor_count, &t), Status::kInvalidArgument);
+  EXPECT_STATUS(view.TensorEntry(h.tensor_count, &t), Status::kInvalidArgument);
 }
 
 TEST(BlobInspect, ValidatesTheContainerOnly) {
@@ -1736,10 +1736,10 @@ TEST(BlobInspect, ValidatesTheContainerOnly) {
   RecomputeCrc(&b);
   ASSERT_STATUS(InspectWeightBlob(b.data(), b.size(), &view), Status::kOk);
   sharp::BlobTensorEntryInfo t;
-  EXPECT_STATUS(view.tensor_entry(1, &t), Status::kOk);
-  EXPECT_STATUS(view.tensor_entry(2, &t), Status::kBlobBadTensorEntry);
+  EXPECT_STATUS(view.TensorEntry(1, &t), Status::kOk);
+  EXPECT_STATUS(view.TensorEntry(2, &t), Status::kBlobBadTensorEntry);
   EXPECT_EQ(t.ndim, 7u);
-  EXPECT_STATUS(view.tensor_entry(3, &t), Status::kBlobBadTensorEntry);
+  EXPECT_STATUS(view.TensorEntry(3, &t), Status::kBlobBadTensorEntry);
   EXPECT_EQ(std::string(t.name), std::string(80, 'q'));
 }
 

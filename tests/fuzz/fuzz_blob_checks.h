@@ -136,16 +136,16 @@ inline void CheckBlobBuffer(const uint8_t* data, size_t size, std::initializer_l
       const uint32_t nc = v.header().config_count, nt = v.header().tensor_count;
       for (uint32_t i = 0; i < nc; ++i) {
         BlobConfigEntryInfo e;
-        if (v.config_entry(i, &e) != Status::kOk) Violation("BlobView: config entry of a valid view refused");
+        if (v.ConfigEntry(i, &e) != Status::kOk) Violation("BlobView: config entry of a valid view refused");
         if (std::memchr(e.key, 0, sizeof e.key) == nullptr) Violation("BlobView: config key not terminated");
       }
       for (uint32_t i = 0; i < nt; ++i) {
         BlobTensorEntryInfo e;
-        (void)v.tensor_entry(i, &e);
+        (void)v.TensorEntry(i, &e);
         if (std::memchr(e.name, 0, sizeof e.name) == nullptr) Violation("BlobView: tensor name not terminated");
       }
       BlobConfigEntryInfo e;
-      if (v.config_entry(nc, &e) == Status::kOk) Violation("BlobView: config entry past the count");
+      if (v.ConfigEntry(nc, &e) == Status::kOk) Violation("BlobView: config entry past the count");
     }
   }
   if (std::memcmp(before, data, size) != 0) Violation("the loader wrote to the blob");

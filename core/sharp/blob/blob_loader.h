@@ -82,12 +82,12 @@ class BlobView {
   const BlobHeaderInfo& header() const { return header_; }
 
   // kInvalidArgument for a null `out`, an empty view or index >= config_count.
-  Status config_entry(uint32_t index, BlobConfigEntryInfo* out) const;
+  Status ConfigEntry(uint32_t index, BlobConfigEntryInfo* out) const;
   // kInvalidArgument as above (index >= tensor_count). Tensor entries are not
   // validated by InspectWeightBlob: this fills `out` and returns
   // kBlobBadTensorEntry for a malformed entry (name without NUL, ndim > 4,
   // unused dims not 0, nbytes != 4 x product(dims), reserved not 0), else kOk.
-  Status tensor_entry(uint32_t index, BlobTensorEntryInfo* out) const;
+  Status TensorEntry(uint32_t index, BlobTensorEntryInfo* out) const;
 
   void Reset();
 

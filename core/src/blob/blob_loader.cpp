@@ -540,7 +540,7 @@ void BlobView::Reset() {
   header_ = BlobHeaderInfo{};
 }
 
-Status BlobView::config_entry(uint32_t index, BlobConfigEntryInfo* out) const {
+Status BlobView::ConfigEntry(uint32_t index, BlobConfigEntryInfo* out) const {
   if (out == nullptr || base_ == nullptr || index >= header_.config_count) {
     return Status::kInvalidArgument;
   }
@@ -558,7 +558,7 @@ Status BlobView::config_entry(uint32_t index, BlobConfigEntryInfo* out) const {
   return Status::kOk;
 }
 
-Status BlobView::tensor_entry(uint32_t index, BlobTensorEntryInfo* out) const {
+Status BlobView::TensorEntry(uint32_t index, BlobTensorEntryInfo* out) const {
   if (out == nullptr || base_ == nullptr || index >= header_.tensor_count) {
     return Status::kInvalidArgument;
   }
