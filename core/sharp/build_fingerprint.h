@@ -33,7 +33,7 @@
 
 namespace sharp {
 
-inline constexpr uint32_t kAbiVersion = 2;  // 2: packed weights out of the engines (issue 11 item 4)
+inline constexpr uint32_t kAbiVersion = 2;  // 2: the packed weight panels live outside the engines
 
 // The library's fingerprint (this file compiled with the library's flags).
 uint32_t LibraryBuildFingerprint();

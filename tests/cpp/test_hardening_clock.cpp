@@ -1,4 +1,4 @@
-// Issue 14, "defined recovery from clock faults" (step_clock.h): an
+// Defined recovery from clock faults (step_clock.h): an
 // implausible timestamp (|time_s| > kMaxTimeS, a jump of more than
 // max_time_jump_s, a step backwards) is refused with a status and changes
 // nothing, so the true clock that follows keeps predicting, every stream

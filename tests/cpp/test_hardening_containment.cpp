@@ -1,4 +1,4 @@
-// Issue 14, "contain bad tracks" and the finite-output check.
+// Containment of bad tracks, and the finite-output check.
 //
 //   * A bad non-target track (NaN/Inf, beyond float32 or beyond a plausibility
 //     limit of scene_input.h, in a valid frame) is dropped from the step and

@@ -1,4 +1,4 @@
-// Issue 14, "long streams": one hour of one-second steps (3,600) through a
+// Long streams: one hour of one-second steps (3,600) through a
 // WorldEngine with 3 slots, tracks appearing and disappearing and the target
 // list changing every step, so that slots are continued (a target back
 // within the 3 s retention), expire (back later), are evicted (a new target,

@@ -1,4 +1,4 @@
-// Issue 14, "no non-finite output under kOk, ever": a magnitude sweep over
+// No non-finite output under kOk, ever: a magnitude sweep over
 // every input field of the world-frame scene, for the single-agent
 // WorldEngine and the MultiAgentWorldEngine.
 //

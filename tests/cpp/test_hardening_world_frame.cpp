@@ -1,4 +1,4 @@
-// Issue 14, "world-frame bits independent of libm": FocalToWorld
+// World-frame bits independent of libm: FocalToWorld
 // (sharp/engine/world_frame.h) takes cos/sin of theta from ops::SinCosD, the
 // library's own fixed sequence, instead of libm's double cos/sin.
 //   * SinCosD against libm's double sin/cos (the reference here, and the

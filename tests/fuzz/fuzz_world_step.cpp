@@ -1,7 +1,7 @@
 // libFuzzer target: engine::WorldEngine::Step on fuzzed scenes (fuzz_scene.h),
 // a stream of 1-4 steps per input from a fresh engine.
 //
-// Rule (issue 14, "finite or error"): every step's status equals
+// Rule ("finite or error"): every step's status equals
 // result.status; an accepted step has one row per target and a refused one
 // none; every row is either an error status or kOk with finite trajectories,
 // probabilities, frame (origin, theta) and others' trajectories. A violation

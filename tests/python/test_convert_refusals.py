@@ -1,4 +1,4 @@
-"""sharp-convert refuses what it cannot convert exactly (issue 14, item 4).
+"""sharp-convert refuses what it cannot convert exactly.
 
 Every refusal must be: exit status 1, exactly one line on stderr that names
 the cause (the key, for a bad tensor), and no output file left behind (no

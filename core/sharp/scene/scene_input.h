@@ -45,7 +45,7 @@ inline constexpr int kMaxLanes = 512;
 inline constexpr int kMaxTargets = 64;
 inline constexpr double kFrameS = 0.1;   // frame length: 10 Hz
 
-// Plausibility limits (issue 14): what PrepareScene accepts as a real
+// Plausibility limits: what PrepareScene accepts as a real
 // observation. Inside them the model's inputs stay small (agents within
 // 150 m, lanes within the 150 m box, diffs of at most 10 m per frame), so
 // the network cannot overflow; beyond them a value is a fault, not a scene.

@@ -1,8 +1,9 @@
-// Shared pieces of the hardening tests (tests/cpp/test_hardening_*.cpp,
-// issue 14): a small synthetic world in AV2-like city coordinates (the world
-// of test_world_engine.cpp: three lanes of 30 m segments along a road,
-// vehicles, a bus, a pedestrian, a cyclist, the AV), the multi-agent fixture
-// blob, finiteness checks of the engines' results, and a step hash.
+// Shared pieces of the hardening tests (tests/cpp/test_hardening_*.cpp:
+// faults in the world-frame input): a small synthetic world in AV2-like
+// city coordinates (the world of test_world_engine.cpp: three lanes of 30 m
+// segments along a road, vehicles, a bus, a pedestrian, a cyclist, the AV),
+// the multi-agent fixture blob, finiteness checks of the engines' results,
+// and a step hash.
 #pragma once
 
 #include <cmath>
