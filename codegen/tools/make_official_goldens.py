@@ -4,7 +4,7 @@
 Not run in CI: it needs the bare mirror of github.com/a-pru/sharp. Usage:
 
     /usr/bin/python3 codegen/tools/make_official_goldens.py \
-        [--mirror /work/.mirror/a-pru+sharp/repo] [--out tests/data/official_golden]
+        [--mirror CLONE_OF_a-pru/sharp] [--out tests/data/official_golden]
 
 What it does, for each golden (seed 1 with biased interaction and seed 2 without,
 on steps 20, 30, 40; seed 3 biased on steps 11, 21, 32):
@@ -53,7 +53,8 @@ GOLDENS = (
     ("seed2_unbiased", 2, False, (20, 30, 40)),
     ("seed3_biased_offgrid", 3, True, (11, 21, 32)),
 )
-DEFAULT_MIRROR = "/work/.mirror/a-pru+sharp/repo"
+# A local clone of the official repository (github.com/a-pru/sharp).
+DEFAULT_MIRROR = os.environ.get("SHARP_OFFICIAL_REPO", "a-pru-sharp")
 
 
 def export_official(mirror: str, dest: str) -> str:

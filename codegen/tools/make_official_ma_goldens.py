@@ -4,7 +4,7 @@
 Not run in CI: it needs the bare mirror of github.com/a-pru/sharp. Usage:
 
     PYTHONPATH=codegen /usr/bin/python3 codegen/tools/make_official_ma_goldens.py \
-        [--mirror /work/.mirror/a-pru+sharp/repo] [--out tests/data/official_golden_ma]
+        [--mirror CLONE_OF_a-pru/sharp] [--out tests/data/official_golden_ma]
 
 What it does, for each golden (seed 4 with biased interaction, seed 11 without):
   1. exports the official `src/` and `conf/` (git archive HEAD) to a temporary
@@ -64,7 +64,8 @@ from sharp_codegen import random_checkpoint as rc  # noqa: E402
 import parity_streams_ma as pm  # noqa: E402
 
 GOLDENS = (("seed4_biased", 4, True), ("seed11_unbiased", 11, False))   # seeds whose streams stand both ways
-DEFAULT_MIRROR = "/work/.mirror/a-pru+sharp/repo"
+# A local clone of the official repository (github.com/a-pru/sharp).
+DEFAULT_MIRROR = os.environ.get("SHARP_OFFICIAL_REPO", "a-pru-sharp")
 INT_INDEX = "self.actor_type_embed[mask.int()+1]"
 
 

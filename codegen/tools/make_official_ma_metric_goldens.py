@@ -4,7 +4,7 @@
 Not run in CI: it needs the bare mirror of the official repository. Usage:
 
     /usr/bin/python3 codegen/tools/make_official_ma_metric_goldens.py \
-        [--mirror /work/.mirror/a-pru+sharp/repo] [--out tests/data/official_golden_ma/metrics]
+        [--mirror CLONE_OF_a-pru/sharp] [--out tests/data/official_golden_ma/metrics]
 
 What it does:
   1. exports the official `src/metrics/` (git archive HEAD) to a temporary
@@ -59,7 +59,8 @@ import types
 import numpy as np
 import torch
 
-DEFAULT_MIRROR = "/work/.mirror/a-pru+sharp/repo"
+# A local clone of the official repository (github.com/a-pru/sharp).
+DEFAULT_MIRROR = os.environ.get("SHARP_OFFICIAL_REPO", "a-pru-sharp")
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 DEFAULT_OUT = os.path.join(REPO, "tests", "data", "official_golden_ma", "metrics")
 K, T_F = 6, 100

@@ -38,8 +38,8 @@ writes tests/data/av2_preprocess_golden/ (see the README there):
 
 Usage (from the repository root):
   /usr/bin/python3 codegen/tools/make_official_preprocess_goldens.py \\
-      [--official-repo /work/.mirror/a-pru+sharp/repo] \\
-      [--av2-repo /work/.mirror/argoverse+av2-api/repo] \\
+      [--official-repo CLONE_OF_a-pru/sharp] \\
+      [--av2-repo CLONE_OF_argoverse/av2-api] \\
       [--scenario-dir tests/data/av2/0a1e6f0a-1817-4a98-b02e-db8c9327d151] \\
       [--scenario-file PATH.scenario] [--out tests/data/av2_preprocess_golden]
 """
@@ -533,8 +533,8 @@ def summary(cases, margins, counts, steps):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--official-repo", default="/work/.mirror/a-pru+sharp/repo")
-    ap.add_argument("--av2-repo", default="/work/.mirror/argoverse+av2-api/repo")
+    ap.add_argument("--official-repo", default=os.environ.get("SHARP_OFFICIAL_REPO", "a-pru-sharp"))
+    ap.add_argument("--av2-repo", default=os.environ.get("SHARP_AV2_API_REPO", "av2-api"))
     ap.add_argument("--scenario-dir", default=str(REPO_ROOT / "tests" / "data" / "av2" / SCENARIO_ID))
     ap.add_argument("--scenario-file", default=None, help="the project's scenario file (instead of scenario_world.json)")
     ap.add_argument("--out", default=str(REPO_ROOT / "tests" / "data" / "av2_preprocess_golden"))

@@ -5,7 +5,7 @@ and for a non-official size set the official constructor accepts.
 Not run in CI: it needs the bare mirror of github.com/a-pru/sharp. Usage:
 
     /usr/bin/python3 codegen/tools/make_official_preset_goldens.py \\
-        [--mirror /work/.mirror/a-pru+sharp/repo] [--out tests/data/official_golden_presets]
+        [--mirror CLONE_OF_a-pru/sharp] [--out tests/data/official_golden_presets]
 
 As make_official_goldens.py (whose export / import / run helpers it uses: the
 official `src/` goes to a temporary directory, never into this repository,

@@ -45,12 +45,13 @@ SceneInput of each case from the raw world in "official replay" mode
 
 Usage (from the repository root):
   /usr/bin/python3 codegen/tools/make_official_preset_preprocess_goldens.py \\
-      [--official-repo /work/.mirror/a-pru+sharp/repo] [--out-root tests/data]
+      [--official-repo CLONE_OF_a-pru/sharp] [--out-root tests/data]
 """
 import argparse
 import io
 import json
 import math
+import os
 import platform
 import sys
 import tempfile
@@ -487,7 +488,7 @@ def write_scenario(path, dataset, w, category_names):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--official-repo", default="/work/.mirror/a-pru+sharp/repo")
+    ap.add_argument("--official-repo", default=os.environ.get("SHARP_OFFICIAL_REPO", "a-pru-sharp"))
     ap.add_argument("--out-root", default=str(REPO_ROOT / "tests" / "data"))
     args = ap.parse_args()
     torch.set_num_threads(1)

@@ -1,6 +1,6 @@
 // Pointers to every tensor the network uses, resolved once from a WeightBlob.
 //
-// Names follow the official state dict (see /work/shared/STATE_DICT_AV2.txt
+// Names follow the official state dict (see tests/data/STATE_DICT_AV2.txt
 // and docs/blob_format.md): `h_embed.{i}` agent encoder blocks, `blocks.{i}`
 // scene encoder, `scene_interact` context streamer, `traj_interact` trajectory
 // relay, `decoder.*` multimodal decoder, ... Tensors stay in the blob (no
