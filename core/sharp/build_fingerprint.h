@@ -1,30 +1,15 @@
 // Build-configuration fingerprint: what an application must share with the
 // library it links for the public headers to mean the same in both.
 //
-// Why: the model templates (sharp/model/**) are compiled in the application's
-// translation units, the kernels in the library's. No public header depends
-// on ISA flags (-mavx2, -mfma, -march=...): layouts use fixed constants
-// (sharp/ops/gemm.h kGemmPanel) and the kernel set is chosen behind the
-// library boundary (sharp/ops/kernel_set.h), so an application may use other
-// ISA flags than the library and gets the same bits (tests/c_api/, ctest
+// The model templates are compiled in the application's translation units,
+// the kernels in the library's. No public header depends on ISA flags (the
+// kernel set is chosen behind the library boundary, sharp/ops/kernel_set.h),
+// so an application may use other ISA flags and gets the same bits (ctest
 // abi_*). What a header cannot make harmless are value-changing float modes,
-// the data model and another release's headers. Those make the fingerprint,
-// computed in every translation unit that includes this file with that unit's
-// flags; SharpModel::Init (compiled in the application) compares the
-// application's with the library's and refuses with kBuildConfigMismatch.
-//
-// Bits of the fingerprint:
-//    0      -ffast-math (__FAST_MATH__): reassociated sums change every bit
-//    1      -ffinite-math-only (__FINITE_MATH_ONLY__): removes the NaN/Inf
-//           checks behind kStepNonFinite* / kSceneNonFinite
-//    2      a * b + c contracted into one fused multiply-add (-ffp-contract=fast
-//           with FMA instructions enabled): measured at run time, since no
-//           macro tells. sharp::sharp's CMake usage requirements pass
-//           -ffp-contract=off; a build that drops it is caught here.
-//    3      big-endian byte order
-//    4..7   sizeof(void*)
-//    8..11  alignof(double) (-malign-double)
-//    16..23 kAbiVersion: bumped whenever a public layout changes
+// the data model and another release's headers: those make the fingerprint
+// (its bits: ThisBuildFingerprint below), computed in every translation unit
+// that includes this file; SharpModel::Init compares the application's with
+// the library's and refuses with kBuildConfigMismatch.
 #pragma once
 
 #include <cstdint>
@@ -55,6 +40,18 @@ inline bool ContractsMultiplyAdd() {
   return r != 0.0f;
 }
 
+// Bits of the fingerprint:
+//    0      -ffast-math (__FAST_MATH__): reassociated sums change every bit
+//    1      -ffinite-math-only (__FINITE_MATH_ONLY__): removes the NaN/Inf
+//           checks behind kStepNonFinite* / kSceneNonFinite
+//    2      a * b + c contracted into one fused multiply-add (-ffp-contract=fast
+//           with FMA instructions enabled): measured at run time, since no
+//           macro tells. sharp::sharp's CMake usage requirements pass
+//           -ffp-contract=off; a build that drops it is caught here.
+//    3      big-endian byte order
+//    4..7   sizeof(void*)
+//    8..11  alignof(double) (-malign-double)
+//    16..23 kAbiVersion: bumped whenever a public layout changes
 inline uint32_t ThisBuildFingerprint() {
   uint32_t f = 0;
 #if defined(__FAST_MATH__)

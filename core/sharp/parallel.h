@@ -10,10 +10,8 @@
 //   that runs it; returns when all n calls have returned. Which worker runs
 //   which i is unspecified (the engine's results never depend on it: every
 //   task writes its own outputs and uses its worker's scratch only).
-//   Must not allocate, and must not be called from inside a task.
-//
-// The engine's outputs are bit-identical for every runner and worker count
-// (docs/determinism.md).
+//   Must not allocate, and must not be called from inside a task. The
+// engine's outputs are the same bits for every runner and worker count.
 #pragma once
 
 namespace sharp {

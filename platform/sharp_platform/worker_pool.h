@@ -3,34 +3,14 @@
 //   WorkerPool pool;
 //   pool.Init(2);                        // creates 1 thread (the caller is worker 0)
 //   pool.ParallelFor(n, fn, ctx);        // fn(ctx, i, worker) for i in [0, n)
+//   PoolStatus s = pool.Init(2, o);      // WorkerPoolOptions: stack, priority, CPUs
 //
-//   WorkerPoolOptions o;                 // or: the workers' stack, priority, CPUs
-//   o.stack_bytes = 256 << 10;
-//   o.policy = WorkerPolicy::kFifo; o.priority = 10;
-//   o.cpu[1] = 3;                        // worker 1 on CPU 3
-//   PoolStatus s = pool.Init(2, o);      // a status for every refusal
-//
-// Threads are created only by Init (and joined by Shutdown or the
-// destructor). ParallelFor allocates nothing and takes no lock: it publishes
-// the loop through atomics, runs tasks on the caller too, and waits for the
-// workers at a barrier (spin, then futex sleep). Idle workers spin briefly
-// and then sleep on a futex until the next loop. Tasks are taken from a
-// shared counter, so which worker runs which task varies; code whose results
-// must not depend on that (the engine) writes per-task outputs only.
-//
-// Options apply to the pool's own threads (workers 1..threads-1), never to
-// the caller, whose thread the integrator owns. Why these three: on an ECU
-// the planner's deadline is met by giving the workers a real-time priority
-// at or below the calling task's, pinning them to the cores reserved for
-// perception, and sizing their stacks to what the engine needs (its blocks
-// use little stack: the scratch is in the engine object), not to the OS
-// default of 8 MiB each.
-//
-// The member functions match the core's TaskRunner (sharp/parallel.h), which
-// this layer does not depend on: wrap a pool with sharp::TaskRunnerFor.
-//
-// Not reentrant: ParallelFor must not be called from a task, nor from two
-// threads at once.
+// Threads are created only by Init (joined by Shutdown or the destructor);
+// ParallelFor allocates nothing and takes no lock. Its member functions match
+// the core's TaskRunner (sharp/parallel.h), which this layer does not depend
+// on: wrap a pool with sharp::TaskRunnerFor. Not reentrant: ParallelFor must
+// not be called from a task, nor from two threads at once. How it works and
+// why the options: the comments of WorkerPool and WorkerPoolOptions below.
 #pragma once
 
 #include <pthread.h>
@@ -49,6 +29,18 @@ enum class WorkerPolicy : uint8_t {
   kRoundRobin,  // SCHED_RR; priority 1..99 (as kFifo)
 };
 
+// Options apply to the pool's own threads (workers 1..threads-1), never to
+// the caller, whose thread the integrator owns. Why these three: on an ECU
+// the planner's deadline is met by giving the workers a real-time priority
+// at or below the calling task's, pinning them to the cores reserved for
+// perception, and sizing their stacks to what the engine needs (its blocks
+// use little stack: the scratch is in the engine object), not to the OS
+// default of 8 MiB each.
+//
+//   WorkerPoolOptions o;                 // or: the workers' stack, priority, CPUs
+//   o.stack_bytes = 256 << 10;
+//   o.policy = WorkerPolicy::kFifo; o.priority = 10;
+//   o.cpu[1] = 3;                        // worker 1 on CPU 3
 struct WorkerPoolOptions {
   static constexpr int kMaxThreads = 64;
   // Stack of each worker in bytes; 0: the OS default. At least
@@ -79,6 +71,13 @@ enum class PoolStatus : uint8_t {
 // Stable name ("kPoolPriorityRefused"); never null.
 const char* PoolStatusName(PoolStatus s);
 
+// Threads are created only by Init (and joined by Shutdown or the
+// destructor). ParallelFor allocates nothing and takes no lock: it publishes
+// the loop through atomics, runs tasks on the caller too, and waits for the
+// workers at a barrier (spin, then futex sleep). Idle workers spin briefly
+// and then sleep on a futex until the next loop. Tasks are taken from a
+// shared counter, so which worker runs which task varies; code whose results
+// must not depend on that (the engine) writes per-task outputs only.
 class WorkerPool {
  public:
   using TaskFn = void (*)(void* ctx, int task, int worker);

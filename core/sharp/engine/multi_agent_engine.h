@@ -8,13 +8,12 @@
 //   result.worlds[k].trajectories[r][i]                // world k, row r, world frame
 //
 // Row 0 is the reference agent (official: the focal agent), rows 1.. the
-// others. Streams follow the agent, not the row (engine_core.h: the slot
-// policy of WorldEngine), so agents may join, leave and reorder. A bad row
-// refuses the whole step, which changes nothing (the step is planned on a
-// copy of the slot table and committed only when the model accepted every
-// row). Statuses and their order: docs/robustness.md; join/leave and the
+// others. Streams follow the agent, not the row, so agents may join, leave
+// and reorder. A bad row refuses the whole step, which changes nothing (the
+// step is planned on a copy of the slot table, committed only when the model
+// accepted every row). Statuses: docs/robustness.md; join/leave and the
 // official equivalence: docs/multi_agent.md. No heap, no exceptions; not
-// thread-safe per object; bit-identical for every worker count.
+// thread-safe per object; the same bits for every worker count.
 #pragma once
 
 #include <cstdint>

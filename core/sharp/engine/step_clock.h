@@ -1,21 +1,15 @@
 // StepClock: the world-frame engines' stream clock (the time of the previous
-// accepted step) and its fault rules, shared by WorldEngine and
-// MultiAgentWorldEngine.
+// accepted step) and its fault rules (engine_core.h uses it for both engines).
 //
-// A step at time_s is refused, and the clock does not move, when
-//   * it is not strictly after the previous accepted step, in double or in
-//     the float32 timestamp the model sees (kStepTimestampNotIncreasing);
-//   * it is more than max_time_jump_s after it (kEngineClockJump). Why: a
-//     slot's memory lives at most 10 s (the horizon), so a jump of a minute
-//     is no gap between observations but a clock fault (a glitched
-//     timestamp, a clock restarted elsewhere). Accepting it would move the
-//     clock there and refuse every later step on the true clock; refusing
-//     it lets the next true step continue as if the glitch never came.
-// After a REAL discontinuity (the time source restarted, the vehicle woke up
-// after a pause) every step is refused the same way: the integrator calls
-// the engine's Reset() (streams, slots and clock forgotten; the weights stay)
-// and steps again. The plausible range of time_s itself (|time_s| <=
-// scene::kMaxTimeS) is PrepareScene's check (kSceneTimeOutOfRange).
+// A step at time_s is refused, and the clock does not move, when it is not
+// strictly after the previous accepted step, in double or in the float32
+// timestamp the model sees (kStepTimestampNotIncreasing), or when it is more
+// than max_time_jump_s after it (kEngineClockJump). Why: a slot's memory lives
+// at most the horizon (10 s on AV2), so a jump of a minute is no gap between
+// observations but a clock fault; refusing it lets the next true step
+// continue as if the glitch never came. After a REAL discontinuity every step
+// is refused the same way: call the engine's Reset() and step again. The
+// plausible range of time_s itself is PrepareScene's (kSceneTimeOutOfRange).
 #pragma once
 
 #include <cstdint>

@@ -11,9 +11,9 @@
 // stream (one stream per track id, in slots: engine_core.h, stream_slots.h)
 // and converts the outputs to the world frame (world_frame.h). A refused
 // step changes nothing; a bad track is dropped and named; a target's error
-// is in its row. Statuses, their order, the slot policy: docs/robustness.md
-// and docs/integration.md. No heap, no exceptions, no locks; not
-// thread-safe per object; bit-identical for every run, object and worker count.
+// is in its row (statuses, their order, the slot policy: docs/robustness.md).
+// No heap, no exceptions, no locks; not thread-safe per object; the same bits
+// for every run, object and worker count.
 #pragma once
 
 #include <cstdint>

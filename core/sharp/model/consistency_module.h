@@ -1,25 +1,14 @@
 // Global consistency module (multi-agent SHARP; official
 // GlobalConsistencyModule, src/model/ma_consistency_module.py): the rows of
 // one scene, each with K single-agent modes, become K jointly consistent
-// worlds with one score each.
-//
-//   pos   = pos_embed([origin_r - origin_0 (world frame, NOT rotated),
-//                      cos a, sin a]),  a = wrap(theta_r - theta_0)
-//   type  = actor_type_embed[0] for row 0; [2] ("standing") for a row whose
-//           SA endpoints (step T_f, own frame) include one within 1 m; else [1]
-//   x     = x_modes + (pos + type)                       [R x K tokens]
-//   blocks1 (3 Blocks): ONE sequence of all R*K tokens (rows x modes)
-//   blocks2 (3 Blocks): K sequences (world k = mode k of every row) of R tokens
-//   norm -> x_mode; loc (Linear-ReLU-Linear-ReLU-Linear) -> y_hat per world
-//   and row, own frame; it replaces the SA trajectory.
-//   pi: mean of x_mode over the rows that are not standing by the module's own
-//   endpoints (row 0 never standing), divided by max(count, 1), then the pi head.
+// worlds with one score each (the stages: Forward below).
 //
 // One scene per call. The official blocks1 treats its 2-D input as one
 // unbatched sequence, so scenes batched together attend to each other; here a
 // scene is always alone, which equals the official model with one scene per
 // batch. Every row is valid (the step refuses a row without a valid focal
-// agent), so no key-padding mask exists.
+// agent), so no key-padding mask exists. No heap; deterministic for every
+// worker count (Exec).
 #pragma once
 
 #include <cstring>
@@ -60,6 +49,19 @@ class ConsistencyModule {
                      Pad16(static_cast<size_t>(kTokens) * 2 * kTf) + Pad16(static_cast<size_t>(kK) * kD));
   }
 
+  // The module, stage by stage:
+  //   pos   = pos_embed([origin_r - origin_0 (world frame, NOT rotated),
+  //                      cos a, sin a]),  a = wrap(theta_r - theta_0)
+  //   type  = actor_type_embed[0] for row 0; [2] ("standing") for a row whose
+  //           SA endpoints (step T_f, own frame) include one within 1 m; else [1]
+  //   x     = x_modes + (pos + type)                       [R x K tokens]
+  //   blocks1 (3 Blocks): ONE sequence of all R*K tokens (rows x modes)
+  //   blocks2 (3 Blocks): K sequences (world k = mode k of every row) of R tokens
+  //   norm -> x_mode; loc (Linear-ReLU-Linear-ReLU-Linear) -> y_hat per world
+  //   and row, own frame; it replaces the SA trajectory.
+  //   pi: mean of x_mode over the rows that are not standing by the module's own
+  //   endpoints (row 0 never standing), divided by max(count, 1), then the pi head.
+  //
   // rows in [1, kR]. Inputs per row r: x_modes [rows][K][D] (SA mode features
   // after the relay), origin[r][2], theta[r], sa_y_hat [rows][K][T_f][2] (SA
   // output, own frame). Outputs: y_hat [K][kR][T_f][2] and x_mode [K][kR][D]

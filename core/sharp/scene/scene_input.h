@@ -4,8 +4,18 @@
 // and the map lane segments near the ego vehicle, all in one world (map) frame,
 // plus the list of tracks to predict. It is a plain struct of fixed capacity:
 // the integrator keeps one in static storage and overwrites it every step; no
-// call allocates.
-//
+// call allocates. Values are double, rounded to float32 by PrepareScene where
+// the official pipeline rounds (below); the plausibility limits a value must
+// meet are below too (docs/robustness.md: what happens beyond them).
+#pragma once
+
+#include <cstdint>
+
+namespace sharp {
+namespace scene {
+
+inline constexpr int kHistoryFrames = 10;  // T_h: frames of one window (1 s at 10 Hz)
+inline constexpr int kLanePoints = 20;     // centerline points of one lane segment
 // Capacities (input side, independent of the model's token capacities in
 // engine_config.h):
 //   kMaxTracks  = 128  tracked objects per window. The test scenario has 20-29
@@ -31,15 +41,6 @@
 // therefore give bit-identical results to the official pipeline fed from the
 // same float64 source; floats widened to double give what the official
 // pipeline gives for those floats.
-#pragma once
-
-#include <cstdint>
-
-namespace sharp {
-namespace scene {
-
-inline constexpr int kHistoryFrames = 10;  // T_h: frames of one window (1 s at 10 Hz)
-inline constexpr int kLanePoints = 20;     // centerline points of one lane segment
 inline constexpr int kMaxTracks = 128;
 inline constexpr int kMaxLanes = 512;
 inline constexpr int kMaxTargets = 64;
