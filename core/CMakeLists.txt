@@ -8,6 +8,12 @@ target_include_directories(sharp_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_S
 # The public headers are C++17 (the C API, sharp/c/sharp.h, is C99).
 target_compile_features(sharp_core PUBLIC cxx_std_17)
 target_compile_options(sharp_core PRIVATE -Wall -Wextra -Wpedantic -fno-exceptions -fno-rtti)
+# The math library (sqrtf, fmaf, fmodf, ...) is part of the link interface, so
+# a C-only application links the static library without naming it (the C++
+# driver adds it implicitly, the C driver does not).
+if(UNIX)
+  target_link_libraries(sharp_core PUBLIC m)
+endif()
 # Determinism: no value-changing floating-point rewrites, no FMA contraction
 # (so results do not depend on whether the compiler fused a multiply-add).
 # PUBLIC: the model templates are compiled in the application's translation

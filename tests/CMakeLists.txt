@@ -35,9 +35,10 @@ gtest_discover_tests(sharp_tests
 add_subdirectory(c_api)
 
 # A separate project using the library as an integrator would (tests/consumer/):
-# against the installed package, through FetchContent (built and run), and
-# through add_subdirectory (configure only: the parent's cache and flags).
-foreach(mode package fetchcontent subdirectory)
+# against the installed package (C++ and C, and a C-only project), through
+# FetchContent (built and run), and through add_subdirectory (configure only:
+# the parent's cache and flags).
+foreach(mode package c_only fetchcontent subdirectory)
   add_test(NAME consumer_${mode}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.sh ${mode} ${CMAKE_BINARY_DIR}
                    ${CMAKE_SOURCE_DIR} ${CMAKE_C_COMPILER} ${CMAKE_CXX_COMPILER})

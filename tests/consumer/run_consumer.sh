@@ -1,8 +1,9 @@
 #!/bin/bash
 # ctest consumer_*: the consumer project (tests/consumer/) against this build.
-#   run_consumer.sh package|fetchcontent|subdirectory BUILD_DIR SOURCE_DIR CC CXX
+#   run_consumer.sh package|c_only|fetchcontent|subdirectory BUILD_DIR SOURCE_DIR CC CXX
 # package: installs BUILD_DIR into BUILD_DIR/consumer/prefix, builds the
-# consumer with find_package(sharp) and runs it; fetchcontent: builds the
+# consumer with find_package(sharp) and runs it; c_only: the same with a
+# project of LANGUAGES C only (c_only/) that links nothing but sharp::sharp; fetchcontent: builds the
 # library from SOURCE_DIR inside the consumer and runs it; subdirectory:
 # configures only (the cache guard). The programs must print the hashes of
 # the in-tree C++ twin (BUILD_DIR/tests/c_api/sharp_cpp_twin).
@@ -13,7 +14,13 @@ work=$build/consumer/$mode
 rm -rf "$work"
 mkdir -p "$work"
 args=(-S "$here" -B "$work/build" -DCMAKE_C_COMPILER="$cc" -DCMAKE_CXX_COMPILER="$cxx" -DSHARP_CONSUMER_MODE=$mode)
+targets=(consumer_cpp consumer_c)
 case $mode in
+  c_only)
+    here=$here/c_only
+    targets=(consumer_c_only)
+    args=(-S "$here" -B "$work/build" -DCMAKE_C_COMPILER="$cc")
+    ;&
   package)
     cmake --install "$build" --prefix "$work/prefix" >"$work/install.log"
     # The public headers and the C API are installed; the kernels' internals are not.
@@ -31,10 +38,10 @@ cmake "${args[@]}"
 if [[ $mode == subdirectory ]]; then
   exit 0
 fi
-cmake --build "$work/build" -j2 --target consumer_cpp consumer_c
+cmake --build "$work/build" -j2 --target "${targets[@]}"
 sa=${SHARP_TESTDATA:?}/rt_seed1.bin ma=$SHARP_TESTDATA/rt_ma_seed4.bin
 ref=$("$build/tests/c_api/sharp_cpp_twin" "$sa" "$ma" | grep -E '^(sa|ma)_hash:')
-for prog in consumer_cpp consumer_c; do
+for prog in "${targets[@]}"; do
   got=$("$work/build/$prog" "$sa" "$ma" | grep -E '^(sa|ma)_hash:')
   if [[ $got != "$ref" ]]; then
     echo "FAIL: $prog hashes differ from the in-tree twin:"; diff <(echo "$ref") <(echo "$got"); exit 1
