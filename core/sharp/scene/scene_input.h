@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstring>
 
 namespace sharp {
 namespace scene {
@@ -160,6 +161,11 @@ struct SceneInput {
   // Track ids to predict this step.
   int num_targets = 0;
   int64_t target_ids[kMaxTargets] = {};
+
+  // Back to the default state (every byte zero) in place: no temporary of
+  // this size on the stack, and no -Wclass-memaccess as a memset by the
+  // caller gives (the struct has default member initializers).
+  void Clear() { std::memset(static_cast<void*>(this), 0, sizeof *this); }
 };
 
 }  // namespace scene

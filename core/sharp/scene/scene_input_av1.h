@@ -15,6 +15,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstring>
 
 #include "sharp/scene/quirk_mode.h"
 #include "sharp/scene/scene_input.h"
@@ -76,6 +77,11 @@ struct SceneInput {
   LaneSegment lanes[kMaxLanes];  // official: the extractor's lane order
   int num_targets = 0;
   int64_t target_ids[kMaxTargets] = {};
+
+  // Back to the default state (every byte zero) in place: no temporary of
+  // this size on the stack, and no -Wclass-memaccess as a memset by the
+  // caller gives (the struct has default member initializers).
+  void Clear() { std::memset(static_cast<void*>(this), 0, sizeof *this); }
 };
 
 }  // namespace av1

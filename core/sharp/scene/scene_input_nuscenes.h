@@ -13,6 +13,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstring>
 
 #include "sharp/scene/quirk_mode.h"
 #include "sharp/scene/scene_input.h"
@@ -69,6 +70,16 @@ struct SceneInput {
   LaneSegment lanes[kMaxLanes];
   int num_targets = 0;
   int64_t target_ids[kMaxTargets] = {};
+
+  // Back to the default state in place: no temporary of this size on the
+  // stack, and no -Wclass-memaccess as a memset by the caller gives (the
+  // struct has default member initializers). Every byte zero but the
+  // tracks' default category.
+  void Clear() {
+    std::memset(static_cast<void*>(this), 0, sizeof *this);
+    const Track d{};
+    for (Track& t : tracks) t.category = d.category;
+  }
 };
 
 // getCatId (nus_extractor.py) of a NUL-terminated nuScenes category name:
