@@ -577,4 +577,57 @@ TEST(MultiAgentEngineDeterminism, OneAndTwoThreadsAndTwoEnginesSameBits) {
   EXPECT_EQ(a, c);
 }
 
+// The engine core's marks: one kWorldStep around the whole step, one
+// kPrepareScene, one model step per row and the consistency module, nested
+// like brackets; a hook changes no result.
+struct MaMarks {
+  std::vector<sharp::TimingMark> marks;
+  static void Mark(void* ctx, const sharp::TimingMark& m) { static_cast<MaMarks*>(ctx)->marks.push_back(m); }
+};
+
+TEST(MultiAgentEngineTiming, MarksTheStepItsRowsAndTheConsistencyModule) {
+  REQUIRE_MA_BLOB();
+  MakeScene(&g_scene, 10, {101, 102, 103});
+  ASSERT_EQ(g_engine.Init(*blob), Status::kOk);
+  ASSERT_EQ(g_engine.Step(g_scene, &g_result), Status::kOk);
+  std::vector<uint8_t> off, on;
+  AppendResult(g_result, &off);
+  MaMarks rec;
+  rec.marks.reserve(256);
+  sharp::TimingHook hook;
+  hook.mark = &MaMarks::Mark;
+  hook.ctx = &rec;
+  ASSERT_EQ(g_engine.Init(*blob), Status::kOk);
+  g_engine.SetTimingHook(hook);
+  ASSERT_EQ(g_engine.Step(g_scene, &g_result), Status::kOk);
+  g_engine.SetTimingHook(sharp::TimingHook());
+  AppendResult(g_result, &on);
+  EXPECT_EQ(on, off);
+
+  const std::vector<sharp::TimingMark>& m = rec.marks;
+  ASSERT_GE(m.size(), 2u);
+  EXPECT_EQ(m.front().block, sharp::TimedBlock::kWorldStep);
+  EXPECT_FALSE(m.front().end);
+  EXPECT_EQ(m.back().block, sharp::TimedBlock::kWorldStep);
+  EXPECT_TRUE(m.back().end);
+  std::vector<sharp::TimedBlock> open;
+  int prepare = 0, model_steps = 0, consistency = 0;
+  for (const sharp::TimingMark& k : m) {
+    if (!k.end) {
+      open.push_back(k.block);
+      continue;
+    }
+    ASSERT_FALSE(open.empty());
+    EXPECT_EQ(open.back(), k.block) << sharp::TimedBlockName(k.block);
+    open.pop_back();
+    prepare += k.block == sharp::TimedBlock::kPrepareScene;
+    model_steps += k.block == sharp::TimedBlock::kModelStep;
+    consistency += k.block == sharp::TimedBlock::kConsistencyModule;
+  }
+  EXPECT_TRUE(open.empty());
+  EXPECT_EQ(prepare, 1);
+  EXPECT_EQ(model_steps, 3);
+  EXPECT_EQ(consistency, 1);
+}
+
 }  // namespace
