@@ -61,10 +61,15 @@ struct MultiAgentStepResult {
   MultiAgentWorld<Cfg> worlds[kK];
 };
 
+namespace detail {
 // One spare stream per row beside the slots.
 template <class Cfg>
+using MultiAgentModelCfg = WithSpareStreams<Cfg, Cfg::kMaxRows>;
+}  // namespace detail
+
+template <class Cfg>
 using MultiAgentEngineCore =
-    EngineCore<Cfg, MultiAgentModel<detail::WithSpareStreams<Cfg, Cfg::kMaxRows>>, Cfg::kMaxStreams, Cfg::kMaxRows>;
+    EngineCore<Cfg, MultiAgentModel<detail::MultiAgentModelCfg<Cfg>>, Cfg::kMaxStreams, Cfg::kMaxRows>;
 
 template <class Cfg>
 class MultiAgentWorldEngine : public MultiAgentEngineCore<Cfg> {
@@ -73,7 +78,7 @@ class MultiAgentWorldEngine : public MultiAgentEngineCore<Cfg> {
  public:
   using typename Core::Model;
   using typename Core::SceneInput;
-  using ModelCfg = detail::WithSpareStreams<Cfg, Cfg::kMaxRows>;
+  using ModelCfg = detail::MultiAgentModelCfg<Cfg>;
   using Result = MultiAgentStepResult<Cfg>;
   using RowResult = MultiAgentRowResult<Cfg>;
   using Slots = typename Core::SlotTable;

@@ -215,10 +215,7 @@ class SharpModel {
   // One step of `stream`; `trace` (optional) receives every block's output
   // (step_trace.h; null costs nothing).
   Status Step(int stream, const Input& in, Output* out, Trace* trace = nullptr) {
-    if (!initialized_) return Status::kStepNotInitialized;
-    if (stream < 0 || stream >= kStreams) return Status::kStepBadStream;
-    if (out == nullptr) return Status::kInvalidArgument;
-    const Status valid = Validate(in, streams_[stream]);
+    const Status valid = CheckRequest(StepRequest{stream, &in, out, Status::kOk});
     if (valid != Status::kOk) return valid;
     return RunRow(stream, in, out, nullptr, trace);
   }
@@ -291,6 +288,7 @@ class SharpModel {
   }
 
  private:
+  // Step's and StepMany's checks of one request, in order.
   Status CheckRequest(const StepRequest& r) const {
     if (!initialized_) return Status::kStepNotInitialized;
     if (r.stream < 0 || r.stream >= kStreams) return Status::kStepBadStream;
