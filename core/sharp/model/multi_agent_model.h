@@ -112,7 +112,11 @@ class MultiAgentModel {
   // streams[i] the stream that keeps its memory.
   Status Step(const int* streams, const Input* const* rows, int num_rows, Output* out, Trace* trace = nullptr) {
     bad_row_ = -1;
-    const Status checked = CheckRows(streams, rows, num_rows, out);
+    // The step-level checks here, so every loop below sees 1 <= num_rows <= kMaxRows.
+    if (!initialized()) return Status::kStepNotInitialized;
+    if (streams == nullptr || rows == nullptr || out == nullptr) return Status::kInvalidArgument;
+    if (num_rows < 1 || num_rows > kMaxRows) return Status::kStepBadRowCount;
+    const Status checked = CheckRows(streams, rows, num_rows);
     if (checked != Status::kOk) return checked;
     const int overflowed = RunRows(streams, rows, num_rows);
     if (overflowed >= 0) return RefuseNonFinite(streams, num_rows, overflowed);
@@ -124,11 +128,8 @@ class MultiAgentModel {
   }
 
  private:
-  // Every check before anything runs, in the order docs/robustness.md lists.
-  Status CheckRows(const int* streams, const Input* const* rows, int num_rows, const Output* out) {
-    if (!initialized()) return Status::kStepNotInitialized;
-    if (streams == nullptr || rows == nullptr || out == nullptr) return Status::kInvalidArgument;
-    if (num_rows < 1 || num_rows > kMaxRows) return Status::kStepBadRowCount;
+  // Each row's checks in row order (docs/robustness.md); bad_row_ names the first refused.
+  Status CheckRows(const int* streams, const Input* const* rows, int num_rows) {
     for (int i = 0; i < num_rows; ++i) {
       Status s = Status::kOk;
       if (rows[i] == nullptr) {
