@@ -5,6 +5,8 @@ add_library(sharp::sharp ALIAS sharp_core)
 set_target_properties(sharp_core PROPERTIES EXPORT_NAME sharp)  # installed as sharp::sharp too
 target_include_directories(sharp_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
                                              $<INSTALL_INTERFACE:include>)
+# The library's own internal headers (status_table.h), never installed.
+target_include_directories(sharp_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 # The public headers are C++17 (the C API, sharp/c/sharp.h, is C99).
 target_compile_features(sharp_core PUBLIC cxx_std_17)
 target_compile_options(sharp_core PRIVATE -Wall -Wextra -Wpedantic -fno-exceptions -fno-rtti)

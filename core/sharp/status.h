@@ -7,7 +7,8 @@
 // is checked against this enum by tests/python/test_status_table.py). Values
 // are stable: new codes are appended within their group. C programs use
 // sharp/c/sharp.h, whose sharp_status holds the same values (static_asserts
-// in core/src/c/sharp_c_api.cpp); add a code in both and in the table.
+// in core/src/c/sharp_c_api.cpp); add a code in both, in the description
+// table core/src/status_table.h and in docs/robustness.md's table.
 #pragma once
 
 #include <cstdint>
@@ -90,6 +91,10 @@ enum class Status : int32_t {
   kEngineResultTooSmall = 403,     // step-level: more targets than the WorldStepResult has rows
   kEngineClockJump = 404,          // step-level: time_s more than max_time_jump_s after the previous
                                    // accepted step (after a real discontinuity: Reset(), then step)
+  // The C API's engine memory and handles (sharp/c/sharp.h).
+  kEngineMemoryMisaligned = 405,   // init: memory not aligned to the engine's alignment
+  kEngineMemoryTooSmall = 406,     // init: memory smaller than the engine
+  kEngineBadHandle = 407,          // step/reset: not the handle of a successful init at this address
 
   // Build configuration (sharp/build_fingerprint.h), at Init.
   kBuildConfigMismatch = 500,  // the application was compiled with value-changing float flags
@@ -118,6 +123,10 @@ enum class Status : int32_t {
 
 // Stable, human-readable name ("kBlobCrcMismatch"); never null.
 const char* StatusName(Status status);
+
+// One or two sentences: what happened and what the caller should do. Never
+// null; a value that is no status gets a sentence saying so.
+const char* StatusDescription(Status status);
 
 inline bool Ok(Status s) { return s == Status::kOk; }
 

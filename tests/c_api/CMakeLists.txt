@@ -24,6 +24,12 @@ target_compile_options(sharp_cpp_twin PRIVATE -Wall -Wextra)
 add_test(NAME c_api COMMAND ${SHARP_C_API_RUN} same-packed $<TARGET_FILE:sharp_cpp_twin> $<TARGET_FILE:sharp_c_api_test>)
 set(_sharp_c_api_tests c_api)
 
+# A sharp.h with engine sizes other than the library's fails the library's
+# build (compile-fail: the header edited, the C API's static_asserts fire).
+add_test(NAME c_sizes_header_mismatch
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_size_header.sh ${CMAKE_CXX_COMPILER} ${CMAKE_SOURCE_DIR})
+set_tests_properties(c_sizes_header_mismatch PROPERTIES LABELS "c_api")
+
 # ABI: x86-64 with GCC/Clang (the flags below are x86 ones).
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   # An application with AVX2+FMA code generation against the default library:

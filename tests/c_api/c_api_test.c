@@ -6,7 +6,10 @@
  * calls with the blobs' companion files (codegen/sharp-pack): every kind of
  * broken or mismatched companion is refused with its status, and the probe
  * sequence gives the hashes of the run without one ("sa_packed_hash", checked
- * here). Exit 0 only if every check passed.
+ * here). The engines live in static buffers sized and aligned by sharp.h's
+ * compile-time macros; every failing init leaves *engine NULL, and a step on
+ * memory no successful init wrote (zeros, 0xA5, random bytes, another engine
+ * type's, a copy) is refused. Exit 0 only if every check passed.
  * Usage: sharp_c_api_test SA_BLOB MA_BLOB [SA_PACK MA_PACK]
  * (ctest c_api always passes the companions; the consumer projects,
  * tests/consumer/, build this file against an installed library and pass the
@@ -39,7 +42,14 @@ static int failures = 0;
     }                                                                                            \
   } while (0)
 
-/* Caller memory: the C program may use its heap; the library never does. */
+/* The engines' memory, sized and aligned at compile time as an integrator
+ * would place it (one alignment unit more: room for the misaligned check). */
+static unsigned char world_memory[SHARP_WORLD_ENGINE_SIZE + SHARP_WORLD_ENGINE_ALIGN]
+    __attribute__((aligned(SHARP_WORLD_ENGINE_ALIGN)));
+static unsigned char ma_memory[SHARP_MA_ENGINE_SIZE + SHARP_MA_ENGINE_ALIGN]
+    __attribute__((aligned(SHARP_MA_ENGINE_ALIGN)));
+
+/* File bytes: the C program may use its heap; the library never does. */
 static void* aligned_block(size_t size, size_t align, void** raw) {
   unsigned char* p = (unsigned char*)malloc(size + align);
   size_t pad;
@@ -48,6 +58,17 @@ static void* aligned_block(size_t size, size_t align, void** raw) {
   pad = (align - (size_t)((uintptr_t)p % align)) % align;
   return p + pad;
 }
+
+/* A non-NULL pointer no init returns: each failing init must overwrite it. */
+#define NOT_NULL_SENTINEL ((void*)&failures)
+
+/* A failing init: its status, and *engine NULL afterwards. */
+#define CHECK_INIT_FAILS(e, expr, want)  \
+  do {                                   \
+    (e) = NOT_NULL_SENTINEL;             \
+    CHECK_STATUS(expr, want);            \
+    CHECK((e) == NULL);                  \
+  } while (0)
 
 /* A file's bytes, 64-byte aligned, with 64 spare bytes behind them (room for
  * the misaligned-copy checks). */
@@ -188,7 +209,7 @@ typedef sharp_status (*init_packed_fn)(void* memory, size_t size, const file_byt
 
 static sharp_status world_init_packed(void* memory, size_t size, const file_bytes* blob, const void* pack,
                                       size_t pack_size, void** engine) {
-  sharp_world_engine* e = NULL;
+  sharp_world_engine* e = NOT_NULL_SENTINEL; /* init must overwrite it */
   const sharp_status s = sharp_world_engine_init_packed(memory, size, blob->data, blob->size, pack, pack_size, NULL, &e);
   *engine = e;
   return s;
@@ -196,7 +217,7 @@ static sharp_status world_init_packed(void* memory, size_t size, const file_byte
 
 static sharp_status ma_init_packed(void* memory, size_t size, const file_bytes* blob, const void* pack,
                                    size_t pack_size, void** engine) {
-  sharp_ma_engine* e = NULL;
+  sharp_ma_engine* e = NOT_NULL_SENTINEL;
   const sharp_status s = sharp_ma_engine_init_packed(memory, size, blob->data, blob->size, pack, pack_size, NULL, &e);
   *engine = e;
   return s;
@@ -231,16 +252,15 @@ static void check_pack_refusals(init_packed_fn init, void* memory, size_t size, 
   size_t i;
   CHECK(h_proj != 0 && data_offset > 128 && data_offset < pack->size);
   CHECK(crc32_of(pack->data, pack->size - 4) == crc); /* this file's CRC-32 is the one computed here */
-  CHECK_STATUS(init(memory, size, blob, NULL, pack->size, &e), SHARP_STATUS_INVALID_ARGUMENT);
-  CHECK(e == NULL);
-  CHECK_STATUS(init(memory, size, blob, pack->data, pack->size - 1, &e), SHARP_STATUS_PACK_TRUNCATED);
-  CHECK(e != NULL);
-  CHECK_STATUS(init(memory, size, blob, pack->data, 64, &e), SHARP_STATUS_PACK_TRUNCATED); /* shorter than the header */
-  CHECK_STATUS(init(memory, size, blob, pack->data, pack->size + 4, &e), SHARP_STATUS_PACK_BAD_HEADER); /* trailing bytes */
+  CHECK_INIT_FAILS(e, init(memory, size, blob, NULL, pack->size, &e), SHARP_STATUS_INVALID_ARGUMENT);
+  CHECK_INIT_FAILS(e, init(memory, size, blob, pack->data, pack->size - 1, &e), SHARP_STATUS_PACK_TRUNCATED);
+  /* shorter than the header; trailing bytes */
+  CHECK_INIT_FAILS(e, init(memory, size, blob, pack->data, 64, &e), SHARP_STATUS_PACK_TRUNCATED);
+  CHECK_INIT_FAILS(e, init(memory, size, blob, pack->data, pack->size + 4, &e), SHARP_STATUS_PACK_BAD_HEADER);
   memmove(pack->data + 8, pack->data, pack->size);
-  CHECK_STATUS(init(memory, size, blob, pack->data + 8, pack->size, &e), SHARP_STATUS_PACK_MISALIGNED);
+  CHECK_INIT_FAILS(e, init(memory, size, blob, pack->data + 8, pack->size, &e), SHARP_STATUS_PACK_MISALIGNED);
   memmove(pack->data, pack->data + 8, pack->size);
-  CHECK_STATUS(init(memory, size, blob, other_pack->data, other_pack->size, &e), SHARP_STATUS_PACK_BLOB_MISMATCH);
+  CHECK_INIT_FAILS(e, init(memory, size, blob, other_pack->data, other_pack->size, &e), SHARP_STATUS_PACK_BLOB_MISMATCH);
   for (i = 0; i < sizeof edits / sizeof edits[0]; ++i) {
     uint32_t v = get_u32(pack->data + edits[i].offset) ^ edits[i].mask;
     memcpy(pack->data + edits[i].offset, &v, sizeof v);
@@ -248,12 +268,13 @@ static void check_pack_refusals(init_packed_fn init, void* memory, size_t size, 
       const uint32_t fixed = crc32_of(pack->data, pack->size - 4);
       memcpy(pack->data + pack->size - 4, &fixed, sizeof fixed);
     }
-    CHECK_STATUS(init(memory, size, blob, pack->data, pack->size, &e), edits[i].want);
+    CHECK_INIT_FAILS(e, init(memory, size, blob, pack->data, pack->size, &e), edits[i].want);
     v ^= edits[i].mask;
     memcpy(pack->data + edits[i].offset, &v, sizeof v);
     memcpy(pack->data + pack->size - 4, &crc, sizeof crc);
   }
   CHECK_STATUS(init(memory, size, blob, pack->data, pack->size, &e), SHARP_STATUS_OK); /* restored */
+  CHECK(e == memory);
 }
 
 /* ------------------------------------------------------------ the engines */
@@ -325,42 +346,103 @@ static uint64_t ma_script(sharp_ma_engine* e) {
   return h;
 }
 
-static void run_world(file_bytes* blob, file_bytes* pack, const file_bytes* ma_blob, const file_bytes* ma_pack) {
-  const size_t size = sharp_world_engine_size(), align = sharp_world_engine_alignment();
+/* Memory no successful init wrote at this address, each refused by step and
+ * reset without a crash: zeros, 0xA5 fill, random bytes, a copy of a live
+ * engine, and the live engine itself misaligned by a byte. */
+static void check_world_bad_handles(sharp_world_engine* live) {
+  static const int fills[] = {0x00, 0xA5, -1};
   void* raw;
-  void* memory = aligned_block(size + align, align, &raw);
+  unsigned char* copy = (unsigned char*)aligned_block(SHARP_WORLD_ENGINE_SIZE, SHARP_WORLD_ENGINE_ALIGN, &raw);
+  size_t i, k;
+  CHECK(copy != NULL);
+  if (copy == NULL) return;
+  for (i = 0; i < sizeof fills / sizeof fills[0]; ++i) {
+    sharp_world_engine* e = (sharp_world_engine*)copy;
+    if (fills[i] >= 0) {
+      memset(copy, fills[i], SHARP_WORLD_ENGINE_SIZE);
+    } else {
+      srand(7);
+      for (k = 0; k < SHARP_WORLD_ENGINE_SIZE; ++k) copy[k] = (unsigned char)(rand() >> 4);
+    }
+    CHECK_STATUS(sharp_world_engine_step(e, &scene, &world_result), SHARP_STATUS_ENGINE_BAD_HANDLE);
+    CHECK(world_result.status == SHARP_STATUS_ENGINE_BAD_HANDLE && world_result.num_targets == 0);
+    CHECK_STATUS(sharp_world_engine_reset(e), SHARP_STATUS_ENGINE_BAD_HANDLE);
+  }
+  memcpy(copy, live, SHARP_WORLD_ENGINE_SIZE); /* a copy is not the engine */
+  CHECK_STATUS(sharp_world_engine_step((sharp_world_engine*)copy, &scene, &world_result),
+               SHARP_STATUS_ENGINE_BAD_HANDLE);
+  CHECK_STATUS(sharp_world_engine_step((sharp_world_engine*)((unsigned char*)live + 1), &scene, &world_result),
+               SHARP_STATUS_ENGINE_BAD_HANDLE);
+  CHECK_STATUS(sharp_ma_engine_step((sharp_ma_engine*)live, &scene, &ma_result), SHARP_STATUS_ENGINE_BAD_HANDLE);
+  CHECK_STATUS(sharp_ma_engine_reset((sharp_ma_engine*)live), SHARP_STATUS_ENGINE_BAD_HANDLE);
+  free(raw);
+}
+
+/* Every failing world init: its own status, *engine NULL, and the memory
+ * refused as a handle afterwards. */
+static void check_world_init_failures(unsigned char* memory, file_bytes* blob, const file_bytes* ma_blob) {
+  const size_t size = SHARP_WORLD_ENGINE_SIZE;
+  sharp_world_engine* e = NULL;
+  sharp_engine_options bad = sharp_engine_default_options();
+  CHECK_INIT_FAILS(e, sharp_world_engine_init(NULL, size, blob->data, blob->size, NULL, &e),
+                   SHARP_STATUS_INVALID_ARGUMENT);
+  CHECK_STATUS(sharp_world_engine_init(memory, size, blob->data, blob->size, NULL, NULL), SHARP_STATUS_INVALID_ARGUMENT);
+  CHECK_INIT_FAILS(e, sharp_world_engine_init(memory + SHARP_WORLD_ENGINE_ALIGN / 2, size, blob->data, blob->size, NULL, &e),
+                   SHARP_STATUS_ENGINE_MEMORY_MISALIGNED);
+  CHECK_INIT_FAILS(e, sharp_world_engine_init(memory + 8, size, blob->data, blob->size, NULL, &e),
+                   SHARP_STATUS_ENGINE_MEMORY_MISALIGNED);
+  CHECK_INIT_FAILS(e, sharp_world_engine_init(memory, size - 1, blob->data, blob->size, NULL, &e),
+                   SHARP_STATUS_ENGINE_MEMORY_TOO_SMALL);
+  CHECK_INIT_FAILS(e, sharp_world_engine_init(memory, 0, blob->data, blob->size, NULL, &e),
+                   SHARP_STATUS_ENGINE_MEMORY_TOO_SMALL);
+  CHECK_INIT_FAILS(e, sharp_world_engine_init(memory, size, NULL, blob->size, NULL, &e), SHARP_STATUS_INVALID_ARGUMENT);
+  CHECK_INIT_FAILS(e, sharp_world_engine_init(memory, size, blob->data, blob->size - 1, NULL, &e),
+                   SHARP_STATUS_BLOB_TRUNCATED);
+  CHECK_INIT_FAILS(e, sharp_world_engine_init(memory, size, blob->data, blob->size + 4, NULL, &e),
+                   SHARP_STATUS_BLOB_TRAILING_BYTES);
+  blob->data[0] ^= 1;
+  CHECK_INIT_FAILS(e, sharp_world_engine_init(memory, size, blob->data, blob->size, NULL, &e), SHARP_STATUS_BLOB_BAD_MAGIC);
+  blob->data[0] ^= 1;
+  blob->data[blob->size - 1] ^= 1;
+  CHECK_INIT_FAILS(e, sharp_world_engine_init(memory, size, blob->data, blob->size, NULL, &e),
+                   SHARP_STATUS_BLOB_CRC_MISMATCH);
+  blob->data[blob->size - 1] ^= 1;
+  memmove(blob->data + 8, blob->data, blob->size);
+  CHECK_INIT_FAILS(e, sharp_world_engine_init(memory, size, blob->data + 8, blob->size, NULL, &e),
+                   SHARP_STATUS_BLOB_MISALIGNED);
+  memmove(blob->data, blob->data + 8, blob->size);
+  CHECK_INIT_FAILS(e, sharp_world_engine_init(memory, size, ma_blob->data, ma_blob->size, NULL, &e),
+                   SHARP_STATUS_BLOB_VARIANT_MISMATCH);
+  bad.slot_retention_s = 11.0;
+  CHECK_INIT_FAILS(e, sharp_world_engine_init(memory, size, blob->data, blob->size, &bad, &e),
+                   SHARP_STATUS_ENGINE_BAD_OPTIONS);
+  bad = sharp_engine_default_options();
+  bad.max_time_jump_s = 0.0;
+  CHECK_INIT_FAILS(e, sharp_world_engine_init(memory, size, blob->data, blob->size, &bad, &e),
+                   SHARP_STATUS_ENGINE_BAD_OPTIONS);
+  /* The memory a failed init used is no engine. */
+  probe_scene_fill(1.0, &scene);
+  CHECK_STATUS(sharp_world_engine_step((sharp_world_engine*)memory, &scene, &world_result),
+               SHARP_STATUS_ENGINE_BAD_HANDLE);
+  CHECK_STATUS(sharp_world_engine_step(NULL, &scene, &world_result), SHARP_STATUS_INVALID_ARGUMENT);
+  CHECK_STATUS(sharp_world_engine_reset(NULL), SHARP_STATUS_INVALID_ARGUMENT);
+}
+
+static void run_world(file_bytes* blob, file_bytes* pack, const file_bytes* ma_blob, const file_bytes* ma_pack) {
+  unsigned char* memory = world_memory;
   sharp_world_engine* e = NULL;
   sharp_engine_options bad = sharp_engine_default_options();
   uint64_t h, h_packed;
   int i;
-  CHECK(memory != NULL && size > 0 && align > 0 && (align & (align - 1)) == 0);
+  CHECK(sharp_world_engine_size() == SHARP_WORLD_ENGINE_SIZE);
+  CHECK(sharp_world_engine_alignment() == SHARP_WORLD_ENGINE_ALIGN);
+  CHECK(((uintptr_t)memory % SHARP_WORLD_ENGINE_ALIGN) == 0);
   CHECK(sharp_engine_default_options().slot_retention_s == 3.0);
-
-  /* Refusals of the caller's memory: no engine. */
-  CHECK_STATUS(sharp_world_engine_init(NULL, size, blob->data, blob->size, NULL, &e), SHARP_STATUS_INVALID_ARGUMENT);
-  CHECK(e == NULL);
-  CHECK_STATUS(sharp_world_engine_init(memory, size - 1, blob->data, blob->size, NULL, &e), SHARP_STATUS_INVALID_ARGUMENT);
-  if (align > 1) {
-    CHECK_STATUS(sharp_world_engine_init((unsigned char*)memory + align / 2, size, blob->data, blob->size, NULL, &e),
-                 SHARP_STATUS_INVALID_ARGUMENT);
-  }
-  CHECK_STATUS(sharp_world_engine_init(memory, size, blob->data, blob->size, NULL, NULL), SHARP_STATUS_INVALID_ARGUMENT);
-  /* Refused blobs and options: an engine that refuses to step. */
-  CHECK_STATUS(sharp_world_engine_init(memory, size, blob->data, blob->size - 1, NULL, &e), SHARP_STATUS_BLOB_TRUNCATED);
-  CHECK(e != NULL);
-  probe_scene_fill(1.0, &scene);
-  CHECK_STATUS(sharp_world_engine_step(e, &scene, &world_result), SHARP_STATUS_STEP_NOT_INITIALIZED);
-  memmove(blob->data + 8, blob->data, blob->size);
-  CHECK_STATUS(sharp_world_engine_init(memory, size, blob->data + 8, blob->size, NULL, &e), SHARP_STATUS_BLOB_MISALIGNED);
-  memmove(blob->data, blob->data + 8, blob->size);
-  CHECK_STATUS(sharp_world_engine_init(memory, size, ma_blob->data, ma_blob->size, NULL, &e),
-               SHARP_STATUS_BLOB_VARIANT_MISMATCH);
-  bad.slot_retention_s = 11.0;
-  CHECK_STATUS(sharp_world_engine_init(memory, size, blob->data, blob->size, &bad, &e), SHARP_STATUS_ENGINE_BAD_OPTIONS);
-  CHECK_STATUS(sharp_world_engine_step(NULL, &scene, &world_result), SHARP_STATUS_INVALID_ARGUMENT);
+  check_world_init_failures(memory, blob, ma_blob);
 
   /* The probe script, hashed. */
-  CHECK_STATUS(sharp_world_engine_init(memory, size, blob->data, blob->size, NULL, &e), SHARP_STATUS_OK);
+  CHECK_STATUS(sharp_world_engine_init(memory, SHARP_WORLD_ENGINE_SIZE, blob->data, blob->size, NULL, &e), SHARP_STATUS_OK);
+  CHECK((unsigned char*)e == memory);
   h = world_script(e);
   printf("sa_hash: %016llx\n", (unsigned long long)h);
 
@@ -381,72 +463,76 @@ static void run_world(file_bytes* blob, file_bytes* pack, const file_bytes* ma_b
   CHECK(world_result.num_dropped == 1 && world_result.dropped_track_ids[0] == PROBE_TARGET_A);
   CHECK_STATUS(world_result.targets[0].status, SHARP_STATUS_SCENE_BAD_TRACK);
   CHECK_STATUS(world_result.targets[1].status, SHARP_STATUS_OK);
-  sharp_world_engine_reset(e);
+  CHECK_STATUS(sharp_world_engine_reset(e), SHARP_STATUS_OK);
   probe_scene_fill(1.0, &scene); /* after Reset the clock starts again */
   CHECK_STATUS(sharp_world_engine_step(e, &scene, &world_result), SHARP_STATUS_OK);
   CHECK(world_result.targets[0].new_stream == 1);
+  check_world_bad_handles(e);
+  probe_scene_fill(2.0, &scene); /* the live engine was left as it was */
+  CHECK_STATUS(sharp_world_engine_step(e, &scene, &world_result), SHARP_STATUS_OK);
+  CHECK(world_result.targets[0].new_stream == 0);
 
-  /* With the companion file: a refused one leaves an engine that refuses to
-   * step; the good one gives the bits of the run without it. */
-  if (pack == NULL) {
-    free(raw);
-    return;
-  }
-  CHECK_STATUS(sharp_world_engine_init_packed(memory, size, blob->data, blob->size, NULL, 0, NULL, &e),
-               SHARP_STATUS_INVALID_ARGUMENT);
-  CHECK(e == NULL);
-  CHECK_STATUS(sharp_world_engine_init_packed(memory, size, blob->data, blob->size, ma_pack->data, ma_pack->size, NULL, &e),
-               SHARP_STATUS_PACK_BLOB_MISMATCH);
-  CHECK(e != NULL);
+  /* With the companion file: every refusal leaves no engine; the good one
+   * gives the bits of the run without it. */
+  if (pack == NULL) return;
+  CHECK_INIT_FAILS(e, sharp_world_engine_init_packed(memory, SHARP_WORLD_ENGINE_SIZE, blob->data, blob->size, NULL, 0, NULL, &e),
+                   SHARP_STATUS_INVALID_ARGUMENT);
+  CHECK_INIT_FAILS(e, sharp_world_engine_init_packed(memory, SHARP_WORLD_ENGINE_SIZE, blob->data, blob->size, ma_pack->data,
+                                                     ma_pack->size, NULL, &e),
+                   SHARP_STATUS_PACK_BLOB_MISMATCH);
   probe_scene_fill(1.0, &scene);
-  CHECK_STATUS(sharp_world_engine_step(e, &scene, &world_result), SHARP_STATUS_STEP_NOT_INITIALIZED);
-  CHECK_STATUS(sharp_world_engine_init_packed(memory, size, blob->data, blob->size, pack->data, pack->size, &bad, &e),
-               SHARP_STATUS_ENGINE_BAD_OPTIONS);
-  check_pack_refusals(world_init_packed, memory, size, blob, pack, ma_pack);
-  CHECK_STATUS(sharp_world_engine_init_packed(memory, size, blob->data, blob->size, pack->data, pack->size, NULL, &e),
+  CHECK_STATUS(sharp_world_engine_step((sharp_world_engine*)memory, &scene, &world_result), SHARP_STATUS_ENGINE_BAD_HANDLE);
+  bad.slot_retention_s = 11.0;
+  CHECK_INIT_FAILS(e, sharp_world_engine_init_packed(memory, SHARP_WORLD_ENGINE_SIZE, blob->data, blob->size, pack->data,
+                                                     pack->size, &bad, &e),
+                   SHARP_STATUS_ENGINE_BAD_OPTIONS);
+  check_pack_refusals(world_init_packed, memory, SHARP_WORLD_ENGINE_SIZE, blob, pack, ma_pack);
+  CHECK_STATUS(sharp_world_engine_init_packed(memory, SHARP_WORLD_ENGINE_SIZE, blob->data, blob->size, pack->data, pack->size,
+                                              NULL, &e),
                SHARP_STATUS_OK);
   h_packed = world_script(e);
   printf("sa_packed_hash: %016llx\n", (unsigned long long)h_packed);
   CHECK(h_packed == h);
-  free(raw);
 }
 
 static void run_ma(file_bytes* blob, file_bytes* pack, const file_bytes* sa_blob, const file_bytes* sa_pack) {
-  const size_t size = sharp_ma_engine_size(), align = sharp_ma_engine_alignment();
-  void* raw;
-  void* memory = aligned_block(size + align, align, &raw);
+  unsigned char* memory = ma_memory;
+  const size_t size = SHARP_MA_ENGINE_SIZE;
   sharp_ma_engine* e = NULL;
   uint64_t h, h_packed;
-  CHECK(memory != NULL && size > 0 && (align & (align - 1)) == 0);
-  CHECK_STATUS(sharp_ma_engine_init(memory, 16, blob->data, blob->size, NULL, &e), SHARP_STATUS_INVALID_ARGUMENT);
-  CHECK(e == NULL);
-  CHECK_STATUS(sharp_ma_engine_init(memory, size, sa_blob->data, sa_blob->size, NULL, &e),
-               SHARP_STATUS_BLOB_VARIANT_MISMATCH);
+  CHECK(sharp_ma_engine_size() == SHARP_MA_ENGINE_SIZE);
+  CHECK(sharp_ma_engine_alignment() == SHARP_MA_ENGINE_ALIGN);
+  CHECK_INIT_FAILS(e, sharp_ma_engine_init(memory, 16, blob->data, blob->size, NULL, &e),
+                   SHARP_STATUS_ENGINE_MEMORY_TOO_SMALL);
+  CHECK_INIT_FAILS(e, sharp_ma_engine_init(memory + 16, size, blob->data, blob->size, NULL, &e),
+                   SHARP_STATUS_ENGINE_MEMORY_MISALIGNED);
+  CHECK_INIT_FAILS(e, sharp_ma_engine_init(memory, size, sa_blob->data, sa_blob->size, NULL, &e),
+                   SHARP_STATUS_BLOB_VARIANT_MISMATCH);
+  probe_scene_fill(1.0, &scene);
+  CHECK_STATUS(sharp_ma_engine_step((sharp_ma_engine*)memory, &scene, &ma_result), SHARP_STATUS_ENGINE_BAD_HANDLE);
+  CHECK(ma_result.num_rows == 0 && ma_result.bad_row == -1);
   CHECK_STATUS(sharp_ma_engine_init(memory, size, blob->data, blob->size, NULL, &e), SHARP_STATUS_OK);
+  CHECK_STATUS(sharp_world_engine_step((sharp_world_engine*)e, &scene, &world_result), SHARP_STATUS_ENGINE_BAD_HANDLE);
+  CHECK_STATUS(sharp_world_engine_reset((sharp_world_engine*)e), SHARP_STATUS_ENGINE_BAD_HANDLE);
   h = ma_script(e);
   printf("ma_hash: %016llx\n", (unsigned long long)h);
   probe_scene_fill(5.0, &scene);
   scene.num_targets = SHARP_MA_MAX_ROWS + 1;
   CHECK_STATUS(sharp_ma_engine_step(e, &scene, &ma_result), SHARP_STATUS_STEP_BAD_ROW_COUNT);
-  if (pack == NULL) {
-    free(raw);
-    return;
-  }
+  if (pack == NULL) return;
 
-  CHECK_STATUS(sharp_ma_engine_init_packed(memory, 16, blob->data, blob->size, pack->data, pack->size, NULL, &e),
-               SHARP_STATUS_INVALID_ARGUMENT);
-  CHECK(e == NULL);
+  CHECK_INIT_FAILS(e, sharp_ma_engine_init_packed(memory, 16, blob->data, blob->size, pack->data, pack->size, NULL, &e),
+                   SHARP_STATUS_ENGINE_MEMORY_TOO_SMALL);
   check_pack_refusals(ma_init_packed, memory, size, blob, pack, sa_pack);
   probe_scene_fill(1.0, &scene);
-  CHECK_STATUS(sharp_ma_engine_init_packed(memory, size, blob->data, blob->size, pack->data, pack->size - 1, NULL, &e),
-               SHARP_STATUS_PACK_TRUNCATED);
-  CHECK_STATUS(sharp_ma_engine_step(e, &scene, &ma_result), SHARP_STATUS_STEP_NOT_INITIALIZED);
+  CHECK_INIT_FAILS(e, sharp_ma_engine_init_packed(memory, size, blob->data, blob->size, pack->data, pack->size - 1, NULL, &e),
+                   SHARP_STATUS_PACK_TRUNCATED);
+  CHECK_STATUS(sharp_ma_engine_step((sharp_ma_engine*)memory, &scene, &ma_result), SHARP_STATUS_ENGINE_BAD_HANDLE);
   CHECK_STATUS(sharp_ma_engine_init_packed(memory, size, blob->data, blob->size, pack->data, pack->size, NULL, &e),
                SHARP_STATUS_OK);
   h_packed = ma_script(e);
   printf("ma_packed_hash: %016llx\n", (unsigned long long)h_packed);
   CHECK(h_packed == h);
-  free(raw);
 }
 
 int main(int argc, char** argv) {
@@ -475,6 +561,8 @@ int main(int argc, char** argv) {
   CHECK(strcmp(sharp_status_name(SHARP_STATUS_PACK_TENSOR_MISSING), "SHARP_STATUS_PACK_TENSOR_MISSING") == 0);
   CHECK(strcmp(sharp_status_name(SHARP_STATUS_OK), "SHARP_STATUS_OK") == 0);
   CHECK(strcmp(sharp_status_name(-7), "SHARP_STATUS_UNKNOWN") == 0);
+  CHECK(strlen(sharp_status_description(SHARP_STATUS_ENGINE_MEMORY_MISALIGNED)) > 20);
+  CHECK(strlen(sharp_status_description(-7)) > 20);
   run_world(&sa, packed ? &sa_pack : NULL, &ma, &ma_pack);
   run_ma(&ma, packed ? &ma_pack : NULL, &sa, &sa_pack);
   free(sa.raw);

@@ -42,9 +42,41 @@ TEST(CApiStatus, EveryStatusHasItsCName) {
       ++named;
     }
   }
-  EXPECT_GE(named, 56);  // every code of status.h when this test was written
+  EXPECT_EQ(named, 73);  // every code of status.h
   EXPECT_EQ(CName("kBlobCrcMismatch"), "SHARP_STATUS_BLOB_CRC_MISMATCH");
   EXPECT_EQ(SHARP_STATUS_BUILD_CONFIG_MISMATCH, static_cast<int32_t>(sharp::Status::kBuildConfigMismatch));
+}
+
+// Sentences of a description: a full stop, then a space and a capital.
+int Sentences(const std::string& d) {
+  int n = 1;
+  for (size_t i = 0; i + 2 < d.size(); ++i) {
+    if (d[i] == '.' && d[i + 1] == ' ' && std::isupper(static_cast<unsigned char>(d[i + 2]))) ++n;
+  }
+  return n;
+}
+
+// Every status has its own description (status_table.h) of one or two
+// sentences, the same through the C API; a value that is none gets one too.
+TEST(CApiStatus, EveryStatusHasADescription) {
+  const std::string unknown = sharp::StatusDescription(static_cast<sharp::Status>(-7));
+  EXPECT_GT(unknown.size(), 20u);
+  int described = 0;
+  for (int32_t v = -1000; v < 100000; ++v) {
+    const sharp::Status s = static_cast<sharp::Status>(v);
+    const std::string d = sharp::StatusDescription(s);
+    EXPECT_EQ(d, sharp_status_description(v)) << v;
+    if (std::string(sharp::StatusName(s)) == "kUnknownStatus") {
+      EXPECT_EQ(d, unknown) << v;
+      continue;
+    }
+    ++described;
+    EXPECT_NE(d, unknown) << sharp::StatusName(s);
+    EXPECT_GE(d.size(), 30u) << sharp::StatusName(s);
+    EXPECT_EQ(d.back(), '.') << sharp::StatusName(s);
+    EXPECT_LE(Sentences(d), 2) << sharp::StatusName(s) << ": " << d;
+  }
+  EXPECT_EQ(described, 73);  // every code of status.h
 }
 
 // docs/c_api.md states these sizes (fixed by sharp.h on LP64 targets).
@@ -55,6 +87,10 @@ TEST(CApiStructs, SizesInTheDocs) {
   EXPECT_EQ(sizeof(sharp_ma_step_result), 155408u);
   EXPECT_EQ(sharp_world_engine_alignment() & (sharp_world_engine_alignment() - 1), 0u);
   EXPECT_GE(sharp_world_engine_size(), sizeof(sharp_world_step_result));
+  EXPECT_EQ(sharp_world_engine_size(), SHARP_WORLD_ENGINE_SIZE);
+  EXPECT_EQ(sharp_ma_engine_size(), SHARP_MA_ENGINE_SIZE);
+  EXPECT_EQ(sharp_world_engine_alignment(), SHARP_WORLD_ENGINE_ALIGN);
+  EXPECT_EQ(sharp_ma_engine_alignment(), SHARP_MA_ENGINE_ALIGN);
 }
 
 // docs/c_api.md: an engine's memory is the C++ engine of the memory table
@@ -67,7 +103,7 @@ TEST(CApiStructs, EngineSizesAreTheirCppObjects) {
   const size_t ma = sizeof(sharp::engine::MultiAgentWorldEngine<sharp::Av2MaDefault>) +
                     sizeof(sharp::scene::SceneInput) +
                     sizeof(sharp::engine::MultiAgentStepResult<sharp::Av2MaDefault>) + views;
-  const size_t padding = 5 * sharp_world_engine_alignment();  // at most one alignment per member
+  const size_t padding = 6 * sharp_world_engine_alignment();  // at most one alignment per member (tag included)
   EXPECT_GE(sharp_world_engine_size(), world);
   EXPECT_LE(sharp_world_engine_size(), world + padding);
   EXPECT_GE(sharp_ma_engine_size(), ma);

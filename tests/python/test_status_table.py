@@ -8,16 +8,23 @@ its number. This test fails when a status is missing from the table, a row
 names a status that does not exist (or twice), or a number differs; and when
 the C API's `enum sharp_status_code` (core/sharp/c/sharp.h) does not list
 every status under its C name (SHARP_STATUS_ + the name in upper snake case)
-with the same value.
+with the same value. And the description table core/src/status_table.h
+(StatusName, StatusDescription, the C API's names and descriptions) has one
+entry per status, in enum order, of one or two sentences, and the table of
+docs/integration.md section 4 is the one codegen/tools/gen_status_docs.py
+writes from it.
 """
 import os
 import re
+import sys
 import unittest
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 STATUS_H = os.path.join(ROOT, "core", "sharp", "status.h")
 SHARP_C_H = os.path.join(ROOT, "core", "sharp", "c", "sharp.h")
 ROBUSTNESS_MD = os.path.join(ROOT, "docs", "robustness.md")
+sys.path.insert(0, os.path.join(ROOT, "codegen", "tools"))
+import gen_status_docs  # noqa: E402
 
 TABLE_BEGIN = "<!-- status-table: checked by tests/python/test_status_table.py -->"
 TABLE_END = "<!-- /status-table -->"
@@ -157,6 +164,24 @@ class StatusTableTest(unittest.TestCase):
         self.assertEqual(wrong, [], "C status values differ from status.h")
         extra = sorted(n for n in c if n not in expected)
         self.assertEqual(extra, [], "C statuses that are no value of sharp::Status")
+
+    def test_description_table_lists_every_status_in_order(self):
+        described = [(n, c) for n, c, _ in gen_status_docs.entries()]
+        expected = [(n, c_name(n)) for n, _ in self.statuses]
+        self.assertEqual(described, expected, "core/src/status_table.h is not status.h's enum, in order")
+
+    def test_descriptions_are_one_or_two_sentences(self):
+        for name, _, d in gen_status_docs.entries():
+            sentences = 1 + len(re.findall(r"\. [A-Z]", d))
+            self.assertTrue(d.endswith("."), name)
+            self.assertLessEqual(sentences, 2, "%s: %s" % (name, d))
+            self.assertGreaterEqual(len(d), 30, name)
+
+    def test_integration_md_table_is_generated(self):
+        with open(gen_status_docs.INTEGRATION_MD, encoding="utf-8") as f:
+            doc = f.read()
+        self.assertEqual(gen_status_docs.rewritten(doc), doc,
+                         "docs/integration.md section 4 is stale: run codegen/tools/gen_status_docs.py")
 
     def test_c_name_spelling(self):
         self.assertEqual(c_name("kOk"), "SHARP_STATUS_OK")

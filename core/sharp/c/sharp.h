@@ -91,6 +91,9 @@ enum sharp_status_code {
   SHARP_STATUS_ENGINE_BAD_OPTIONS = 402,
   SHARP_STATUS_ENGINE_RESULT_TOO_SMALL = 403,
   SHARP_STATUS_ENGINE_CLOCK_JUMP = 404,
+  SHARP_STATUS_ENGINE_MEMORY_MISALIGNED = 405, /* init: memory not aligned to SHARP_*_ENGINE_ALIGN */
+  SHARP_STATUS_ENGINE_MEMORY_TOO_SMALL = 406,  /* init: memory_size below SHARP_*_ENGINE_SIZE */
+  SHARP_STATUS_ENGINE_BAD_HANDLE = 407,        /* step/reset: not what a successful init returned */
   /* build configuration */
   SHARP_STATUS_BUILD_CONFIG_MISMATCH = 500,
   /* packed weight panels (docs/packed_weights.md) */
@@ -114,6 +117,11 @@ enum sharp_status_code {
  * "SHARP_STATUS_UNKNOWN" for a value that is none of them. Never NULL. */
 const char* sharp_status_name(sharp_status status);
 
+/* One or two sentences: what happened and what the caller should do (the
+ * table of docs/integration.md section 4). Never NULL; a value that is no
+ * status gets a sentence saying so. */
+const char* sharp_status_description(sharp_status status);
+
 /* ------------------------------------------------------------- capacities */
 
 #define SHARP_HISTORY_FRAMES 10   /* frames of one observation window (1 s at 10 Hz) */
@@ -128,6 +136,28 @@ const char* sharp_status_name(sharp_status status);
 #define SHARP_WORLD_SLOTS 16      /* target streams a sharp_world_engine keeps */
 #define SHARP_WORLD_MAX_TARGETS 16 /* targets per sharp_world_engine step (result rows) */
 #define SHARP_MA_MAX_ROWS 8       /* agents predicted jointly by a sharp_ma_engine */
+
+/* ------------------------------------------- engine memory, at compile time */
+
+/* Bytes and alignment of the memory each engine's init needs, so a static
+ * buffer or a linker section can be sized without running the library:
+ *
+ *   static unsigned char memory[SHARP_WORLD_ENGINE_SIZE]
+ *       __attribute__((aligned(SHARP_WORLD_ENGINE_ALIGN)));
+ *
+ * The library is compiled against these values (static_asserts against its
+ * engines' sizeof/alignof), so a library and a header that disagree cannot
+ * be built together; sharp_*_engine_size() and _alignment() return the same.
+ * The engines hold pointers, so the sizes depend on the data model. */
+#if UINTPTR_MAX == 0xFFFFFFFFFFFFFFFFu /* LP64: x86-64, AArch64 */
+#define SHARP_WORLD_ENGINE_SIZE 14855936u
+#define SHARP_MA_ENGINE_SIZE 14079936u
+#elif UINTPTR_MAX == 0xFFFFFFFFu /* ILP32: armhf */
+#define SHARP_WORLD_ENGINE_SIZE 14852352u
+#define SHARP_MA_ENGINE_SIZE 14075904u
+#endif
+#define SHARP_WORLD_ENGINE_ALIGN 64u
+#define SHARP_MA_ENGINE_ALIGN 64u
 
 /* --------------------------------------------------------------- the scene */
 
@@ -218,17 +248,21 @@ typedef struct sharp_world_step_result {
 
 typedef struct sharp_world_engine sharp_world_engine; /* opaque; lives in the caller's memory */
 
-size_t sharp_world_engine_size(void);      /* bytes of memory sharp_world_engine_init needs */
-size_t sharp_world_engine_alignment(void); /* its alignment (a power of two) */
+size_t sharp_world_engine_size(void);      /* SHARP_WORLD_ENGINE_SIZE, at run time */
+size_t sharp_world_engine_alignment(void); /* SHARP_WORLD_ENGINE_ALIGN, at run time */
 
 /* Places an engine in `memory` and initialises it from the blob (a
  * single-agent AV2 blob with the same-instance bias). `options` NULL: the
- * defaults. SHARP_STATUS_INVALID_ARGUMENT when memory or engine is NULL,
- * memory_size < sharp_world_engine_size() or memory misaligned: then
- * *engine = NULL. Otherwise *engine is the engine, also when the blob is
- * refused (SHARP_STATUS_BLOB_*, SHARP_STATUS_ENGINE_BAD_OPTIONS): it then
- * refuses every step with SHARP_STATUS_STEP_NOT_INITIALIZED until an init
- * succeeds. Calling init again on the same memory starts a fresh engine. */
+ * defaults. *engine is the engine when the call returns SHARP_STATUS_OK and
+ * NULL after every failure: SHARP_STATUS_INVALID_ARGUMENT (memory or engine
+ * NULL), SHARP_STATUS_ENGINE_MEMORY_MISALIGNED (memory not
+ * SHARP_WORLD_ENGINE_ALIGN-aligned), SHARP_STATUS_ENGINE_MEMORY_TOO_SMALL
+ * (memory_size < SHARP_WORLD_ENGINE_SIZE), then the blob's and the options'
+ * refusals (SHARP_STATUS_BLOB_*, SHARP_STATUS_ENGINE_BAD_OPTIONS). Calling
+ * init again on the same memory starts a fresh engine. The handle is only
+ * valid at the address init placed it: a copy of the memory elsewhere, or
+ * memory no successful init wrote, is refused with
+ * SHARP_STATUS_ENGINE_BAD_HANDLE by step and reset. */
 sharp_status sharp_world_engine_init(void* memory, size_t memory_size, const void* blob, size_t blob_size,
                                      const sharp_engine_options* options, sharp_world_engine** engine);
 
@@ -238,11 +272,10 @@ sharp_status sharp_world_engine_init(void* memory, size_t memory_size, const voi
  * them on every step (same bits, faster steps; nothing is copied). `pack`
  * (pack_size bytes, the file's exact length) must be 64-byte aligned and,
  * like the blob, stay resident and unchanged while the engine is used; it may
- * be read-only memory or flash. pack NULL: SHARP_STATUS_INVALID_ARGUMENT with
- * *engine = NULL (without a companion call sharp_world_engine_init). A
- * refused companion (SHARP_STATUS_PACK_*: misaligned, truncated, corrupt,
- * made from another blob, a matrix missing) leaves an engine that refuses
- * every step, as a refused blob does. */
+ * be read-only memory or flash. pack NULL: SHARP_STATUS_INVALID_ARGUMENT
+ * (without a companion call sharp_world_engine_init). A refused companion
+ * is SHARP_STATUS_PACK_* (misaligned, truncated, corrupt, made from another
+ * blob, a matrix missing); *engine is NULL after every failure. */
 sharp_status sharp_world_engine_init_packed(void* memory, size_t memory_size, const void* blob, size_t blob_size,
                                             const void* pack, size_t pack_size, const sharp_engine_options* options,
                                             sharp_world_engine** engine);
@@ -250,12 +283,16 @@ sharp_status sharp_world_engine_init_packed(void* memory, size_t memory_size, co
 /* One step: the targets are scene->target_ids (at most SHARP_WORLD_MAX_TARGETS,
  * else SHARP_STATUS_ENGINE_RESULT_TOO_SMALL). Returns result->status. A step
  * can return SHARP_STATUS_OK while a target failed: check every row's status
- * (e.g. SHARP_STATUS_ENGINE_SLOTS_FULL, SHARP_STATUS_SCENE_TARGET_NOT_FOUND). */
+ * (e.g. SHARP_STATUS_ENGINE_SLOTS_FULL, SHARP_STATUS_SCENE_TARGET_NOT_FOUND).
+ * A handle no successful init returned at this address:
+ * SHARP_STATUS_ENGINE_BAD_HANDLE, with result->status set and no rows. */
 sharp_status sharp_world_engine_step(sharp_world_engine* engine, const sharp_scene_input* scene,
                                      sharp_world_step_result* result);
 
-/* Forgets every stream, slot and the clock (after a real clock discontinuity). */
-void sharp_world_engine_reset(sharp_world_engine* engine);
+/* Forgets every stream, slot and the clock (after a real clock discontinuity).
+ * SHARP_STATUS_INVALID_ARGUMENT for NULL, SHARP_STATUS_ENGINE_BAD_HANDLE for
+ * a handle no successful init returned (nothing is touched then). */
+sharp_status sharp_world_engine_reset(sharp_world_engine* engine);
 
 /* ------------------------------------------------- multi-agent world engine */
 
@@ -292,8 +329,8 @@ typedef struct sharp_ma_step_result {
 
 typedef struct sharp_ma_engine sharp_ma_engine;
 
-size_t sharp_ma_engine_size(void);
-size_t sharp_ma_engine_alignment(void);
+size_t sharp_ma_engine_size(void);      /* SHARP_MA_ENGINE_SIZE, at run time */
+size_t sharp_ma_engine_alignment(void); /* SHARP_MA_ENGINE_ALIGN, at run time */
 /* As sharp_world_engine_init, for a multi-agent blob (a single-agent blob:
  * SHARP_STATUS_BLOB_VARIANT_MISMATCH). */
 sharp_status sharp_ma_engine_init(void* memory, size_t memory_size, const void* blob, size_t blob_size,
@@ -306,7 +343,7 @@ sharp_status sharp_ma_engine_init_packed(void* memory, size_t memory_size, const
  * a bad row refuses the whole step (result->bad_row names it). */
 sharp_status sharp_ma_engine_step(sharp_ma_engine* engine, const sharp_scene_input* scene,
                                   sharp_ma_step_result* result);
-void sharp_ma_engine_reset(sharp_ma_engine* engine);
+sharp_status sharp_ma_engine_reset(sharp_ma_engine* engine);
 
 #ifdef __cplusplus
 }

@@ -20,6 +20,7 @@
 #include "sharp/model/weights.h"
 #include "sharp/scene/scene_input.h"
 #include "sharp/status.h"
+#include "status_table.h"
 
 namespace {
 
@@ -31,82 +32,11 @@ namespace engine = sharp::engine;
 using CWorldCfg = sharp::Av2WorldDefault;
 using CMaCfg = sharp::Av2MaDefault;
 
-// Every C status is the C++ one, one for one (and tests/cpp/test_c_api.cpp
-// checks that no C++ status lacks a C name).
-#define SHARP_C_STATUSES(X) \
-  X(SHARP_STATUS_OK, kOk) \
-  X(SHARP_STATUS_INVALID_ARGUMENT, kInvalidArgument) \
-  X(SHARP_STATUS_BLOB_MISALIGNED, kBlobMisaligned) \
-  X(SHARP_STATUS_BLOB_TRUNCATED, kBlobTruncated) \
-  X(SHARP_STATUS_BLOB_BAD_MAGIC, kBlobBadMagic) \
-  X(SHARP_STATUS_BLOB_WRONG_ENDIANNESS, kBlobWrongEndianness) \
-  X(SHARP_STATUS_BLOB_BAD_HEADER, kBlobBadHeader) \
-  X(SHARP_STATUS_BLOB_UNSUPPORTED_VERSION, kBlobUnsupportedVersion) \
-  X(SHARP_STATUS_BLOB_CRC_MISMATCH, kBlobCrcMismatch) \
-  X(SHARP_STATUS_BLOB_CONFIG_MISMATCH, kBlobConfigMismatch) \
-  X(SHARP_STATUS_BLOB_BAD_TENSOR_ENTRY, kBlobBadTensorEntry) \
-  X(SHARP_STATUS_BLOB_MISALIGNED_OFFSET, kBlobMisalignedOffset) \
-  X(SHARP_STATUS_BLOB_OFFSET_OUT_OF_BOUNDS, kBlobOffsetOutOfBounds) \
-  X(SHARP_STATUS_BLOB_OFFSET_OVERLAP, kBlobOffsetOverlap) \
-  X(SHARP_STATUS_BLOB_UNEXPECTED_TENSOR, kBlobUnexpectedTensor) \
-  X(SHARP_STATUS_BLOB_DUPLICATE_TENSOR, kBlobDuplicateTensor) \
-  X(SHARP_STATUS_BLOB_TENSOR_DTYPE_MISMATCH, kBlobTensorDtypeMismatch) \
-  X(SHARP_STATUS_BLOB_TENSOR_SHAPE_MISMATCH, kBlobTensorShapeMismatch) \
-  X(SHARP_STATUS_BLOB_TENSOR_MISSING, kBlobTensorMissing) \
-  X(SHARP_STATUS_BLOB_LAYOUT_MISMATCH, kBlobLayoutMismatch) \
-  X(SHARP_STATUS_BLOB_VARIANT_MISMATCH, kBlobVariantMismatch) \
-  X(SHARP_STATUS_BLOB_TRAILING_BYTES, kBlobTrailingBytes) \
-  X(SHARP_STATUS_BLOB_SIZE_MISMATCH, kBlobSizeMismatch) \
-  X(SHARP_STATUS_STEP_NOT_INITIALIZED, kStepNotInitialized) \
-  X(SHARP_STATUS_STEP_BAD_STREAM, kStepBadStream) \
-  X(SHARP_STATUS_STEP_BAD_AGENT_COUNT, kStepBadAgentCount) \
-  X(SHARP_STATUS_STEP_BAD_LANE_COUNT, kStepBadLaneCount) \
-  X(SHARP_STATUS_STEP_FOCAL_AGENT_INVALID, kStepFocalAgentInvalid) \
-  X(SHARP_STATUS_STEP_NO_VALID_LANE, kStepNoValidLane) \
-  X(SHARP_STATUS_STEP_AGENT_WITHOUT_VALID_STEP, kStepAgentWithoutValidStep) \
-  X(SHARP_STATUS_STEP_BAD_AGENT_TYPE, kStepBadAgentType) \
-  X(SHARP_STATUS_STEP_NON_FINITE_INPUT, kStepNonFiniteInput) \
-  X(SHARP_STATUS_STEP_TIMESTAMP_NOT_INCREASING, kStepTimestampNotIncreasing) \
-  X(SHARP_STATUS_STEP_TIMESTAMP_GAP_TOO_LARGE, kStepTimestampGapTooLarge) \
-  X(SHARP_STATUS_STEP_BAD_ROW_COUNT, kStepBadRowCount) \
-  X(SHARP_STATUS_STEP_NON_FINITE_OUTPUT, kStepNonFiniteOutput) \
-  X(SHARP_STATUS_SCENE_TOO_MANY_TRACKS, kSceneTooManyTracks) \
-  X(SHARP_STATUS_SCENE_TOO_MANY_LANES, kSceneTooManyLanes) \
-  X(SHARP_STATUS_SCENE_TOO_MANY_TARGETS, kSceneTooManyTargets) \
-  X(SHARP_STATUS_SCENE_NON_FINITE, kSceneNonFinite) \
-  X(SHARP_STATUS_SCENE_BAD_OBJECT_TYPE, kSceneBadObjectType) \
-  X(SHARP_STATUS_SCENE_DUPLICATE_TRACK_ID, kSceneDuplicateTrackId) \
-  X(SHARP_STATUS_SCENE_DEGENERATE_LANE, kSceneDegenerateLane) \
-  X(SHARP_STATUS_SCENE_NO_LANES, kSceneNoLanes) \
-  X(SHARP_STATUS_SCENE_TARGET_NOT_FOUND, kSceneTargetNotFound) \
-  X(SHARP_STATUS_SCENE_TARGET_NOT_OBSERVED, kSceneTargetNotObserved) \
-  X(SHARP_STATUS_SCENE_HEADING_OUT_OF_RANGE, kSceneHeadingOutOfRange) \
-  X(SHARP_STATUS_SCENE_NOT_PREPARED, kSceneNotPrepared) \
-  X(SHARP_STATUS_SCENE_TIME_OUT_OF_RANGE, kSceneTimeOutOfRange) \
-  X(SHARP_STATUS_SCENE_BAD_TRACK, kSceneBadTrack) \
-  X(SHARP_STATUS_SCENE_LANE_OUT_OF_RANGE, kSceneLaneOutOfRange) \
-  X(SHARP_STATUS_ENGINE_DUPLICATE_TARGET_ID, kEngineDuplicateTargetId) \
-  X(SHARP_STATUS_ENGINE_SLOTS_FULL, kEngineSlotsFull) \
-  X(SHARP_STATUS_ENGINE_BAD_OPTIONS, kEngineBadOptions) \
-  X(SHARP_STATUS_ENGINE_RESULT_TOO_SMALL, kEngineResultTooSmall) \
-  X(SHARP_STATUS_ENGINE_CLOCK_JUMP, kEngineClockJump) \
-  X(SHARP_STATUS_BUILD_CONFIG_MISMATCH, kBuildConfigMismatch) \
-  X(SHARP_STATUS_PACK_MISALIGNED, kPackMisaligned) \
-  X(SHARP_STATUS_PACK_TRUNCATED, kPackTruncated) \
-  X(SHARP_STATUS_PACK_BAD_MAGIC, kPackBadMagic) \
-  X(SHARP_STATUS_PACK_WRONG_ENDIANNESS, kPackWrongEndianness) \
-  X(SHARP_STATUS_PACK_BAD_HEADER, kPackBadHeader) \
-  X(SHARP_STATUS_PACK_UNSUPPORTED_VERSION, kPackUnsupportedVersion) \
-  X(SHARP_STATUS_PACK_CRC_MISMATCH, kPackCrcMismatch) \
-  X(SHARP_STATUS_PACK_BLOB_MISMATCH, kPackBlobMismatch) \
-  X(SHARP_STATUS_PACK_PANEL_MISMATCH, kPackPanelMismatch) \
-  X(SHARP_STATUS_PACK_BAD_ENTRY, kPackBadEntry) \
-  X(SHARP_STATUS_PACK_TENSOR_MISSING, kPackTensorMissing) \
-  X(SHARP_STATUS_PACK_BUFFER_TOO_SMALL, kPackBufferTooSmall) \
-  X(SHARP_STATUS_KERNEL_SET_UNSUPPORTED, kKernelSetUnsupported)
-
-#define SHARP_C_SAME(c, cpp) static_assert(c == static_cast<int32_t>(Status::cpp), #c " != sharp::Status::" #cpp);
-SHARP_C_STATUSES(SHARP_C_SAME)
+// Every C status is the C++ one, one for one (status_table.h lists both
+// names; tests/cpp/test_c_api.cpp checks that no C++ status lacks a C name).
+#define SHARP_C_SAME(cpp, c, description) \
+  static_assert(c == static_cast<int32_t>(Status::cpp), #c " != sharp::Status::" #cpp);
+SHARP_STATUS_TABLE(SHARP_C_SAME)
 #undef SHARP_C_SAME
 
 static_assert(SHARP_HISTORY_FRAMES == scene::kHistoryFrames && SHARP_LANE_POINTS == scene::kLanePoints &&
@@ -158,8 +88,39 @@ void ToScene(const sharp_scene_input& in, scene::SceneInput* out) {
   for (int i = 0, n = Clamp(in.num_targets, scene::kMaxTargets); i < n; ++i) out->target_ids[i] = in.target_ids[i];
 }
 
-bool MemoryFits(const void* memory, size_t size, size_t need, size_t align) {
-  return memory != nullptr && size >= need && reinterpret_cast<uintptr_t>(memory) % align == 0;
+// Where the engine memory fails init, before anything is placed in it.
+Status CheckMemory(const void* memory, size_t size, size_t need, size_t align) {
+  if (memory == nullptr) return Status::kInvalidArgument;
+  if (reinterpret_cast<uintptr_t>(memory) % align != 0) return Status::kEngineMemoryMisaligned;
+  if (size < need) return Status::kEngineMemoryTooSmall;
+  return Status::kOk;
+}
+
+// An engine handle's first bytes. Init clears them before anything else and
+// writes them after everything succeeded, so memory that no successful init
+// wrote here (zeros, 0xA5 fill, another engine type, a copy moved elsewhere,
+// a failed init) never reaches the engine: the step checks all three.
+struct HandleTag {
+  uint64_t magic = 0;        // the engine type
+  uint64_t fingerprint = 0;  // its configuration and this build's layout of it
+  const void* self = nullptr;  // where init placed it
+};
+
+// FNV-1a over the numbers that fix an engine's layout.
+constexpr uint64_t Fnv1a(const uint64_t* v, int n) {
+  uint64_t h = 1469598103934665603ull;
+  for (int i = 0; i < n; ++i) {
+    for (int b = 0; b < 8; ++b) h = (h ^ ((v[i] >> (8 * b)) & 0xFF)) * 1099511628211ull;
+  }
+  return h;
+}
+
+template <class Cfg, class E>
+constexpr uint64_t ConfigFingerprint() {
+  const uint64_t v[] = {sizeof(E),          alignof(E),           Cfg::kMaxAgents, Cfg::kMaxLanes,
+                        Cfg::kMaxStreams,   Cfg::kNumModes,       Cfg::kFutureSteps,
+                        Cfg::kModel.embed_dim, sharp::kAbiVersion};
+  return Fnv1a(v, static_cast<int>(sizeof v / sizeof v[0]));
 }
 
 // The fields a world target row and a multi-agent row share (the C++ rows and
@@ -199,6 +160,8 @@ void CopyStepHeader(const CppResult& r, CResult* out) {
 // The PackedWeights view lives beside the blob's: the engine's panels point
 // into the caller's companion bytes through it (unused without a companion).
 struct sharp_world_engine {
+  static constexpr uint64_t kMagic = 0x31474E4557524853ull;  // "SHRWENG1"
+  HandleTag tag;
   engine::WorldEngine<CWorldCfg> engine;
   sharp::WeightBlob blob;
   sharp::PackedWeights pack;
@@ -207,6 +170,8 @@ struct sharp_world_engine {
 };
 
 struct sharp_ma_engine {
+  static constexpr uint64_t kMagic = 0x31474E45414D4853ull;  // "SHMAENG1"
+  HandleTag tag;
   engine::MultiAgentWorldEngine<CMaCfg> engine;
   sharp::WeightBlob blob;
   sharp::PackedWeights pack;
@@ -214,24 +179,49 @@ struct sharp_ma_engine {
   engine::MultiAgentStepResult<CMaCfg> result;
 };
 
+// sharp.h's compile-time sizes are these (a header of another build fails here).
+#if !defined(SHARP_WORLD_ENGINE_SIZE) || !defined(SHARP_MA_ENGINE_SIZE)
+#error "sharp.h has no engine sizes for this data model: add them beside the LP64 and ILP32 ones"
+#endif
+static_assert(SHARP_WORLD_ENGINE_SIZE == sizeof(sharp_world_engine),
+              "sharp.h: SHARP_WORLD_ENGINE_SIZE is not this library's sizeof(sharp_world_engine)");
+static_assert(SHARP_WORLD_ENGINE_ALIGN == alignof(sharp_world_engine),
+              "sharp.h: SHARP_WORLD_ENGINE_ALIGN is not this library's alignof(sharp_world_engine)");
+static_assert(SHARP_MA_ENGINE_SIZE == sizeof(sharp_ma_engine),
+              "sharp.h: SHARP_MA_ENGINE_SIZE is not this library's sizeof(sharp_ma_engine)");
+static_assert(SHARP_MA_ENGINE_ALIGN == alignof(sharp_ma_engine),
+              "sharp.h: SHARP_MA_ENGINE_ALIGN is not this library's alignof(sharp_ma_engine)");
+
 namespace {
 
-// pack null: no companion, the GEMMs pack their panels on the fly (the public
-// *_init_packed refuse a null pack before they get here).
+template <class E>
+constexpr uint64_t Fingerprint();
+template <>
+constexpr uint64_t Fingerprint<sharp_world_engine>() {
+  return ConfigFingerprint<CWorldCfg, sharp_world_engine>();
+}
+template <>
+constexpr uint64_t Fingerprint<sharp_ma_engine>() {
+  return ConfigFingerprint<CMaCfg, sharp_ma_engine>();
+}
+
+template <class E>
+bool Trusted(const E* e) {
+  return reinterpret_cast<uintptr_t>(e) % alignof(E) == 0 && e->tag.magic == E::kMagic &&
+         e->tag.fingerprint == Fingerprint<E>() && e->tag.self == e;
+}
+
+// Loads the blob (and companion) into the views inside *e and initialises
+// its engine from them.
 template <class E, class Options>
-sharp_status Init(void* memory, size_t memory_size, const void* blob, size_t blob_size, const void* pack,
-                  size_t pack_size, const sharp_engine_options* options, E** out, const sharp::ModelConfig& config) {
-  if (out == nullptr) return SHARP_STATUS_INVALID_ARGUMENT;
-  *out = nullptr;
-  if (!MemoryFits(memory, memory_size, sizeof(E), alignof(E))) return SHARP_STATUS_INVALID_ARGUMENT;
-  E* e = new (memory) E;  // placement: the caller's memory, no heap
-  *out = e;
+Status Load(E* e, const void* blob, size_t blob_size, const void* pack, size_t pack_size,
+            const sharp_engine_options* options, const sharp::ModelConfig& config) {
   Status s = sharp::LoadWeightBlob(blob, blob_size, config, &e->blob);
-  if (s != Status::kOk) return static_cast<sharp_status>(s);
+  if (s != Status::kOk) return s;
   sharp::model::WeightPanels panels;
   if (pack != nullptr) {
     s = sharp::LoadPackedWeights(pack, pack_size, e->blob, &e->pack);
-    if (s != Status::kOk) return static_cast<sharp_status>(s);
+    if (s != Status::kOk) return s;
     panels.companion = &e->pack;
   }
   Options o;
@@ -239,8 +229,27 @@ sharp_status Init(void* memory, size_t memory_size, const void* blob, size_t blo
     o.slot_retention_s = options->slot_retention_s;
     o.max_time_jump_s = options->max_time_jump_s;
   }
-  s = e->engine.Init(e->blob, panels, o);
-  return static_cast<sharp_status>(s);
+  return e->engine.Init(e->blob, panels, o);
+}
+
+// pack null: no companion, the GEMMs pack their panels on the fly (the public
+// *_init_packed refuse a null pack before they get here). *out is the engine
+// only when every check passed, else null.
+template <class E, class Options>
+sharp_status Init(void* memory, size_t memory_size, const void* blob, size_t blob_size, const void* pack,
+                  size_t pack_size, const sharp_engine_options* options, E** out, const sharp::ModelConfig& config) {
+  if (out == nullptr) return SHARP_STATUS_INVALID_ARGUMENT;
+  *out = nullptr;
+  Status s = CheckMemory(memory, memory_size, sizeof(E), alignof(E));
+  if (s != Status::kOk) return static_cast<sharp_status>(s);
+  E* e = new (memory) E;  // placement: the caller's memory, no heap; the tag is cleared
+  s = Load<E, Options>(e, blob, blob_size, pack, pack_size, options, config);
+  if (s != Status::kOk) return static_cast<sharp_status>(s);
+  e->tag.magic = E::kMagic;
+  e->tag.fingerprint = Fingerprint<E>();
+  e->tag.self = e;
+  *out = e;
+  return SHARP_STATUS_OK;
 }
 
 // A null pack is the caller's mistake here (a file that failed to load), not
@@ -256,16 +265,38 @@ sharp_status InitPacked(void* memory, size_t memory_size, const void* blob, size
   return Init<E, Options>(memory, memory_size, blob, blob_size, pack, pack_size, options, out, config);
 }
 
+void ClearRows(sharp_world_step_result* r) { r->num_targets = 0; }
+void ClearRows(sharp_ma_step_result* r) {
+  r->num_rows = 0;
+  r->bad_row = -1;
+}
+
 // Converts the scene, steps, and copies the step-level fields; copy_rows
-// copies the engine's own part of the result.
+// copies the engine's own part of the result. An untrusted handle is refused
+// before its memory is read beyond the tag.
 template <class E, class CResult, class CopyRows>
 sharp_status Step(E* e, const sharp_scene_input* scene, CResult* result, CopyRows copy_rows) {
   if (e == nullptr || scene == nullptr || result == nullptr) return SHARP_STATUS_INVALID_ARGUMENT;
+  if (!Trusted(e)) {
+    result->status = SHARP_STATUS_ENGINE_BAD_HANDLE;
+    result->time_s = scene->time_s;
+    result->num_dropped = 0;
+    ClearRows(result);
+    return SHARP_STATUS_ENGINE_BAD_HANDLE;
+  }
   ToScene(*scene, &e->scene);
   const Status s = e->engine.Step(e->scene, &e->result);
   CopyStepHeader(e->result, result);
   copy_rows(e->result, result);
   return static_cast<sharp_status>(s);
+}
+
+template <class E>
+sharp_status Reset(E* e) {
+  if (e == nullptr) return SHARP_STATUS_INVALID_ARGUMENT;
+  if (!Trusted(e)) return SHARP_STATUS_ENGINE_BAD_HANDLE;
+  e->engine.Reset();
+  return SHARP_STATUS_OK;
 }
 
 }  // namespace
@@ -274,14 +305,18 @@ extern "C" {
 
 const char* sharp_status_name(sharp_status status) {
   switch (status) {
-#define SHARP_C_NAME(c, cpp) \
-  case c:                    \
+#define SHARP_C_NAME(cpp, c, description) \
+  case c:                                 \
     return #c;
-    SHARP_C_STATUSES(SHARP_C_NAME)
+    SHARP_STATUS_TABLE(SHARP_C_NAME)
 #undef SHARP_C_NAME
     default:
       return "SHARP_STATUS_UNKNOWN";
   }
+}
+
+const char* sharp_status_description(sharp_status status) {
+  return sharp::StatusDescription(static_cast<Status>(status));
 }
 
 sharp_engine_options sharp_engine_default_options(void) {
@@ -327,9 +362,7 @@ sharp_status sharp_world_engine_step(sharp_world_engine* e, const sharp_scene_in
   });
 }
 
-void sharp_world_engine_reset(sharp_world_engine* e) {
-  if (e != nullptr) e->engine.Reset();
-}
+sharp_status sharp_world_engine_reset(sharp_world_engine* e) { return Reset(e); }
 
 // ---------------------------------------------------------------- multi-agent
 
@@ -362,8 +395,6 @@ sharp_status sharp_ma_engine_step(sharp_ma_engine* e, const sharp_scene_input* s
   });
 }
 
-void sharp_ma_engine_reset(sharp_ma_engine* e) {
-  if (e != nullptr) e->engine.Reset();
-}
+sharp_status sharp_ma_engine_reset(sharp_ma_engine* e) { return Reset(e); }
 
 }  // extern "C"
