@@ -14,7 +14,7 @@ bash .ci/install-deps.sh
 bash .ci/install-clang.sh
 build=${SHARP_FUZZ_BUILD_DIR:-build-fuzz}
 seconds=${SHARP_FUZZ_SECONDS:-60}
-targets=${SHARP_FUZZ_TARGETS:-"blob_loader blob_edits scenario_file world_step ma_step"}
+targets=${SHARP_FUZZ_TARGETS:-"blob_loader blob_edits scenario_file world_step ma_step c_handle"}
 
 CC=clang CXX=clang++ cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSHARP_FUZZ=ON \
   -DSHARP_BUILD_TESTS=OFF -DSHARP_BUILD_EXAMPLES=OFF -DSHARP_BUILD_BENCHMARKS=OFF >/dev/null
@@ -53,6 +53,7 @@ for t in $targets; do
     blob_loader) max_len=4096 ;;
     blob_edits) max_len=512 ;;
     scenario_file) max_len=400000 ;;
+    c_handle) max_len=96 ;;  # mode, offset, type, a seed or fill byte, 64 tag bytes
     *) max_len=160 ;;  # scene streams (fuzz_scene.h): up to 4 steps of up to 8 edits
   esac
   log="$work/$t.log"
