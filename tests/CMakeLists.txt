@@ -35,10 +35,11 @@ gtest_discover_tests(sharp_tests
 add_subdirectory(c_api)
 
 # A separate project using the library as an integrator would (tests/consumer/):
-# against the installed package (C++ and C, and a C-only project), through
-# FetchContent (built and run), and through add_subdirectory (configure only:
-# the parent's cache and flags).
-foreach(mode package c_only fetchcontent subdirectory)
+# against the installed package (C++ and C, and a C-only project; also from
+# a library-only build of the `library` preset), through FetchContent (built
+# and run), and through add_subdirectory (configure only: the parent's cache
+# and flags).
+foreach(mode package c_only library_preset fetchcontent subdirectory)
   add_test(NAME consumer_${mode}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.sh ${mode} ${CMAKE_BINARY_DIR}
                    ${CMAKE_SOURCE_DIR} ${CMAKE_C_COMPILER} ${CMAKE_CXX_COMPILER})
