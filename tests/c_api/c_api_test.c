@@ -279,6 +279,25 @@ static void check_pack_refusals(init_packed_fn init, void* memory, size_t size, 
 
 /* ------------------------------------------------------------ the engines */
 
+/* Three standing vehicles 16.5 m and more from every lane of the probe scene:
+ * the lane-outlier rule leaves them out of every target's scene (num_outliers). */
+#define FAR_TRACKS 3
+static void add_far_tracks(sharp_scene_input* s) {
+  static const double at[FAR_TRACKS][2] = {{10.0, 20.0}, {40.0, -20.0}, {0.0, 45.0}};
+  int i, k;
+  for (i = 0; i < FAR_TRACKS; ++i) {
+    sharp_track* t = &s->tracks[s->num_tracks++];
+    t->id = 201 + i;
+    t->type = SHARP_OBJECT_VEHICLE;
+    for (k = 0; k < SHARP_HISTORY_FRAMES; ++k) {
+      t->frames[k].x = at[i][0];
+      t->frames[k].y = at[i][1];
+      t->frames[k].heading = t->frames[k].vx = t->frames[k].vy = 0.0;
+      t->frames[k].valid = 1;
+    }
+  }
+}
+
 /* What step i of the probe script (probe_scene.c) must return: a repeated
  * time, an unknown target (it refuses only the MA step, whose reference row
  * it is; a world step reports it in its row) and a duplicate target id. */
@@ -315,6 +334,7 @@ static uint64_t world_script(sharp_world_engine* e) {
         CHECK(finite_target(x));
         CHECK(x->new_stream == (i == 0));
         CHECK(x->num_others >= 5);
+        CHECK(x->num_outliers == 0);
       }
     }
     hash_world(&h, &world_result);
@@ -338,6 +358,7 @@ static uint64_t ma_script(sharp_ma_engine* e) {
       CHECK(fabs(p - 1.0) < 1e-4);
       for (r = 0; r < ma_result.num_rows; ++r) {
         CHECK_STATUS(ma_result.rows[r].status, SHARP_STATUS_OK);
+        CHECK(ma_result.rows[r].num_outliers == 0);
         CHECK(isfinite(ma_result.worlds[0].trajectories[r][SHARP_FUTURE_STEPS - 1][0]));
       }
     }
@@ -469,8 +490,13 @@ static void run_world(file_bytes* blob, file_bytes* pack, const file_bytes* ma_b
   CHECK(world_result.targets[0].new_stream == 1);
   check_world_bad_handles(e);
   probe_scene_fill(2.0, &scene); /* the live engine was left as it was */
+  add_far_tracks(&scene);
   CHECK_STATUS(sharp_world_engine_step(e, &scene, &world_result), SHARP_STATUS_OK);
   CHECK(world_result.targets[0].new_stream == 0);
+  for (i = 0; i < 2; ++i) {
+    CHECK_STATUS(world_result.targets[i].status, SHARP_STATUS_OK);
+    CHECK(world_result.targets[i].num_outliers == FAR_TRACKS);
+  }
 
   /* With the companion file: every refusal leaves no engine; the good one
    * gives the bits of the run without it. */
@@ -519,6 +545,11 @@ static void run_ma(file_bytes* blob, file_bytes* pack, const file_bytes* sa_blob
   probe_scene_fill(5.0, &scene);
   scene.num_targets = SHARP_MA_MAX_ROWS + 1;
   CHECK_STATUS(sharp_ma_engine_step(e, &scene, &ma_result), SHARP_STATUS_STEP_BAD_ROW_COUNT);
+  probe_scene_fill(5.0, &scene);
+  add_far_tracks(&scene);
+  CHECK_STATUS(sharp_ma_engine_step(e, &scene, &ma_result), SHARP_STATUS_OK);
+  CHECK(ma_result.num_rows == 2 && ma_result.rows[0].num_outliers == FAR_TRACKS &&
+        ma_result.rows[1].num_outliers == FAR_TRACKS);
   if (pack == NULL) return;
 
   CHECK_INIT_FAILS(e, sharp_ma_engine_init_packed(memory, 16, blob->data, blob->size, pack->data, pack->size, NULL, &e),

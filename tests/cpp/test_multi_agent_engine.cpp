@@ -331,6 +331,39 @@ TEST(MultiAgentEngineStatus, UnknownIdRefusesTheStepAndNamesTheRow) {
   EXPECT_EQ(g_result.rows[3].status, Status::kSceneTargetNotFound);
 }
 
+// The lane-outlier rule (preprocess.h): three tracks standing 11.5 m and
+// farther from every lane are left out of each row's scene and counted in its
+// row (none in the synthetic world itself; a refused step keeps the count of
+// the rows it preprocessed, as it keeps `truncated`).
+TEST(MultiAgentEngineRows, RowsCountTheAgentsTheLaneOutlierRuleLeavesOut) {
+  REQUIRE_MA_BLOB();
+  Warm(blob);
+  for (int r = 0; r < 2; ++r) EXPECT_EQ(g_result.rows[r].num_outliers, 0);
+  auto add_far_tracks = [](SceneInput* sc) {
+    const double at[3][2] = {{10.0, 15.0}, {30.0, -20.0}, {0.0, 40.0}};  // road position, lateral offset
+    for (int i = 0; i < 3; ++i) {
+      sharp::scene::Track& tr = sc->tracks[sc->num_tracks++];
+      tr.id = 201 + i;
+      tr.type = ObjectType::kVehicle;
+      for (sharp::scene::TrackFrame& fr : tr.frames) {
+        RoadPoint(at[i][0], at[i][1], &fr.x, &fr.y);
+        fr.heading = kRoadHeading;
+        fr.vx = fr.vy = 0.0;
+        fr.valid = true;
+      }
+    }
+  };
+  MakeScene(&g_scene, 30, {101, 102});
+  add_far_tracks(&g_scene);
+  ExpectOkStep(&g_engine, g_scene, &g_result);
+  for (int r = 0; r < 2; ++r) EXPECT_EQ(g_result.rows[r].num_outliers, 3) << "row " << r;
+  MakeScene(&g_scene, 40, {101, 999});
+  add_far_tracks(&g_scene);
+  ExpectRefused(&g_engine, g_scene, Status::kSceneTargetNotFound, 1);
+  EXPECT_EQ(g_result.rows[0].num_outliers, 3);
+  EXPECT_EQ(g_result.rows[1].num_outliers, 0);
+}
+
 TEST(MultiAgentEngineStatus, ReferenceRowAndHeadingAndModelChecks) {
   REQUIRE_MA_BLOB();
   Warm(blob);

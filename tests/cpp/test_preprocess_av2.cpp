@@ -196,8 +196,10 @@ struct Report {
   std::map<std::string, Deviation> fields;
   int cases = 0;
   int lane_angle_tail_diffs = 0;
+  int outliers = 0;  // agents the outlier rule dropped, summed over the cases
   void Print(const char* title) const {
-    std::printf("[ preprocessing parity: %s, %d cases ]\n", title, cases);
+    std::printf("[ preprocessing parity: %s, %d cases, %d agents dropped by the outlier rule ]\n", title, cases,
+                outliers);
     for (const auto& [k, d] : fields) {
       std::printf("  %-22s %8lld values  %5lld not bit-identical  max |dev| %.3g  (-0 vs +0: %lld)\n", k.c_str(),
                   static_cast<long long>(d.values), static_cast<long long>(d.not_identical), d.max_abs,
@@ -271,6 +273,26 @@ void CompareCase(const Goldens& g, int c, const ModelInput<Cfg>& in, const Prepr
   ++rep->cases;
 }
 
+// Agents of the radius rule alone (the target included): valid at the
+// current frame and nearer the target than 150 m in float32, as preprocess.h
+// says. The outlier rule then drops info.num_outliers of them.
+int RadiusAgents(const SceneInput& s, int64_t target) {
+  const sharp::scene::Track* t = nullptr;
+  for (int i = 0; i < s.num_tracks; ++i) {
+    if (s.tracks[i].id == target) t = &s.tracks[i];
+  }
+  if (t == nullptr) return 0;
+  const float ox = static_cast<float>(t->frames[9].x), oy = static_cast<float>(t->frames[9].y);
+  int n = 1;
+  for (int i = 0; i < s.num_tracks; ++i) {
+    const sharp::scene::TrackFrame& f = s.tracks[i].frames[9];
+    if (&s.tracks[i] == t || !f.valid) continue;
+    const float dx = static_cast<float>(f.x) - ox, dy = static_cast<float>(f.y) - oy;
+    if (std::sqrt(std::fma(dy, dy, dx * dx)) < 150.0f) ++n;
+  }
+  return n;
+}
+
 // Big objects live here, not on the stack.
 struct Work {
   SceneInput scene;
@@ -303,6 +325,9 @@ void RunParity(const std::string& scene_file, const std::string& golden_file, co
     EXPECT_FALSE(w->info.truncated);
     EXPECT_EQ(w->info.official_num_agents, g.num_agents(c));
     EXPECT_EQ(w->info.official_num_lanes, g.num_lanes(c));
+    // The official count is after the outlier rule: what it dropped is the rest.
+    EXPECT_EQ(w->info.num_outliers, RadiusAgents(w->scene, g.target(c)) - g.num_agents(c));
+    rep.outliers += w->info.num_outliers;
     CompareCase(g, c, w->input, w->info, w->scene.num_lanes, &rep);
     if (::testing::Test::HasFatalFailure()) return;
   }
@@ -490,6 +515,50 @@ TEST(PreprocessAv2, TruncationKeepsExactlyTheNearest) {
   std::vector<int> lanes;
   for (int r = 0; r < 8; ++r) lanes.push_back(info->lane_index[r]);
   EXPECT_EQ(lanes, (std::vector<int>{3, 4, 5, 6, 7, 8, 9, 10}));
+}
+
+// The outlier rule on a made-up scene: two lanes along x (y = 0 and 3.5 m,
+// x from -50 to 50 m), the target and three agents on them, four agents
+// standing at least 8 m from every lane point: those four are counted, not
+// one beyond the 150 m radius nor one unobserved at the current frame.
+TEST(PreprocessAv2, CountsTheAgentsTheOutlierRuleDrops) {
+  auto w = std::make_unique<Work>();
+  SceneInput& s = w->scene;
+  s = SceneInput{};
+  s.time_s = 1.0;
+  s.num_lanes = 2;
+  for (int l = 0; l < 2; ++l) {
+    s.lanes[l].id = 10 + l;
+    for (int p = 0; p < kLanePoints; ++p) {
+      s.lanes[l].centerline[p][0] = 500.0 - 50.0 + 100.0 * p / (kLanePoints - 1);
+      s.lanes[l].centerline[p][1] = 200.0 + 3.5 * l;
+    }
+  }
+  const double at[][2] = {{0, 0},   {5, 1.5},  {-30, 3.5}, {40, 0},     // the target (id 100), 3 on the lanes
+                          {10, 12}, {-20, -9}, {30, 40},   {0, 100},    // 4 outliers
+                          {0, 160}, {20, -20}};                         // beyond 150 m; unobserved now
+  s.num_tracks = 10;
+  for (int i = 0; i < s.num_tracks; ++i) {
+    s.tracks[i].id = 100 + i;
+    s.tracks[i].type = ObjectType::kVehicle;
+    for (int k = 0; k < kHistoryFrames; ++k) {
+      s.tracks[i].frames[k] = {500.0 + at[i][0] - 0.1 * (9 - k), 200.0 + at[i][1], 0.0, 1.0, 0.0, true};
+    }
+  }
+  s.tracks[9].frames[9].valid = false;
+  ASSERT_EQ(PrepareScene(s, w->prepared), Status::kOk);
+  ASSERT_EQ(PreprocessTarget(w->prepared, 100, w->scratch, w->input, w->info), Status::kOk);
+  EXPECT_EQ(w->info.num_outliers, 4);
+  EXPECT_EQ(w->info.official_num_agents, 4);
+  EXPECT_EQ(w->input.num_agents, 4);
+  EXPECT_FALSE(w->info.truncated);
+  for (int r = 0; r < 4; ++r) EXPECT_EQ(w->input.agent_ids[r], 100 + r);
+  // Without the four, nothing is dropped.
+  s.num_tracks = 4;
+  ASSERT_EQ(PrepareScene(s, w->prepared), Status::kOk);
+  ASSERT_EQ(PreprocessTarget(w->prepared, 100, w->scratch, w->input, w->info), Status::kOk);
+  EXPECT_EQ(w->info.num_outliers, 0);
+  EXPECT_EQ(w->input.num_agents, 4);
 }
 
 // ---------------------------------------------------------------------------

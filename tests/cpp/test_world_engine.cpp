@@ -638,6 +638,53 @@ TEST(WorldEngineOutput, WorldFrameIsTheModelOutputRotatedBack) {
   EXPECT_LT(std::hypot(r.trajectories[0][0][0] - r.origin[0], r.trajectories[0][0][1] - r.origin[1]), 100.0);
 }
 
+// Adds a standing track at road position s, lateral offset lat.
+void AddStandingTrack(SceneInput* sc, int64_t id, double s, double lat) {
+  sharp::scene::Track& tr = sc->tracks[sc->num_tracks++];
+  tr.id = id;
+  tr.type = ObjectType::kVehicle;
+  for (sharp::scene::TrackFrame& fr : tr.frames) {
+    RoadPoint(s, lat, &fr.x, &fr.y);
+    fr.heading = kRoadHeading;
+    fr.vx = fr.vy = 0.0;
+    fr.valid = true;
+  }
+}
+
+// The lane-outlier rule (preprocess.h): every track of the synthetic world is
+// within 5 m of a lane; three more standing 11.5 m and farther from every lane
+// are left out of each target's scene and counted in its row; one beyond the
+// 150 m radius is no agent at all and is not counted.
+TEST(WorldEngineOutput, RowsCountTheAgentsTheLaneOutlierRuleLeavesOut) {
+  REQUIRE_BLOB();
+  ASSERT_EQ(g_engine.Init(*blob), Status::kOk);
+  MakeScene(&g_scene, 10, {101, 102});
+  ASSERT_EQ(g_engine.Step(g_scene, &g_result), Status::kOk);
+  for (int t = 0; t < 2; ++t) {
+    ASSERT_EQ(g_result.targets[t].status, Status::kOk);
+    EXPECT_EQ(g_result.targets[t].num_outliers, 0);
+    EXPECT_EQ(g_result.targets[t].num_others, kNumTracks - 1);
+  }
+  MakeScene(&g_scene, 20, {101, 102});
+  AddStandingTrack(&g_scene, 201, 10.0, 15.0);
+  AddStandingTrack(&g_scene, 202, 30.0, -20.0);
+  AddStandingTrack(&g_scene, 203, 0.0, 40.0);
+  AddStandingTrack(&g_scene, 204, 20.0, 400.0);
+  ASSERT_EQ(g_engine.Step(g_scene, &g_result), Status::kOk);
+  for (int t = 0; t < 2; ++t) {
+    const auto& r = g_result.targets[t];
+    ASSERT_EQ(r.status, Status::kOk);
+    EXPECT_EQ(r.num_outliers, 3);
+    EXPECT_EQ(r.num_others, kNumTracks - 1);
+    for (int j = 0; j < r.num_others; ++j) EXPECT_LT(r.other_track_ids[j], 200);
+  }
+  // A row without a prediction reports none.
+  MakeScene(&g_scene, 30, {999});
+  ASSERT_EQ(g_engine.Step(g_scene, &g_result), Status::kOk);
+  EXPECT_EQ(g_result.targets[0].status, Status::kSceneTargetNotFound);
+  EXPECT_EQ(g_result.targets[0].num_outliers, 0);
+}
+
 TEST(WorldEngineFrame, BaseIsAddedBeforeTheRotation) {
   const float origin[2] = {100.0f, -50.0f};
   const float theta = static_cast<float>(M_PI / 2);  // focal x axis = world +y

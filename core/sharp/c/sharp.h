@@ -227,6 +227,7 @@ typedef struct sharp_world_target_result {
   int32_t evicted;         /* it took the slot of evicted_track_id */
   int64_t evicted_track_id;
   int32_t truncated;       /* more agents or lanes passed the official rules than the model holds */
+  int32_t num_outliers;    /* other agents left out by the lane-outlier rule (not within 5 m of a lane) */
   double origin[2];        /* the focal frame the model used */
   double theta;
   double trajectories[SHARP_NUM_MODES][SHARP_FUTURE_STEPS][2]; /* world frame, metres */
@@ -304,6 +305,7 @@ typedef struct sharp_ma_row_result {
   int32_t evicted;
   int64_t evicted_track_id;
   int32_t truncated;
+  int32_t num_outliers;    /* as in sharp_world_target_result */
   double origin[2];
   double theta;
   double trajectories[SHARP_NUM_MODES][SHARP_FUTURE_STEPS][2]; /* its single-agent modes */

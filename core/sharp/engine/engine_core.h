@@ -192,6 +192,7 @@ class EngineCore {
     r->evicted = false;
     r->evicted_track_id = 0;
     r->truncated = false;
+    r->num_outliers = 0;
   }
 
   // A new track that ran on spare j takes `slot` of `table` (Choose's

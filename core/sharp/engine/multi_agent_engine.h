@@ -173,6 +173,7 @@ class MultiAgentWorldEngine : public MultiAgentEngineCore<Cfg> {
     row->status = Core::Scene::Preprocess(prepared_, id, this->scratch_, input_[r], info_[r]);
     if (row->status != Status::kOk) return row->status;
     row->truncated = info_[r].truncated;
+    row->num_outliers = info_[r].num_outliers;
     if (row->slot >= 0) {
       stream_[r] = plan_.slot(row->slot).stream;
       plan_.Touch(row->slot, scene.time_s);
@@ -198,8 +199,10 @@ class MultiAgentWorldEngine : public MultiAgentEngineCore<Cfg> {
     for (int r = 0; r < result->num_rows; ++r) {
       RowResult& row = result->rows[r];
       const bool truncated = row.truncated;
+      const int32_t num_outliers = row.num_outliers;
       this->BeginRow(&row, row.track_id, slots_.Find(row.track_id));
       row.truncated = truncated;
+      row.num_outliers = num_outliers;
       this->PoisonModes(&row);
     }
     for (int k = 0; k < kK; ++k) {

@@ -24,6 +24,8 @@ struct PredictionRow {
   int64_t evicted_track_id;
   bool truncated;    // more agents or lanes passed the official rules than the model holds
                      // (the nearest were kept; preprocess.h)
+  int32_t num_outliers;  // other agents left out by the lane-outlier rule: current position not
+                         // within 5 m of a lane point kept for this target (preprocess.h); 0 on nuScenes
   double origin[2];  // the focal frame the model used (float32 values widened)
   double theta;
   double trajectories[kK][kTf][2];

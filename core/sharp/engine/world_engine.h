@@ -152,6 +152,7 @@ class WorldEngine : public WorldEngineCore<Cfg> {
       return -1;
     }
     r->truncated = infos_[b].truncated;
+    r->num_outliers = infos_[b].num_outliers;
     if (r->slot >= 0) return slots_.slot(r->slot).stream;
     // No slot can be had now: none later in this step either (slots only get
     // protected), so do not run it.

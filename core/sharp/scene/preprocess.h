@@ -66,6 +66,7 @@ struct PreprocessInfo {
   bool lanes_truncated = false;
   int official_num_agents = 0;   // agent tokens the official pipeline produces (target included)
   int official_num_lanes = 0;    // lane tokens the official pipeline produces
+  int num_outliers = 0;          // agents that passed the radius rule but not the outlier rule (0 without it)
   // For each token row: index into SceneInput::tracks / SceneInput::lanes
   // (-1 for padding rows).
   int16_t agent_track_index[Cfg::kMaxAgents];
@@ -111,8 +112,9 @@ Status PreprocessTarget(const PreparedScene& scene, int64_t target_id, Preproces
 //     world-frame float32 point 9.
 //   - Outlier rule: every agent but the target whose frame-9 position is not
 //     < 5 m from some point of the kept lanes (zeroed invalid points included)
-//     is dropped. Distances are evaluated as torch.cdist does: with more than
-//     25 agents or more than 25 lane points through its matrix-product form
+//     is dropped and counted in `info.num_outliers`. Distances are evaluated
+//     as torch.cdist does: with more than 25 agents or more than 25 lane
+//     points through its matrix-product form
 //     sqrt(max(0, ((-2x*u + -2y*v) + |a|^2) + |p|^2)) in sgemm's FMA order,
 //     else directly as sqrt(fma(dy, dy, dx * dx)).
 //   - Per kept agent and frame: rotated positions and (h - theta + pi) mod 2pi

@@ -50,6 +50,7 @@ struct PresetOutputView {
   bool* lanes_truncated;
   int* official_num_agents;
   int* official_num_lanes;
+  int* num_outliers;
   int16_t* agent_track_index;
   int16_t* lane_index;
 };
@@ -97,6 +98,7 @@ PresetOutputView<T, P> MakePresetView(ModelInput<Cfg>& in, PreprocessInfo<Cfg>& 
                                 &info.lanes_truncated,
                                 &info.official_num_agents,
                                 &info.official_num_lanes,
+                                &info.num_outliers,
                                 info.agent_track_index,
                                 info.lane_index};
 }

@@ -134,6 +134,7 @@ void CopyRow(const CppRow& a, CRow* b) {
   b->evicted = a.evicted ? 1 : 0;
   b->evicted_track_id = a.evicted_track_id;
   b->truncated = a.truncated ? 1 : 0;
+  b->num_outliers = a.num_outliers;
   b->origin[0] = a.origin[0];
   b->origin[1] = a.origin[1];
   b->theta = a.theta;

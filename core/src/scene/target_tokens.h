@@ -311,7 +311,12 @@ Status PreprocessTargetWith(const Prepared& scene, int64_t target_id, Scratch& w
   int num_lanes = SelectLanes<D::kOutlierRule>(f, scene, D::kLaneBox, ws);
   if (num_lanes == 0) return Status::kSceneNoLanes;
   int num_agents = SelectAgents<D::kOutlierRule>(f, scene, target, D::kRadius, ws);
-  if constexpr (D::kOutlierRule) num_agents = ApplyOutlierRule(f, scene, num_agents, num_lanes, ws);
+  *out.num_outliers = 0;
+  if constexpr (D::kOutlierRule) {
+    const int passed_radius = num_agents;
+    num_agents = ApplyOutlierRule(f, scene, num_agents, num_lanes, ws);
+    *out.num_outliers = passed_radius - num_agents;
+  }
   Truncate(out, ws, &num_agents, &num_lanes);
 
   for (int r = 0; r < num_agents; ++r) {
