@@ -48,6 +48,7 @@ add_subdirectory(platform)
 add_subdirectory(core)
 
 if(SHARP_BUILD_EXAMPLES)
+  enable_language(C)  # examples/minimal/minimal.c is a C99 program
   add_subdirectory(examples)
 endif()
 

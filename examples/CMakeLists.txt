@@ -1,6 +1,9 @@
 # Host tools and examples. Unlike core/, these may allocate, throw and use the
 # filesystem (through sharp_platform and the C++ standard library).
 
+# The first program to read: examples/minimal/ (C++ and C99).
+add_subdirectory(minimal)
+
 # sharp_blob_info: validates a weight blob and prints its summary (the demo's last step).
 add_executable(sharp_blob_info sharp_blob_info.cpp)
 target_link_libraries(sharp_blob_info PRIVATE sharp::sharp sharp::platform)

@@ -47,6 +47,23 @@ foreach(mode package c_only library_preset fetchcontent subdirectory)
                        ENVIRONMENT "SHARP_TESTDATA=${SHARP_TESTDATA_DIR}")
 endforeach()
 
+# The minimal examples (examples/minimal/) on the fixture blob: each prints a
+# line per target and step and, only when every status was kOk, the summary
+# line; C and C++ print the same bytes (one engine, one scene).
+if(SHARP_BUILD_EXAMPLES)
+  set(_sharp_minimal_blob ${SHARP_TESTDATA_DIR}/rt_seed1.bin)
+  foreach(lang cpp c)
+    add_test(NAME example_minimal_${lang} COMMAND sharp_minimal_${lang} ${_sharp_minimal_blob})
+  endforeach()
+  add_test(NAME example_minimal_same
+           COMMAND bash -c "a=$(\"$0\" \"$2\") && b=$(\"$1\" \"$2\") && test \"$a\" = \"$b\" || { echo \"$a\"; echo \"$b\"; exit 1; }"
+                   $<TARGET_FILE:sharp_minimal_cpp> $<TARGET_FILE:sharp_minimal_c> ${_sharp_minimal_blob})
+  set_tests_properties(example_minimal_cpp example_minimal_c PROPERTIES PASS_REGULAR_EXPRESSION
+    "t=3 s track 2: p=[01]\\.[0-9]+, in 10 s at \\(-?[0-9]+\\.[0-9], -?[0-9]+\\.[0-9]\\)[\r\n]+minimal: 3 steps, every target predicted")
+  set_tests_properties(example_minimal_cpp example_minimal_c example_minimal_same PROPERTIES
+                       FIXTURES_REQUIRED test_blobs LABELS examples)
+endif()
+
 # README.md's "Using the library" code blocks compile as written.
 add_test(NAME readme_snippets
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/readme/check_snippets.sh ${CMAKE_SOURCE_DIR} ${CMAKE_C_COMPILER}
