@@ -1,23 +1,19 @@
 /* The smallest complete C99 use of sharp-embedded: the world-frame engine in static memory steps
  * a made-up road three times, 1 s apart, and prints each target's most likely trajectory. The
  * engine, scene and output of minimal.cpp, through the C API (docs/c_api.md). */
-#include <stdint.h> /* uintptr_t */
 #include <stdio.h>  /* FILE, fopen, fread, printf, puts */
 #include <string.h> /* memset */
 
 #include "sharp/c/sharp.h" /* sharp_world_engine, sharp_scene_input, sharp_track, sharp_status,
                               sharp_world_step_result, sharp_world_target_result, SHARP_* sizes */
 
-/* Sizes belong to the library build: queried at start-up, checked against these budgets (the
- * AV2 engine is about 14.9 MB, the blob 18.6 MB). +64: room to align the start to 64 bytes. */
-#define ENGINE_BUDGET (16u << 20)
+/* The engine's size and alignment are known at compile time (the library is built against them);
+ * the blob needs 64-byte alignment too. An ECU links the blob into flash instead of reading it. */
 #define BLOB_BUDGET (32u << 20)
-static unsigned char engine_memory[ENGINE_BUDGET + 64];
-static unsigned char blob_memory[BLOB_BUDGET + 64]; /* an ECU links the blob into flash instead */
-static sharp_scene_input scene;                     /* ~230 KB, refilled every step */
-static sharp_world_step_result result;              /* ~1.7 MB: static storage, never the stack */
-
-static unsigned char* align64(unsigned char* p) { return p + (64 - (uintptr_t)p % 64) % 64; }
+static unsigned char engine_memory[SHARP_WORLD_ENGINE_SIZE] __attribute__((aligned(SHARP_WORLD_ENGINE_ALIGN)));
+static unsigned char blob[BLOB_BUDGET] __attribute__((aligned(64)));
+static sharp_scene_input scene;        /* ~230 KB, refilled every step */
+static sharp_world_step_result result; /* ~1.7 MB: static storage, never the stack */
 
 /* Two straight lanes along +x (y = 0 and 3.5 m, 4 segments of 50 m each), three cars on them (at
  * x0 when t = 0, v m/s) seen at 10 Hz over the 1 s ending at time_s; tracks 1 and 2 are the targets. */
@@ -48,7 +44,6 @@ static void make_scene(double time_s) {
 }
 
 int main(int argc, char** argv) {
-  unsigned char* blob = align64(blob_memory);
   FILE* f = argc == 2 ? fopen(argv[1], "rb") : NULL;
   sharp_world_engine* engine = NULL;
   sharp_status s;
@@ -57,9 +52,9 @@ int main(int argc, char** argv) {
   if (f == NULL) return puts("usage: minimal WEIGHTS.bin"), 2;
   blob_size = fread(blob, 1, BLOB_BUDGET, f); /* the whole file, unless it exceeds the budget */
   fclose(f);
-  if (blob_size == BLOB_BUDGET || sharp_world_engine_size() > ENGINE_BUDGET) return puts("raise the budgets"), 2;
+  if (blob_size == BLOB_BUDGET) return puts("raise BLOB_BUDGET"), 2;
   /* Checks the blob and the memory; copies no weights. Nothing is allocated from here on. */
-  s = sharp_world_engine_init(align64(engine_memory), ENGINE_BUDGET, blob, blob_size, NULL, &engine);
+  s = sharp_world_engine_init(engine_memory, sizeof engine_memory, blob, blob_size, NULL, &engine);
   for (step = 1; step <= 3 && s == SHARP_STATUS_OK; ++step) {
     make_scene(step);
     s = sharp_world_engine_step(engine, &scene, &result); /* each target's stream remembers its past */
@@ -73,6 +68,6 @@ int main(int argc, char** argv) {
              end[0], end[1]);
     }
   }
-  if (s != SHARP_STATUS_OK) return printf("failed: %s\n", sharp_status_name(s)), 1;
+  if (s != SHARP_STATUS_OK) return printf("failed: %s: %s\n", sharp_status_name(s), sharp_status_description(s)), 1;
   return puts("minimal: 3 steps, every target predicted"), 0;
 }
