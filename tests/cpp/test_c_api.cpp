@@ -6,6 +6,9 @@
 #include <gtest/gtest.h>
 
 #include <cctype>
+#include <cstring>
+#include <memory>
+#include <random>
 #include <string>
 
 #include "sharp/blob/blob_loader.h"
@@ -17,6 +20,7 @@
 #include "sharp/engine_config.h"
 #include "sharp/scene/scene_input.h"
 #include "sharp/status.h"
+#include "support/fixture_blobs.h"
 
 namespace {
 
@@ -117,6 +121,68 @@ TEST(BuildFingerprint, ThisBuildMatchesTheLibrary) {
   EXPECT_EQ(sharp::CheckBuildFingerprint(), sharp::Status::kOk);
   EXPECT_FALSE(sharp::ContractsMultiplyAdd());  // sharp::sharp passes -ffp-contract=off
   EXPECT_EQ((sharp::LibraryBuildFingerprint() >> 16) & 0xFFu, sharp::kAbiVersion);
+}
+
+// The C engines never trust their memory (docs/c_api.md): every failing init
+// leaves *engine null, and a step or reset on memory no successful init wrote
+// at that address is refused. Here so that the sanitizer stage, which runs
+// this binary under ASan, walks the same paths as the C program.
+struct CMemory {
+  explicit CMemory(size_t n) : bytes(static_cast<unsigned char*>(std::aligned_alloc(64, n))), size(n) {}
+  ~CMemory() { std::free(bytes); }
+  unsigned char* bytes;
+  size_t size;
+};
+
+TEST(CApiHandles, UntrustedMemoryIsRefusedAndFailedInitsLeaveNull) {
+  const sharp::platform::AlignedFile& blob = sharp::testing::FixtureFile("rt_seed1.bin");
+  const sharp::platform::AlignedFile& ma_blob = sharp::testing::FixtureFile("rt_ma_seed4.bin");
+  if (blob.size() == 0 || ma_blob.size() == 0) GTEST_SKIP() << "fixture blobs missing";
+  CMemory world(SHARP_WORLD_ENGINE_SIZE), other(SHARP_WORLD_ENGINE_SIZE), ma(SHARP_MA_ENGINE_SIZE);
+  static sharp_scene_input scene;
+  static sharp_world_step_result world_result;
+  static sharp_ma_step_result ma_result;
+  std::memset(&scene, 0, sizeof scene);
+  scene.time_s = 1.0;
+  auto* sentinel = reinterpret_cast<sharp_world_engine*>(&scene);
+  sharp_world_engine* e = sentinel;
+  EXPECT_EQ(sharp_world_engine_init(world.bytes + 8, world.size, blob.data(), blob.size(), nullptr, &e),
+            SHARP_STATUS_ENGINE_MEMORY_MISALIGNED);
+  EXPECT_EQ(e, nullptr);
+  e = sentinel;
+  EXPECT_EQ(sharp_world_engine_init(world.bytes, world.size - 64, blob.data(), blob.size(), nullptr, &e),
+            SHARP_STATUS_ENGINE_MEMORY_TOO_SMALL);
+  EXPECT_EQ(e, nullptr);
+  e = sentinel;
+  EXPECT_EQ(sharp_world_engine_init(world.bytes, world.size, blob.data(), blob.size() - 1, nullptr, &e),
+            SHARP_STATUS_BLOB_TRUNCATED);
+  EXPECT_EQ(e, nullptr);
+  const auto step = [&](void* h) {
+    return sharp_world_engine_step(static_cast<sharp_world_engine*>(h), &scene, &world_result);
+  };
+  EXPECT_EQ(step(world.bytes), SHARP_STATUS_ENGINE_BAD_HANDLE);  // the failed init's memory
+  for (int fill : {0x00, 0xA5}) {
+    std::memset(other.bytes, fill, other.size);
+    EXPECT_EQ(step(other.bytes), SHARP_STATUS_ENGINE_BAD_HANDLE) << fill;
+    EXPECT_EQ(sharp_world_engine_reset(reinterpret_cast<sharp_world_engine*>(other.bytes)),
+              SHARP_STATUS_ENGINE_BAD_HANDLE);
+  }
+  std::mt19937 rng(3);
+  for (size_t i = 0; i < other.size; ++i) other.bytes[i] = static_cast<unsigned char>(rng());
+  EXPECT_EQ(step(other.bytes), SHARP_STATUS_ENGINE_BAD_HANDLE);
+  ASSERT_EQ(sharp_world_engine_init(world.bytes, world.size, blob.data(), blob.size(), nullptr, &e), SHARP_STATUS_OK);
+  ASSERT_EQ(static_cast<void*>(e), world.bytes);
+  std::memcpy(other.bytes, world.bytes, world.size);
+  EXPECT_EQ(step(other.bytes), SHARP_STATUS_ENGINE_BAD_HANDLE);  // a copy is not the engine
+  EXPECT_EQ(step(world.bytes + 1), SHARP_STATUS_ENGINE_BAD_HANDLE);
+  EXPECT_EQ(world_result.num_targets, 0);
+  EXPECT_EQ(sharp_ma_engine_step(reinterpret_cast<sharp_ma_engine*>(e), &scene, &ma_result),
+            SHARP_STATUS_ENGINE_BAD_HANDLE);
+  sharp_ma_engine* m = nullptr;
+  ASSERT_EQ(sharp_ma_engine_init(ma.bytes, ma.size, ma_blob.data(), ma_blob.size(), nullptr, &m), SHARP_STATUS_OK);
+  EXPECT_EQ(step(m), SHARP_STATUS_ENGINE_BAD_HANDLE);
+  EXPECT_EQ(sharp_world_engine_reset(e), SHARP_STATUS_OK);
+  EXPECT_NE(step(e), SHARP_STATUS_ENGINE_BAD_HANDLE);  // the live engine still steps (an empty scene)
 }
 
 }  // namespace
