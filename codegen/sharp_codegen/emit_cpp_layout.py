@@ -21,6 +21,10 @@ _DEPTH_ENUM = {None: "kNone", "encoder_depth": "kEncoder", "decoder_depth": "kDe
 _TYPE_ENUM = {L.TYPE_INT: "kInt", L.TYPE_FLOAT: "kFloat", L.TYPE_STRING: "kString"}
 
 
+def _chars(magic: bytes) -> str:
+    return ', '.join(repr(chr(c)) if c else chr(39) + chr(92) + '0' + chr(39) for c in magic)
+
+
 def enumerator(name: str) -> str:
     return name.replace(".", "_")
 
@@ -39,7 +43,10 @@ def render(arch: L.Architecture = L.SINGLE_AGENT) -> str:
     w("namespace sharp::blob {")
     w("")
     w(f"inline constexpr uint32_t kFormatVersion = {L.FORMAT_VERSION};")
-    w(f"inline constexpr char kMagic[8] = {{{', '.join(repr(chr(c)) if c else chr(39) + chr(92) + '0' + chr(39) for c in L.MAGIC)}}};")
+    w(f"inline constexpr char kMagic[8] = {{{_chars(L.MAGIC)}}};")
+    w("// The single-file panel form: GEMM weights stored as panels of kPanelWidth columns.")
+    w(f"inline constexpr char kPanelMagic[8] = {{{_chars(L.PANEL_MAGIC)}}};")
+    w(f"inline constexpr uint32_t kPanelWidth = {L.PANEL_WIDTH};")
     w(f"inline constexpr uint32_t kEndianMarker = 0x{L.ENDIAN_MARKER:08X}u;")
     w(f"inline constexpr uint32_t kAlignment = {L.ALIGNMENT};")
     w(f"inline constexpr uint32_t kHeaderSize = {L.HEADER_SIZE};")
@@ -52,6 +59,7 @@ def render(arch: L.Architecture = L.SINGLE_AGENT) -> str:
     w(f"inline constexpr uint32_t kMaxConfigEntries = {L.MAX_CONFIG_ENTRIES};")
     w(f"inline constexpr uint32_t kMaxTensors = {L.MAX_TENSORS};")
     w(f"inline constexpr uint32_t kDtypeF32 = {L.DTYPE_F32};")
+    w(f"inline constexpr uint32_t kDtypeF32Panels = {L.DTYPE_F32_PANELS};")
     w("")
     w("// The depths this table was generated for: the most a configuration may have")
     w("// (a shallower one uses the first blocks; DepthKey below).")
@@ -101,6 +109,7 @@ def render(arch: L.Architecture = L.SINGLE_AGENT) -> str:
     w("  Feature feature;")
     w("  DepthKey depth;")
     w("  uint8_t layer;")
+    w("  bool gemm;  // a GEMM weight: panels in the panel form")
     w("};")
     w("")
     w("// One enumerator per tensor, named after its state-dict key ('.' -> '_').")
@@ -116,7 +125,7 @@ def render(arch: L.Architecture = L.SINGLE_AGENT) -> str:
         dims += ["{DimSymbol::kOne, 0}"] * (L.MAX_DIMS - len(dims))
         key, layer = s.depth if s.depth is not None else (None, 0)
         w(f"    {{\"{s.name}\", {len(s.dims)}, {{{', '.join(dims)}}}, Feature::{_FEATURE_ENUM[s.feature]}, "
-          f"DepthKey::{_DEPTH_ENUM[key]}, {layer}}},")
+          f"DepthKey::{_DEPTH_ENUM[key]}, {layer}, {'true' if s.gemm else 'false'}}},")
     w("};")
     w("")
     w("}  // namespace sharp::blob")

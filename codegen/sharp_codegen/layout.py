@@ -31,11 +31,16 @@ depths of SINGLE_AGENT and regenerate the C++ header.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import re
 from typing import Dict, List, Optional, Sequence, Tuple
 
 FORMAT_VERSION = 1
 MAGIC = b"SHARPWB\0"
+# The single-file panel form: the same container, its GEMM weights stored as
+# the panels the engine's GEMMs read (docs/blob_format.md, "The panel form").
+PANEL_MAGIC = b"SHARPWP\0"
+PANEL_WIDTH = 64  # = sharp::ops::kGemmPanel (a static_assert in C++ checks it)
 ENDIAN_MARKER = 0x0A0B0C0D
 ALIGNMENT = 64
 HEADER_SIZE = 128
@@ -49,6 +54,7 @@ MAX_CONFIG_ENTRIES = 64
 MAX_TENSORS = 1024
 
 DTYPE_F32 = 1
+DTYPE_F32_PANELS = 2  # a GEMM weight [dims[0] x rest] as float32 panels (panel form only)
 
 # Config value types.
 TYPE_INT = 1
@@ -121,6 +127,7 @@ class TensorSpec:
     feature: int = FEATURE_ALWAYS
     folded_from: Optional[str] = None  # BatchNorm prefix folded into this tensor
     depth: Optional[Tuple[str, int]] = None  # (depth config key, layer index): exists if depth > index
+    gemm: bool = False  # a weight the GEMMs multiply with: stored as panels in the panel form
 
 
 def _lit(n: int) -> Dim:
@@ -135,7 +142,7 @@ D = _sym("D")
 
 
 def _linear(prefix: str, out: Dim, inp: Dim, bias: bool = True) -> List[TensorSpec]:
-    t = [TensorSpec(prefix + ".weight", (out, inp))]
+    t = [TensorSpec(prefix + ".weight", (out, inp), gemm=True)]
     if bias:
         t.append(TensorSpec(prefix + ".bias", (out,)))
     return t
@@ -147,7 +154,7 @@ def _norm(prefix: str) -> List[TensorSpec]:
 
 def _attention(prefix: str) -> List[TensorSpec]:
     return [
-        TensorSpec(prefix + ".in_proj_weight", (_sym("D", 3), D)),
+        TensorSpec(prefix + ".in_proj_weight", (_sym("D", 3), D), gemm=True),
         TensorSpec(prefix + ".in_proj_bias", (_sym("D", 3),)),
     ] + _linear(prefix + ".out_proj", D, D)
 
@@ -193,13 +200,15 @@ def _lane_encoder(prefix: str) -> List[TensorSpec]:
     # Conv1d weights keep their [out, in, 1] shape; the BatchNorm after
     # conv 0 of each stage is folded into it.
     return [
-        TensorSpec(prefix + ".first_conv.0.weight", (_lit(128), _lit(3), _lit(1)), folded_from=prefix + ".first_conv.1"),
+        TensorSpec(prefix + ".first_conv.0.weight", (_lit(128), _lit(3), _lit(1)), folded_from=prefix + ".first_conv.1",
+                   gemm=True),
         TensorSpec(prefix + ".first_conv.0.bias", (_lit(128),), folded_from=prefix + ".first_conv.1"),
-        TensorSpec(prefix + ".first_conv.3.weight", (_lit(256), _lit(128), _lit(1))),
+        TensorSpec(prefix + ".first_conv.3.weight", (_lit(256), _lit(128), _lit(1)), gemm=True),
         TensorSpec(prefix + ".first_conv.3.bias", (_lit(256),)),
-        TensorSpec(prefix + ".second_conv.0.weight", (_lit(256), _lit(512), _lit(1)), folded_from=prefix + ".second_conv.1"),
+        TensorSpec(prefix + ".second_conv.0.weight", (_lit(256), _lit(512), _lit(1)),
+                   folded_from=prefix + ".second_conv.1", gemm=True),
         TensorSpec(prefix + ".second_conv.0.bias", (_lit(256),), folded_from=prefix + ".second_conv.1"),
-        TensorSpec(prefix + ".second_conv.3.weight", (D, _lit(256), _lit(1))),
+        TensorSpec(prefix + ".second_conv.3.weight", (D, _lit(256), _lit(1)), gemm=True),
         TensorSpec(prefix + ".second_conv.3.bias", (D,)),
     ]
 
@@ -346,6 +355,12 @@ def resolved_table(config: Dict[str, object], arch: Architecture = SINGLE_AGENT)
     return [(s.name, resolve_dims(s.dims, config)) for s in tensor_table(arch) if enabled(s, config)]
 
 
+@functools.lru_cache(maxsize=None)
+def gemm_names(arch: Architecture = SINGLE_AGENT) -> frozenset:
+    """Names of the GEMM weights: the tensors the panel form stores as panels."""
+    return frozenset(s.name for s in tensor_table(arch) if s.gemm)
+
+
 # Presets: the configuration of each official model family.
 AV2 = {
     "preset": "av2", "embed_dim": 128, "num_heads": 8, "mlp_hidden": 512, "num_modes": 6,
@@ -382,7 +397,10 @@ def fnv1a64(data: bytes) -> int:
     return h
 
 
-def layout_signature(config: Dict[str, object], arch: Architecture = SINGLE_AGENT) -> bytes:
-    """Canonical text of the resolved table; its FNV-1a hash goes in the header."""
-    lines = [f"{n}:f32:{'x'.join(str(d) for d in shape)}" for n, shape in resolved_table(config, arch)]
+def layout_signature(config: Dict[str, object], arch: Architecture = SINGLE_AGENT, panel: int = 0) -> bytes:
+    """Canonical text of the resolved table; its FNV-1a hash goes in the header.
+    `panel` > 0: the panel form of that width, whose GEMM weights read `p<panel>`."""
+    gemm = gemm_names(arch) if panel else frozenset()
+    lines = [f"{n}:{f'p{panel}' if n in gemm else 'f32'}:{'x'.join(str(d) for d in shape)}"
+             for n, shape in resolved_table(config, arch)]
     return ("\n".join(lines) + "\n").encode()
