@@ -1,8 +1,11 @@
 """Write and read SHARP weight blobs (format: docs/blob_format.md).
 
 The writer takes already-converted float32 tensors keyed by their layout
-name; `convert.py` is what turns a checkpoint into those. The reader is used
-by tests and tools, and checks the same things as the C++ loader except the
+name; `convert.py` is what turns a checkpoint into those. With `panel` it
+writes the single-file panel form (the GEMM weights as the panels the engine
+reads, docs/blob_format.md "The panel form"). The reader is used by tests and
+tools, reads both forms (it gives the panel form's matrices back unpacked,
+bit for bit) and checks the same things as the C++ loader except the
 comparison with a compiled configuration.
 """
 from __future__ import annotations
@@ -14,6 +17,7 @@ from typing import Dict, List, Mapping, Tuple
 import numpy as np
 
 from . import layout as L
+from . import panels as P
 
 _HEADER = struct.Struct("<8sIIIIIIQQQQQQQ32s8s")
 assert _HEADER.size == L.HEADER_SIZE
@@ -52,9 +56,20 @@ def encode_config(config: Mapping[str, object]) -> bytes:
     return bytes(out)
 
 
+def _stored(name: str, arr: np.ndarray, gemm: frozenset) -> Tuple[int, bytes]:
+    """(dtype, bytes) of a tensor: a GEMM weight as panels in the panel form."""
+    if name in gemm:
+        return L.DTYPE_F32_PANELS, P.pack_matrix(arr.reshape(arr.shape[0], -1)).tobytes()
+    return L.DTYPE_F32, arr.tobytes()
+
+
 def write_blob(tensors: Mapping[str, np.ndarray], config: Mapping[str, object],
-               producer: str = "sharp-convert 1") -> bytes:
-    """Serialise `tensors` (exactly the layout's tensors for `config`)."""
+               producer: str = "sharp-convert 1", panel: int = 0) -> bytes:
+    """Serialise `tensors` (exactly the layout's tensors for `config`);
+    panel = layout.PANEL_WIDTH: the single-file panel form."""
+    if panel not in (0, P.PANEL):
+        raise BlobError(f"panel width {panel}: this layout packs {P.PANEL}")
+    gemm = L.gemm_names() if panel else frozenset()
     table = L.resolved_table(config)
     expected = [n for n, _ in table]
     if set(tensors) != set(expected):
@@ -73,18 +88,18 @@ def write_blob(tensors: Mapping[str, np.ndarray], config: Mapping[str, object],
         if tuple(arr.shape) != tuple(shape):
             raise BlobError(f"{name}: shape {arr.shape} != layout {shape}")
         offset = data_offset + len(data)
-        raw = arr.tobytes()
+        dtype, raw = _stored(name, arr, gemm)
         dims = list(shape) + [0] * (L.MAX_DIMS - len(shape))
-        entries += _TENSOR.pack(_pad_str(name, L.TENSOR_NAME_CAPACITY), L.DTYPE_F32, len(shape),
+        entries += _TENSOR.pack(_pad_str(name, L.TENSOR_NAME_CAPACITY), dtype, len(shape),
                                 *dims, offset, len(raw), 0)
         data += raw
         data += b"\0" * (_align(len(data)) - len(data))
     file_size = data_offset + len(data) + 4
     header = _HEADER.pack(
-        L.MAGIC, L.FORMAT_VERSION, L.ENDIAN_MARKER, L.HEADER_SIZE, L.ALIGNMENT,
+        L.PANEL_MAGIC if panel else L.MAGIC, L.FORMAT_VERSION, L.ENDIAN_MARKER, L.HEADER_SIZE, L.ALIGNMENT,
         len(L.CONFIG_KEYS), len(table), L.HEADER_SIZE, table_offset, data_offset, len(data),
-        file_size, L.fnv1a64(config_bytes), L.fnv1a64(L.layout_signature(config)),
-        _pad_str(producer, 32), b"\0" * 8)
+        file_size, L.fnv1a64(config_bytes), L.fnv1a64(L.layout_signature(config, panel=panel)),
+        _pad_str(producer, 32), struct.pack("<II", panel, 0))
     body = header + config_bytes + bytes(entries)
     body += b"\0" * (data_offset - len(body)) + bytes(data)
     return body + struct.pack("<I", zlib.crc32(body) & 0xFFFFFFFF)
@@ -95,9 +110,12 @@ def read_blob(blob: bytes) -> Tuple[Dict[str, object], Dict[str, np.ndarray], Di
     if len(blob) < L.HEADER_SIZE:
         raise BlobError("truncated: shorter than the header")
     (magic, version, marker, header_size, alignment, n_cfg, n_tensors, cfg_off, table_off,
-     data_off, data_size, file_size, cfg_hash, layout_hash, producer, _) = _HEADER.unpack_from(blob, 0)
-    if magic != L.MAGIC:
+     data_off, data_size, file_size, cfg_hash, layout_hash, producer, reserved) = _HEADER.unpack_from(blob, 0)
+    if magic not in (L.MAGIC, L.PANEL_MAGIC):
         raise BlobError("bad magic")
+    panel, reserved_rest = struct.unpack("<II", reserved)
+    if (magic == L.MAGIC and panel != 0) or (magic == L.PANEL_MAGIC and panel == 0) or reserved_rest:
+        raise BlobError("bad header: reserved bytes / panel width")
     if marker != L.ENDIAN_MARKER:
         raise BlobError("wrong endianness" if marker == 0x0D0C0B0A else "bad endian marker")
     if header_size != L.HEADER_SIZE or alignment != L.ALIGNMENT:
@@ -111,6 +129,8 @@ def read_blob(blob: bytes) -> Tuple[Dict[str, object], Dict[str, np.ndarray], Di
     crc = struct.unpack_from("<I", blob, file_size - 4)[0]
     if zlib.crc32(blob[:file_size - 4]) & 0xFFFFFFFF != crc:
         raise BlobError("CRC mismatch")
+    if panel not in (0, P.PANEL):
+        raise BlobError(f"panel form of width {panel}: this layout reads {P.PANEL}")
     cfg_bytes = blob[cfg_off:cfg_off + n_cfg * L.CONFIG_ENTRY_SIZE]
     if L.fnv1a64(cfg_bytes) != cfg_hash:
         raise BlobError("config hash mismatch")
@@ -128,25 +148,32 @@ def read_blob(blob: bytes) -> Tuple[Dict[str, object], Dict[str, np.ndarray], Di
         else:
             raise BlobError(f"config key {key}: bad type {typ}")
     tensors: Dict[str, np.ndarray] = {}
+    gemm = L.gemm_names() if panel else frozenset()
     prev_end = data_off
     for i in range(n_tensors):
         (name, dtype, ndim, d0, d1, d2, d3, off, nbytes, _) = _TENSOR.unpack_from(
             blob, table_off + i * L.TENSOR_ENTRY_SIZE)
         name = name.split(b"\0", 1)[0].decode()
         shape = (d0, d1, d2, d3)[:ndim]
-        if dtype != L.DTYPE_F32 or nbytes != 4 * int(np.prod(shape, dtype=np.int64)):
+        numel = int(np.prod(shape, dtype=np.int64))
+        want = (L.DTYPE_F32_PANELS, 4 * P.packed_floats(shape[0], numel // shape[0])) if ndim >= 2 and name in gemm \
+            else (L.DTYPE_F32, 4 * numel)
+        if (dtype, nbytes) != want:
             raise BlobError(f"{name}: bad entry")
         if off % L.ALIGNMENT or off < prev_end or off + nbytes > file_size - 4:
             raise BlobError(f"{name}: bad offset")
         prev_end = off + nbytes
         if name in tensors:
             raise BlobError(f"duplicate tensor {name}")
-        tensors[name] = np.frombuffer(blob, dtype="<f4", count=nbytes // 4, offset=off).reshape(shape)
-    if layout_hash != L.fnv1a64(L.layout_signature(config)):
+        flat = np.frombuffer(blob, dtype="<f4", count=nbytes // 4, offset=off)
+        if dtype == L.DTYPE_F32_PANELS:
+            flat = P.unpack_matrix(flat, shape[0], numel // shape[0])
+        tensors[name] = flat.reshape(shape)
+    if layout_hash != L.fnv1a64(L.layout_signature(config, panel=panel)):
         raise BlobError("layout hash does not match the config's layout")
     header = {"version": version, "file_size": file_size, "data_offset": data_off,
               "producer": producer.split(b"\0", 1)[0].decode(), "crc32": crc,
-              "config_hash": cfg_hash, "layout_hash": layout_hash}
+              "config_hash": cfg_hash, "layout_hash": layout_hash, "panel": panel}
     return config, tensors, header
 
 

@@ -17,6 +17,7 @@ from typing import Dict, List, Mapping, Tuple
 import numpy as np
 
 from . import blob as B
+from . import panels as P
 
 MAGIC = b"SHRPPACK"
 VERSION = 1
@@ -24,7 +25,7 @@ ENDIAN_MARKER = 0x0A0B0C0D
 HEADER_SIZE = 128
 ENTRY_SIZE = 104
 NAME_CAPACITY = 80
-PANEL = 64       # must equal sharp::ops::kGemmPanel (checked at load: kPackPanelMismatch)
+PANEL = P.PANEL  # must equal sharp::ops::kGemmPanel (checked at load: kPackPanelMismatch)
 ALIGNMENT = 64
 
 _HEADER = struct.Struct("<8sIIIIIIQQQQIIQQ32sQ")
@@ -41,17 +42,8 @@ def _align(n: int) -> int:
     return (n + ALIGNMENT - 1) // ALIGNMENT * ALIGNMENT
 
 
-def packed_floats(n: int, k: int) -> int:
-    return (n + PANEL - 1) // PANEL * PANEL * k
-
-
-def pack_matrix(w: np.ndarray) -> np.ndarray:
-    """W [n x k] -> panels: panel q holds columns [q*P, q*P + P) of W^T as k rows of P, zero past n."""
-    n, k = w.shape
-    q = (n + PANEL - 1) // PANEL
-    padded = np.zeros((q * PANEL, k), dtype="<f4")
-    padded[:n] = w
-    return np.ascontiguousarray(padded.reshape(q, PANEL, k).transpose(0, 2, 1)).reshape(-1)
+packed_floats = P.packed_floats
+pack_matrix = P.pack_matrix
 
 
 def matrices(tensors: Mapping[str, np.ndarray]) -> List[Tuple[str, np.ndarray]]:
@@ -69,8 +61,10 @@ def matrices(tensors: Mapping[str, np.ndarray]) -> List[Tuple[str, np.ndarray]]:
 
 
 def write_pack(blob_bytes: bytes, producer: str = "sharp-pack 1") -> bytes:
-    """The companion file of `blob_bytes` (a valid blob: read_blob checks it)."""
+    """The companion file of `blob_bytes` (a valid plain blob: read_blob checks it)."""
     _, tensors, header = B.read_blob(blob_bytes)
+    if header["panel"]:
+        raise PackError("the blob is the single-file panel form: it holds its panels, it needs no companion")
     mats = matrices(tensors)
     table_off = HEADER_SIZE
     data_off = _align(table_off + ENTRY_SIZE * len(mats))
@@ -96,6 +90,15 @@ def write_pack(blob_bytes: bytes, producer: str = "sharp-pack 1") -> bytes:
     body = head + bytes(table) + b"\0" * (data_off - table_off - len(table)) + b"".join(chunks)
     assert len(body) == file_size - 4
     return body + struct.pack("<I", zlib.crc32(body) & 0xFFFFFFFF)
+
+
+def write_single_file(blob_bytes: bytes, producer: str = "sharp-pack 1") -> bytes:
+    """The single-file panel form of `blob_bytes` (a valid plain blob): the same
+    tensors, the GEMM weights as panels (docs/blob_format.md, "The panel form")."""
+    config, tensors, header = B.read_blob(blob_bytes)
+    if header["panel"]:
+        raise PackError("the blob is already the single-file panel form")
+    return B.write_blob(tensors, config, producer, panel=PANEL)
 
 
 def read_pack(data: bytes) -> Tuple[Dict[str, object], Dict[str, np.ndarray]]:
