@@ -7,6 +7,9 @@
 // byte as little-endian and every size/offset computation is overflow-checked,
 // so hostile input yields a status, not undefined behaviour.
 //
+// Both read the two forms of docs/blob_format.md: the plain blob, and the
+// single-file panel form whose GEMM weights are stored as the panels the GEMMs
+// read (sharp/ops/gemm.h), which the engine uses in place with no second file.
 // Two entry points:
 //   LoadWeightBlob     - everything, against a ModelConfig: the engine's path.
 //   InspectWeightBlob  - the container only (size, magic, endianness, header,
@@ -34,6 +37,7 @@ struct BlobHeaderInfo {
   uint32_t version;
   uint32_t config_count;
   uint32_t tensor_count;
+  uint32_t panel;  // 0: the plain form; the panel form: its panel width (blob::kPanelWidth)
   uint64_t table_offset;
   uint64_t data_offset;
   uint64_t data_size;
@@ -105,15 +109,17 @@ class WeightBlob {
   bool loaded() const { return base_ != nullptr; }
 
   // The tensor's float32 data (64-byte aligned, row-major), or nullptr when
-  // the blob is empty or the tensor's feature is off in the configuration.
-  const float* tensor(blob::TensorId id) const {
-    const size_t i = static_cast<size_t>(id);
-    return i < blob::kTensorCount ? ptrs_[i] : nullptr;
-  }
+  // the blob is empty, the tensor's feature is off in the configuration, or
+  // the blob is the panel form and the tensor a GEMM weight (see panels()).
+  const float* tensor(blob::TensorId id) const { return !panel_form() || !Gemm(id) ? Stored(id) : nullptr; }
+  // The panel form's panels of GEMM weight `id` ([dims[0] x rest] packed as
+  // sharp/ops/gemm.h PackWeights does), or nullptr (the plain form, another tensor).
+  const float* panels(blob::TensorId id) const { return panel_form() && Gemm(id) ? Stored(id) : nullptr; }
+  bool panel_form() const { return header_.panel != 0; }
   // The tensor's shape resolved with the loaded configuration; {0, {0,0,0,0}}
-  // when tensor(id) is nullptr (then numel(id) is 0, not 1).
+  // when the blob holds no such tensor (then numel(id) is 0, not 1).
   TensorShape shape(blob::TensorId id) const;
-  uint64_t numel(blob::TensorId id) const { return tensor(id) != nullptr ? shape(id).numel() : 0; }
+  uint64_t numel(blob::TensorId id) const { return Stored(id) != nullptr ? shape(id).numel() : 0; }
 
   const BlobHeaderInfo& header() const { return header_; }
   const char* producer() const { return header_.producer; }
@@ -127,14 +133,22 @@ class WeightBlob {
  private:
   friend Status LoadWeightBlob(const void* data, size_t size, const ModelConfig& config,
                                WeightBlob* out);
+  const float* Stored(blob::TensorId id) const {
+    const size_t i = static_cast<size_t>(id);
+    return i < blob::kTensorCount ? ptrs_[i] : nullptr;
+  }
+  static bool Gemm(blob::TensorId id) {
+    const size_t i = static_cast<size_t>(id);
+    return i < blob::kTensorCount && blob::kTensorTable[i].gemm;
+  }
   const uint8_t* base_ = nullptr;
   BlobHeaderInfo header_{};
   uint32_t symbols_[8] = {};  // size of each blob::DimSymbol (kOne = 1)
   const float* ptrs_[blob::kTensorCount] = {};
 };
 
-// Validates the blob at [data, data + size) against `config` in the order of
-// docs/blob_format.md and returns the first failure's status. `size` must be
+// Validates the blob (either form) at [data, data + size) against `config` in
+// the order of docs/blob_format.md and returns the first failure's status. `size` must be
 // the blob's exact length (its header's file_size; `NAME_size` of an
 // --emit-cpp array): fewer bytes are kBlobTruncated, more kBlobTrailingBytes
 // (pass the blob's own size, not that of the flash region holding it).

@@ -286,12 +286,19 @@ uint32_t ResolveDim(const DimExpr& d, const uint32_t symbols[kSymbolCount]) {
   return symbols[static_cast<size_t>(d.symbol)] * d.multiplier;
 }
 
-uint64_t LayoutHash(const ModelConfig& config, const uint32_t symbols[kSymbolCount]) {
+// The signature's type field: "f32", or "p<width>" for a GEMM weight of the panel form.
+uint64_t LayoutHash(const ModelConfig& config, const uint32_t symbols[kSymbolCount], uint32_t panel) {
   blob::Fnv1a64Accumulator h;
   for (const TensorSpec& spec : blob::kTensorTable) {
     if (!TensorEnabled(spec, config)) continue;
     h.UpdateCString(spec.name);
-    h.UpdateCString(":f32:");
+    if (panel != 0 && spec.gemm) {
+      h.UpdateCString(":p");
+      h.UpdateDecimal(panel);
+      h.UpdateByte(':');
+    } else {
+      h.UpdateCString(":f32:");
+    }
     for (uint32_t k = 0; k < spec.ndim; ++k) {
       if (k > 0) h.UpdateByte('x');
       h.UpdateDecimal(ResolveDim(spec.dims[k], symbols));
@@ -330,24 +337,25 @@ Status CheckConfigEntryStructure(const uint8_t* e) {
   return Status::kOk;
 }
 
-// Checks from "blob base not 64-byte aligned" to "config_hash / key not
-// NUL-terminated" (data is not null). Fills `info` on success.
-Status ValidateContainer(const void* data, size_t size, BlobHeaderInfo* info) {
-  if (reinterpret_cast<uintptr_t>(data) % blob::kAlignment != 0) return Status::kBlobMisaligned;
-  if (size < blob::kHeaderSize) return Status::kBlobTruncated;
-  const uint8_t* b = static_cast<const uint8_t*>(data);
-  // Identity first (magic, byte order, version), so that a file of another
-  // kind, order or format version is named as such rather than as damaged.
-  if (std::memcmp(b + hdr::kMagic, blob::kMagic, sizeof blob::kMagic) != 0) {
+// Magic, byte order and version, first: a file of another kind, order or
+// format version is named as such rather than as damaged. *panel_form: the
+// magic is the panel form's.
+Status CheckIdentity(const uint8_t* b, bool* panel_form) {
+  *panel_form = std::memcmp(b + hdr::kMagic, blob::kPanelMagic, sizeof blob::kPanelMagic) == 0;
+  if (!*panel_form && std::memcmp(b + hdr::kMagic, blob::kMagic, sizeof blob::kMagic) != 0) {
     return Status::kBlobBadMagic;
   }
   const uint32_t marker = LoadU32(b + hdr::kEndianMarker);
   if (marker == ByteSwap32(blob::kEndianMarker)) return Status::kBlobWrongEndianness;
   if (marker != blob::kEndianMarker) return Status::kBlobBadHeader;
-  const uint32_t version = LoadU32(b + hdr::kVersion);
-  if (version != blob::kFormatVersion) return Status::kBlobUnsupportedVersion;
-  const uint64_t file_size = LoadU64(b + hdr::kFileSize);
+  if (LoadU32(b + hdr::kVersion) != blob::kFormatVersion) return Status::kBlobUnsupportedVersion;
+  return Status::kOk;
+}
 
+// The header's own consistency: sizes, counts, section offsets, the reserved
+// bytes (the panel form's first four hold its panel width, not 0). Fills the
+// layout fields of `info`.
+Status CheckHeaderFields(const uint8_t* b, bool panel_form, BlobHeaderInfo* info) {
   if (LoadU32(b + hdr::kHeaderSize) != blob::kHeaderSize) return Status::kBlobBadHeader;
   if (LoadU32(b + hdr::kAlignment) != blob::kAlignment) return Status::kBlobBadHeader;
   const uint32_t config_count = LoadU32(b + hdr::kConfigCount);
@@ -366,24 +374,29 @@ Status ValidateContainer(const void* data, size_t size, BlobHeaderInfo* info) {
   const uint64_t data_size = LoadU64(b + hdr::kDataSize);
   if (data_size % blob::kAlignment != 0) return Status::kBlobBadHeader;
   // file_size == data_offset + data_size + 4, without overflow.
+  const uint64_t file_size = LoadU64(b + hdr::kFileSize);
   if (file_size < data_offset + 4 || file_size - data_offset - 4 != data_size) {
     return Status::kBlobBadHeader;
   }
-  if (!AllZero(b + hdr::kReserved, hdr::kReservedSize)) return Status::kBlobBadHeader;
-  if (static_cast<uint64_t>(size) < file_size) return Status::kBlobTruncated;
-  // Exactly file_size: bytes after the trailer are covered by no CRC, so a
-  // blob glued to something else (or a size taken from the wrong symbol or
-  // region) is refused instead of loading as if nothing were wrong.
-  if (static_cast<uint64_t>(size) > file_size) return Status::kBlobTrailingBytes;
-  // From here on file_size == size: every offset below file_size is addressable.
+  const uint32_t panel = panel_form ? LoadU32(b + hdr::kReserved) : 0;
+  const size_t zero_from = panel_form ? 4 : 0;
+  if ((panel_form && panel == 0) || !AllZero(b + hdr::kReserved + zero_from, hdr::kReservedSize - zero_from)) {
+    return Status::kBlobBadHeader;
+  }
+  info->config_count = config_count;
+  info->tensor_count = tensor_count;
+  info->panel = panel;
+  info->table_offset = table_offset;
+  info->data_offset = data_offset;
+  info->data_size = data_size;
+  info->file_size = file_size;
+  return Status::kOk;
+}
 
-  const size_t crc_offset = static_cast<size_t>(file_size - 4);
-  const uint32_t stored_crc = LoadU32(b + crc_offset);
-  if (blob::Crc32(0, b, crc_offset) != stored_crc) return Status::kBlobCrcMismatch;
-
-  const uint8_t* entries = b + config_offset;
+// Config hash and the structure of every config entry.
+Status CheckConfigEntries(const uint8_t* b, uint32_t config_count, uint64_t config_hash) {
+  const uint8_t* entries = b + blob::kHeaderSize;
   const size_t config_bytes = size_t{blob::kConfigEntrySize} * config_count;
-  const uint64_t config_hash = LoadU64(b + hdr::kConfigHash);
   if (blob::Fnv1a64(blob::kFnv1a64Offset, entries, config_bytes) != config_hash) {
     return Status::kBlobBadHeader;
   }
@@ -391,19 +404,42 @@ Status ValidateContainer(const void* data, size_t size, BlobHeaderInfo* info) {
     const Status s = CheckConfigEntryStructure(entries + size_t{blob::kConfigEntrySize} * i);
     if (s != Status::kOk) return s;
   }
+  return Status::kOk;
+}
 
-  info->version = version;
-  info->config_count = config_count;
-  info->tensor_count = tensor_count;
-  info->table_offset = table_offset;
-  info->data_offset = data_offset;
-  info->data_size = data_size;
-  info->file_size = file_size;
-  info->config_hash = config_hash;
-  info->layout_hash = LoadU64(b + hdr::kLayoutHash);
-  info->crc32 = stored_crc;
-  std::memcpy(info->producer, b + hdr::kProducer, blob::kProducerCapacity);
-  info->producer[blob::kProducerCapacity] = '\0';
+// Checks from "blob base not 64-byte aligned" to "config_hash / key not
+// NUL-terminated" (data is not null). Fills `info` on success.
+Status ValidateContainer(const void* data, size_t size, BlobHeaderInfo* info) {
+  if (reinterpret_cast<uintptr_t>(data) % blob::kAlignment != 0) return Status::kBlobMisaligned;
+  if (size < blob::kHeaderSize) return Status::kBlobTruncated;
+  const uint8_t* b = static_cast<const uint8_t*>(data);
+  bool panel_form = false;
+  Status s = CheckIdentity(b, &panel_form);
+  if (s != Status::kOk) return s;
+  BlobHeaderInfo h{};
+  s = CheckHeaderFields(b, panel_form, &h);
+  if (s != Status::kOk) return s;
+  if (static_cast<uint64_t>(size) < h.file_size) return Status::kBlobTruncated;
+  // Exactly file_size: bytes after the trailer are covered by no CRC, so a
+  // blob glued to something else (or a size taken from the wrong symbol or
+  // region) is refused instead of loading as if nothing were wrong.
+  if (static_cast<uint64_t>(size) > h.file_size) return Status::kBlobTrailingBytes;
+  // From here on file_size == size: every offset below file_size is addressable.
+
+  const size_t crc_offset = static_cast<size_t>(h.file_size - 4);
+  h.crc32 = LoadU32(b + crc_offset);
+  if (blob::Crc32(0, b, crc_offset) != h.crc32) return Status::kBlobCrcMismatch;
+  // Panels of another width would be misread by this build's GEMMs.
+  if (panel_form && h.panel != blob::kPanelWidth) return Status::kPackPanelMismatch;
+  h.config_hash = LoadU64(b + hdr::kConfigHash);
+  s = CheckConfigEntries(b, h.config_count, h.config_hash);
+  if (s != Status::kOk) return s;
+
+  h.version = blob::kFormatVersion;
+  h.layout_hash = LoadU64(b + hdr::kLayoutHash);
+  std::memcpy(h.producer, b + hdr::kProducer, blob::kProducerCapacity);
+  h.producer[blob::kProducerCapacity] = '\0';
+  *info = h;
   return Status::kOk;
 }
 
@@ -514,22 +550,37 @@ EntryFields DecodeEntry(const uint8_t* e) {
   return f;
 }
 
-// "tensor name not NUL-terminated, ndim > 4, nbytes != 4 x product(dims)",
+// Bytes of a tensor's data: 4 x product(dims), or for a panel entry of the
+// panel form (width `panel`) the panels of [dims[0] x rest], dims[0] rounded up
+// to the width. False on uint64 overflow or a panel entry of fewer than 2 dims.
+bool StoredBytes(const EntryFields& f, uint32_t panel, uint64_t* bytes) {
+  const bool panels = panel != 0 && f.dtype == blob::kDtypeF32Panels;
+  if (panels && f.ndim < 2) return false;
+  *bytes = 4;
+  for (uint32_t k = 0; k < f.ndim; ++k) {
+    const uint64_t dim = panels && k == 0 ? (uint64_t{f.dims[0]} + panel - 1) / panel * panel : f.dims[k];
+    if (!CheckedMul(*bytes, dim, bytes)) return false;
+  }
+  return true;
+}
+
+// "tensor name not NUL-terminated, ndim > 4, nbytes != the data's size",
 // plus the doc's "NUL padded", "unused dims 0" and "reserved 0".
-bool EntryWellFormed(const uint8_t* e) {
+bool EntryWellFormed(const uint8_t* e, uint32_t panel) {
   if (!IsPaddedString(e + ten::kName, blob::kTensorNameCapacity)) return false;
   const EntryFields f = DecodeEntry(e);
   if (f.ndim > blob::kMaxDims) return false;
-  uint64_t bytes = 4;
-  for (uint32_t k = 0; k < blob::kMaxDims; ++k) {
-    if (k < f.ndim) {
-      if (!CheckedMul(bytes, f.dims[k], &bytes)) return false;
-    } else if (f.dims[k] != 0) {
-      return false;
-    }
+  for (uint32_t k = f.ndim; k < blob::kMaxDims; ++k) {
+    if (f.dims[k] != 0) return false;
   }
-  if (f.nbytes != bytes) return false;
+  uint64_t bytes = 0;
+  if (!StoredBytes(f, panel, &bytes) || f.nbytes != bytes) return false;
   return LoadU64(e + ten::kReserved) == 0;
+}
+
+// The dtype the compiled table expects: panels for a GEMM weight of the panel form.
+uint32_t ExpectedDtype(const TensorSpec& spec, uint32_t panel) {
+  return panel != 0 && spec.gemm ? blob::kDtypeF32Panels : blob::kDtypeF32;
 }
 
 }  // namespace
@@ -573,7 +624,7 @@ Status BlobView::TensorEntry(uint32_t index, BlobTensorEntryInfo* out) const {
   for (uint32_t k = 0; k < blob::kMaxDims; ++k) out->dims[k] = f.dims[k];
   out->offset = f.offset;
   out->nbytes = f.nbytes;
-  return EntryWellFormed(e) ? Status::kOk : Status::kBlobBadTensorEntry;
+  return EntryWellFormed(e, header_.panel) ? Status::kOk : Status::kBlobBadTensorEntry;
 }
 
 Status InspectWeightBlob(const void* data, size_t size, BlobView* out) {
@@ -598,7 +649,7 @@ void WeightBlob::Reset() {
 TensorShape WeightBlob::shape(blob::TensorId id) const {
   TensorShape shape{};
   const size_t i = static_cast<size_t>(id);
-  if (i >= blob::kTensorCount || ptrs_[i] == nullptr) return shape;
+  if (Stored(id) == nullptr) return shape;
   const TensorSpec& spec = blob::kTensorTable[i];
   shape.ndim = spec.ndim;
   for (uint32_t k = 0; k < spec.ndim && k < blob::kMaxDims; ++k) {
@@ -609,70 +660,97 @@ TensorShape WeightBlob::shape(blob::TensorId id) const {
 
 namespace {
 
-// The tensor-table checks, in the documented order, each over all entries.
-// Fills out->ptrs_ (by table index) along the way; the caller resets `out`
-// on failure.
-Status CheckTensorTable(const uint8_t* b, const BlobHeaderInfo& info, const ModelConfig& config,
-                        const uint32_t symbols[kSymbolCount], const float* ptrs[]) {
-  const uint8_t* table = b + static_cast<size_t>(info.table_offset);
-  const uint32_t n = info.tensor_count;
-  auto entry = [table](uint32_t i) { return table + size_t{blob::kTensorEntrySize} * i; };
-  const uint64_t data_end = info.file_size - 4;  // exclusive; the CRC trailer follows
+// The tensor table of a blob whose container passed: entry i, and the
+// compiled-table index of each entry's name once MatchNames succeeded.
+struct Table {
+  const uint8_t* b;
+  const BlobHeaderInfo& info;
+  const uint8_t* entry(uint32_t i) const {
+    return b + static_cast<size_t>(info.table_offset) + size_t{blob::kTensorEntrySize} * i;
+  }
+  // Index in kTensorTable of entry i; `hint` follows table order (one comparison per entry).
+  size_t Find(uint32_t i, size_t* hint) const {
+    const size_t t = FindTensor(entry(i) + ten::kName, *hint);
+    *hint = t + 1;
+    return t;
+  }
+};
 
+// Well-formed entries, aligned, in bounds and in increasing order.
+Status CheckPlacement(const Table& t) {
+  const uint32_t n = t.info.tensor_count;
+  const uint64_t data_end = t.info.file_size - 4;  // exclusive; the CRC trailer follows
   for (uint32_t i = 0; i < n; ++i) {
-    if (!EntryWellFormed(entry(i))) return Status::kBlobBadTensorEntry;
+    if (!EntryWellFormed(t.entry(i), t.info.panel)) return Status::kBlobBadTensorEntry;
   }
   for (uint32_t i = 0; i < n; ++i) {
-    if (DecodeEntry(entry(i)).offset % blob::kAlignment != 0) return Status::kBlobMisalignedOffset;
+    if (DecodeEntry(t.entry(i)).offset % blob::kAlignment != 0) return Status::kBlobMisalignedOffset;
   }
   for (uint32_t i = 0; i < n; ++i) {
-    const EntryFields f = DecodeEntry(entry(i));
-    if (f.offset < info.data_offset || f.offset > data_end || f.nbytes > data_end - f.offset) {
+    const EntryFields f = DecodeEntry(t.entry(i));
+    if (f.offset < t.info.data_offset || f.offset > data_end || f.nbytes > data_end - f.offset) {
       return Status::kBlobOffsetOutOfBounds;
     }
   }
   for (uint32_t i = 1; i < n; ++i) {
-    const EntryFields prev = DecodeEntry(entry(i - 1));
+    const EntryFields prev = DecodeEntry(t.entry(i - 1));
     // Both in bounds: the sum cannot overflow.
-    if (DecodeEntry(entry(i)).offset < prev.offset + prev.nbytes) return Status::kBlobOffsetOverlap;
+    if (DecodeEntry(t.entry(i)).offset < prev.offset + prev.nbytes) return Status::kBlobOffsetOverlap;
   }
+  return Status::kOk;
+}
+
+// Every name compiled and switched on, none twice; fills ptrs (by table index).
+Status MatchNames(const Table& t, const ModelConfig& config, const float* ptrs[]) {
   size_t hint = 0;
-  for (uint32_t i = 0; i < n; ++i) {
-    const size_t t = FindTensor(entry(i) + ten::kName, hint);
-    if (t == blob::kTensorCount || !TensorEnabled(blob::kTensorTable[t], config)) {
+  for (uint32_t i = 0; i < t.info.tensor_count; ++i) {
+    const size_t k = t.Find(i, &hint);
+    if (k == blob::kTensorCount || !TensorEnabled(blob::kTensorTable[k], config)) {
       return Status::kBlobUnexpectedTensor;
     }
-    hint = t + 1;
   }
   hint = 0;
-  for (uint32_t i = 0; i < n; ++i) {
-    const size_t t = FindTensor(entry(i) + ten::kName, hint);  // found: checked above
-    if (ptrs[t] != nullptr) return Status::kBlobDuplicateTensor;
-    const uint64_t offset = DecodeEntry(entry(i)).offset;
+  for (uint32_t i = 0; i < t.info.tensor_count; ++i) {
+    const size_t k = t.Find(i, &hint);  // found: checked above
+    if (ptrs[k] != nullptr) return Status::kBlobDuplicateTensor;
     // 64-byte aligned (base and offset are), in bounds: a valid float pointer.
-    ptrs[t] = reinterpret_cast<const float*>(b + static_cast<size_t>(offset));
-    hint = t + 1;
+    ptrs[k] = reinterpret_cast<const float*>(t.b + static_cast<size_t>(DecodeEntry(t.entry(i)).offset));
   }
-  for (uint32_t i = 0; i < n; ++i) {
-    if (DecodeEntry(entry(i)).dtype != blob::kDtypeF32) return Status::kBlobTensorDtypeMismatch;
+  return Status::kOk;
+}
+
+// Each entry's dtype (the form's) and then its shape against the compiled table.
+Status CheckTypes(const Table& t, const uint32_t symbols[kSymbolCount]) {
+  size_t hint = 0;
+  for (uint32_t i = 0; i < t.info.tensor_count; ++i) {
+    const TensorSpec& spec = blob::kTensorTable[t.Find(i, &hint)];
+    if (DecodeEntry(t.entry(i)).dtype != ExpectedDtype(spec, t.info.panel)) return Status::kBlobTensorDtypeMismatch;
   }
   hint = 0;
-  for (uint32_t i = 0; i < n; ++i) {
-    const size_t t = FindTensor(entry(i) + ten::kName, hint);
-    const TensorSpec& spec = blob::kTensorTable[t];
-    const EntryFields f = DecodeEntry(entry(i));
+  for (uint32_t i = 0; i < t.info.tensor_count; ++i) {
+    const TensorSpec& spec = blob::kTensorTable[t.Find(i, &hint)];
+    const EntryFields f = DecodeEntry(t.entry(i));
     if (f.ndim != spec.ndim) return Status::kBlobTensorShapeMismatch;
     for (uint32_t k = 0; k < spec.ndim; ++k) {
       if (f.dims[k] != ResolveDim(spec.dims[k], symbols)) return Status::kBlobTensorShapeMismatch;
     }
-    hint = t + 1;
   }
-  for (size_t t = 0; t < blob::kTensorCount; ++t) {
-    if (TensorEnabled(blob::kTensorTable[t], config) && ptrs[t] == nullptr) {
-      return Status::kBlobTensorMissing;
-    }
+  return Status::kOk;
+}
+
+// The tensor-table checks, in the documented order, each over all entries.
+// Fills ptrs (by table index) along the way; the caller resets on failure.
+Status CheckTensorTable(const uint8_t* b, const BlobHeaderInfo& info, const ModelConfig& config,
+                        const uint32_t symbols[kSymbolCount], const float* ptrs[]) {
+  const Table t{b, info};
+  Status s = CheckPlacement(t);
+  if (s == Status::kOk) s = MatchNames(t, config, ptrs);
+  if (s == Status::kOk) s = CheckTypes(t, symbols);
+  if (s != Status::kOk) return s;
+  for (size_t k = 0; k < blob::kTensorCount; ++k) {
+    if (TensorEnabled(blob::kTensorTable[k], config) && ptrs[k] == nullptr) return Status::kBlobTensorMissing;
   }
-  if (LayoutHash(config, symbols) != info.layout_hash) return Status::kBlobLayoutMismatch;
+  if (LayoutHash(config, symbols, info.panel) != info.layout_hash) return Status::kBlobLayoutMismatch;
   return Status::kOk;
 }
 

@@ -54,6 +54,14 @@ uint64_t SplitMix(uint64_t* state) {
   return z ^ (z >> 31);
 }
 
+// Index in kTensorTable of `name`, or -1.
+int FindTableIndex(const std::string& name) {
+  for (size_t i = 0; i < sharp::blob::kTensorCount; ++i) {
+    if (name == kTensorTable[i].name) return static_cast<int>(i);
+  }
+  return -1;
+}
+
 }  // namespace
 
 // ---- AlignedBuffer ---------------------------------------------------------------
@@ -208,12 +216,12 @@ std::vector<TensorEntrySpec> TensorEntriesFor(const sharp::ModelConfig& config, 
   return out;
 }
 
-std::string LayoutSignature(const sharp::ModelConfig& config) {
+std::string LayoutSignature(const sharp::ModelConfig& config, uint32_t panel) {
   std::string s;
   for (size_t i = 0; i < sharp::blob::kTensorCount; ++i) {
     if (!TensorEnabled(i, config)) continue;
     s += kTensorTable[i].name;
-    s += ":f32:";
+    s += panel != 0 && kTensorTable[i].gemm ? ":p" + std::to_string(panel) + ":" : std::string(":f32:");
     const std::vector<uint32_t> shape = ResolvedShape(i, config);
     for (size_t k = 0; k < shape.size(); ++k) {
       if (k > 0) s += 'x';
@@ -224,8 +232,8 @@ std::string LayoutSignature(const sharp::ModelConfig& config) {
   return s;
 }
 
-uint64_t LayoutHash(const sharp::ModelConfig& config) {
-  const std::string s = LayoutSignature(config);
+uint64_t LayoutHash(const sharp::ModelConfig& config, uint32_t panel) {
+  const std::string s = LayoutSignature(config, panel);
   return sharp::blob::Fnv1a64(sharp::blob::kFnv1a64Offset, s.data(), s.size());
 }
 
@@ -234,6 +242,32 @@ BlobSpec MakeValidSpec(const sharp::ModelConfig& config, uint32_t seed) {
   spec.config = ConfigEntriesFor(config);
   spec.tensors = TensorEntriesFor(config, seed);
   spec.layout_hash = LayoutHash(config);
+  return spec;
+}
+
+std::vector<float> PanelsOf(const std::vector<float>& w, uint32_t n, uint32_t k, uint32_t panel) {
+  const size_t panels = (n + panel - 1) / panel;
+  std::vector<float> out(panels * panel * k, 0.0f);
+  for (size_t j = 0; j < n; ++j) {
+    for (size_t p = 0; p < k; ++p) out[(j / panel) * panel * k + p * panel + j % panel] = w[j * k + p];
+  }
+  return out;
+}
+
+BlobSpec MakeValidPanelSpec(const sharp::ModelConfig& config, uint32_t seed, uint32_t panel) {
+  BlobSpec spec = MakeValidSpec(config, seed);
+  spec.magic = {'S', 'H', 'A', 'R', 'P', 'W', 'P', '\0'};
+  spec.reserved = {};
+  WriteLe(spec.reserved.data(), panel, 4);
+  spec.layout_hash = LayoutHash(config, panel);
+  for (TensorEntrySpec& t : spec.tensors) {
+    const int i = FindTableIndex(t.name);
+    if (i < 0 || !kTensorTable[i].gemm) continue;
+    uint32_t rest = 1;
+    for (uint32_t d = 1; d < t.ndim; ++d) rest *= t.dims[d];
+    t.values = PanelsOf(t.values, t.dims[0], rest, panel);
+    t.dtype = sharp::blob::kDtypeF32Panels;
+  }
   return spec;
 }
 

@@ -123,10 +123,18 @@ std::vector<uint32_t> ResolvedShape(size_t table_index, const sharp::ModelConfig
 bool TensorEnabled(size_t table_index, const sharp::ModelConfig& config);
 
 // "name:f32:d0xd1\n" per enabled tensor, table order; and its FNV-1a 64.
-std::string LayoutSignature(const sharp::ModelConfig& config);
-uint64_t LayoutHash(const sharp::ModelConfig& config);
+// panel > 0: the panel form's, whose GEMM weights read "name:p<panel>:...".
+std::string LayoutSignature(const sharp::ModelConfig& config, uint32_t panel = 0);
+uint64_t LayoutHash(const sharp::ModelConfig& config, uint32_t panel = 0);
 
 BlobSpec MakeValidSpec(const sharp::ModelConfig& config, uint32_t seed = 1);
+// The same blob in the single-file panel form of width `panel`: magic
+// SHARPWP, the width in the first reserved bytes, every GEMM weight's values
+// replaced by its panels (dtype kDtypeF32Panels), the panel layout hash.
+BlobSpec MakeValidPanelSpec(const sharp::ModelConfig& config, uint32_t seed = 1,
+                            uint32_t panel = sharp::blob::kPanelWidth);
+// W [n x k] (row-major) as panels of `panel` columns of W^T, zero past n.
+std::vector<float> PanelsOf(const std::vector<float>& w, uint32_t n, uint32_t k, uint32_t panel);
 
 // Lays the spec out as the writer does: config entries, tensor table, data
 // at the first multiple of 64 after the table, each tensor's values at the
