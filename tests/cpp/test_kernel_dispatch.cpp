@@ -229,6 +229,37 @@ TEST(KernelDispatchTest, EverySetKeepsTheGemmContract) {
   if (!sse.empty() && !avx512.empty()) EXPECT_NE(0, std::memcmp(sse.data(), avx512.data(), sse.size() * 4));
 }
 
+// Rows [n0, n0 + n) of a packed weight at any n0 (the attention projections'
+// path when D is not a multiple of the panel and only panels exist) give
+// GemmNT's bits on those rows in torch layout; UnpackWeights gives the rows back.
+TEST(KernelDispatchTest, PackedRowsAtAnyOffsetKeepTheBits) {
+  KeepActive keep;
+  auto scratch = std::make_unique<GemmScratch>();
+  const int m = 7, rows = 230, k = 96;
+  const auto a = Random(static_cast<size_t>(m) * k, 91);
+  const auto w = Random(static_cast<size_t>(rows) * k, 92);
+  const auto bias = Random(rows, 93);
+  std::vector<float> packed(PackedWeightFloats(rows, k));
+  PackWeights(rows, k, w.data(), k, packed.data());
+  std::vector<float> back(w.size());
+  UnpackWeights(rows, k, PackedRows(packed.data(), k, 0), back.data(), k);
+  EXPECT_EQ(std::memcmp(back.data(), w.data(), w.size() * sizeof(float)), 0);
+  const int ranges[][2] = {{0, 230}, {5, 1}, {32, 64}, {96, 96}, {130, 100}, {63, 2}};
+  for (int i = 0; i < kKernelSetCount; ++i) {
+    if (!UseKernelSet(static_cast<KernelSet>(i))) continue;
+    SCOPED_TRACE(KernelSetName(static_cast<KernelSet>(i)));
+    for (const auto& r : ranges) {
+      const int n0 = r[0], n = r[1];
+      Epilogue ep;
+      ep.bias = bias.data() + n0;
+      std::vector<float> nt(static_cast<size_t>(m) * n), pk(nt.size(), 1.0f);
+      GemmNT(m, n, k, a.data(), k, w.data() + static_cast<size_t>(n0) * k, k, nt.data(), n, ep, scratch.get());
+      GemmPackedRowsAt(m, n, k, a.data(), k, packed.data(), n0, pk.data(), n, ep, scratch.get());
+      EXPECT_EQ(std::memcmp(nt.data(), pk.data(), nt.size() * sizeof(float)), 0) << "rows " << n0 << "+" << n;
+    }
+  }
+}
+
 // The attention kernels (the short-sequence register kernel of the AVX-512
 // set included) give the FMA sets' common bits.
 TEST(KernelDispatchTest, FmaSetsAgreeOnAttention) {

@@ -56,11 +56,12 @@ class LaneEncoder {
   // The folded weights of a step (Fold), shared by all chunks: the packed
   // [kC3 x kC1] matrix W[:, 256:] W3, then the per-lane bias b + W[:, 256:] b3.
   static constexpr size_t kFoldFloats = Pad16(ops::PackedWeightFloats(kC3, kC1)) + Pad16(kC3);
-  // Fold's temporary (the unpacked matrix); it may overlap the chunks' scratch.
-  static constexpr size_t kFoldTempFloats = static_cast<size_t>(kC3) * kC1;
-  static_assert(kFoldTempFloats <= kChunkScratchFloats, "Fold's temporary fits a chunk's scratch");
+  // Fold's temporary (the unpacked product; for weights with panels only, W3
+  // and a panel of W's rows unpacked beside it); it may overlap the chunks' scratch.
+  static constexpr size_t kFoldTempFloats =
+      static_cast<size_t>(kC3) * kC1 + static_cast<size_t>(kC2) * kC1 + static_cast<size_t>(ops::kGemmPanel) * kC2;
   static constexpr size_t ScratchFloats(int workers) {
-    return kFoldFloats + static_cast<size_t>(workers) * kChunkScratchFloats;
+    return kFoldFloats + MaxOf(static_cast<size_t>(workers) * kChunkScratchFloats, kFoldTempFloats);
   }
 
   static int Chunks(int n) { return (n + kChunk - 1) / kChunk; }
@@ -68,9 +69,7 @@ class LaneEncoder {
   // fold[kFoldFloats] <- the folded weights; temp[kFoldTempFloats] is clobbered.
   // Run once per step before any chunk (serial: 0.1 ms).
   static void Fold(const LaneEncoderWeights& lw, float* fold, float* temp, ops::GemmScratch* gs) {
-    const ops::Epilogue plain;
-    // temp [kC3 x kC1] = W[:, 256:] [kC3 x kC2] * W3 [kC2 x kC1]
-    ops::GemmNN(kC3, kC1, kC2, lw.second0.weight + kC2, 2 * kC2, lw.first3.weight, kC1, temp, kC1, plain, gs);
+    FoldProduct(lw, temp, gs);
     ops::PackWeights(kC3, kC1, temp, kC1, fold);
     // bias' = W[:, 256:] b3 + b
     ops::Epilogue ep;
@@ -81,6 +80,27 @@ class LaneEncoder {
       ops::GemmPacked(1, kC3, kC2, lw.first3.bias, kC2, ops::PackedColumns(second0, kC2), bias, kC3, ep);
     } else {
       ops::GemmNT(1, kC3, kC2, lw.first3.bias, kC2, lw.second0.weight + kC2, 2 * kC2, bias, kC3, ep, gs);
+    }
+  }
+
+  // temp [kC3 x kC1] = W[:, 256:] [kC3 x kC2] * W3 [kC2 x kC1]. Weights with
+  // panels only (the single-file panel form) have no torch-layout copy of W
+  // and W3: they are unpacked into the temporary first, W a panel of rows at a
+  // time. The same operands and the same chain per element: the same bits.
+  static void FoldProduct(const LaneEncoderWeights& lw, float* temp, ops::GemmScratch* gs) {
+    const ops::Epilogue plain;
+    if (lw.second0.weight != nullptr && lw.first3.weight != nullptr) {
+      ops::GemmNN(kC3, kC1, kC2, lw.second0.weight + kC2, 2 * kC2, lw.first3.weight, kC1, temp, kC1, plain, gs);
+      return;
+    }
+    float* w3 = temp + static_cast<size_t>(kC3) * kC1;
+    float* w0 = w3 + static_cast<size_t>(kC2) * kC1;
+    ops::UnpackWeights(kC2, kC1, ops::PackedRows(lw.first3.packed, kC1, 0), w3, kC1);
+    static_assert(kC3 % ops::kGemmPanel == 0, "whole panels of W's rows");
+    for (int r0 = 0; r0 < kC3; r0 += ops::kGemmPanel) {
+      const ops::PackedView rows = ops::PackedColumns(ops::PackedRows(lw.second0.packed, 2 * kC2, r0), kC2);
+      ops::UnpackWeights(ops::kGemmPanel, kC2, rows, w0, kC2);
+      ops::GemmNN(ops::kGemmPanel, kC1, kC2, w0, kC2, w3, kC1, temp + static_cast<size_t>(r0) * kC1, kC1, plain, gs);
     }
   }
 

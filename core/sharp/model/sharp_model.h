@@ -102,7 +102,8 @@ class SharpModel {
 
   // Floats of a step's block scratch: the largest need of any block with kMaxWorkers workers.
   static constexpr size_t kArenaFloats = model::MaxOf(
-      model::MaxOf(model::LaneEncoder<Cfg>::kFoldFloats + static_cast<size_t>(kMaxWorkers) * kEncoderTaskFloats,
+      model::MaxOf(model::LaneEncoder<Cfg>::kFoldFloats + model::MaxOf(static_cast<size_t>(kMaxWorkers) * kEncoderTaskFloats,
+                                                                        model::LaneEncoder<Cfg>::kFoldTempFloats),
                    model::TargetCentricEncoder<Cfg>::ScratchFloats(kMaxWorkers)),
       model::MaxOf(model::MaxOf(model::ContextStreamer<Cfg>::ScratchFloats(kMaxWorkers),
                                 model::SceneEncoder<Cfg>::ScratchFloats(kMaxWorkers)),

@@ -117,4 +117,15 @@ inline PackedView PackedColumns(PackedView v, int k0) {
 void GemmPacked(int m, int n, int k, const float* a, int lda, const PackedView& w, float* c, int ldc,
                 const Epilogue& ep);
 
+// GemmPacked over rows [n0, n0 + n) of a packed [.. x k] weight at any n0
+// (a view needs a panel boundary): each panel of those rows is gathered into
+// `scratch` first (k <= kGemmMaxK, else a trap), as GemmNT packs from torch
+// layout. The same bits as GemmNT on the unpacked rows.
+void GemmPackedRowsAt(int m, int n, int k, const float* a, int lda, const float* packed, int n0, float* c, int ldc,
+                      const Epilogue& ep, GemmScratch* scratch);
+
+// PackWeights' inverse: out[j * ldo + p] <- element (p, j) of W^T of the view,
+// for j < n, p < k (W [n x k] back in torch layout, bit for bit).
+void UnpackWeights(int n, int k, const PackedView& w, float* out, int ldo);
+
 }  // namespace sharp::ops

@@ -193,6 +193,8 @@ void ProjectRows(const float* weight, const float* packed, const float* bias, in
   ep.accumulate = accumulate;
   if (packed != nullptr && PackedRowsViewable(n0)) {
     ::sharp::ops::GemmPacked(rows, n, dim, x, ldx, PackedRows(packed, dim, n0), out, ldo, ep);
+  } else if (packed != nullptr) {  // D not a multiple of the panel: gather (the panel form has no torch copy)
+    ::sharp::ops::GemmPackedRowsAt(rows, n, dim, x, ldx, packed, n0, out, ldo, ep, gs);
   } else {
     ::sharp::ops::GemmNT(rows, n, dim, x, ldx, weight + static_cast<long>(n0) * dim, dim, out, ldo, ep, gs);
   }
