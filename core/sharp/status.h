@@ -42,6 +42,8 @@ enum class Status : int32_t {
   kBlobTrailingBytes = 119,     // more bytes than file_size says (pass the blob's exact size)
   kBlobSizeMismatch = 120,      // blob's model sizes (D, heads, K, T_f, T_h, depths, ... a size
                                 // key) differ from the engine's: a blob of another preset or size set
+  kBlobPanelForm = 121,         // the single-file panel form where the plain blob is needed: given
+                                // with a companion file or a panel buffer (it holds its own panels)
 
   // Model step (SharpModel::Step, sharp/model/sharp_model.h). A step that
   // returns any of these changed nothing: outputs and stream state untouched.

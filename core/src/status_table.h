@@ -65,6 +65,9 @@
   X(kBlobSizeMismatch, SHARP_STATUS_BLOB_SIZE_MISMATCH, \
     "The weight blob's model sizes (D, heads, K, horizons, depths) differ from the engine's. " \
     "Use the blob of the engine's preset and sizes.") \
+  X(kBlobPanelForm, SHARP_STATUS_BLOB_PANEL_FORM, \
+    "The single-file panel form of the weights was given with a companion file or a panel buffer; it holds its own panels. " \
+    "Pass the single file alone (plain init), or the plain blob with its companion.") \
   X(kStepNotInitialized, SHARP_STATUS_STEP_NOT_INITIALIZED, \
     "A step came before a successful Init, or after a failed one. Call Init and check its status first.") \
   X(kStepBadStream, SHARP_STATUS_STEP_BAD_STREAM, \

@@ -437,19 +437,32 @@ TEST(MultiAgentDeterminismTest, GoldenBits) {
   // Per kernel set (sharp/ops/kernel_set.h order), each set this CPU runs
   // (x86-64 and, under qemu in .ci/cross.sh, AArch64 and armhf).
   constexpr uint64_t kGolden[ops::kKernelSetCount] = {kGoldenPortable, kGoldenFma, kGoldenFma, kGoldenFma};
+  // The same bits with no panels, with the companion file and from the
+  // single-file panel form (sharp-pack --single-file).
+  const PackedWeights* pack = testing::FixturePack("rt_ma_seed4.pack", ma);
+  ASSERT_NE(pack, nullptr) << "rt_ma_seed4.pack (make_test_blobs) missing or refused";
+  const WeightBlob* single = testing::FixtureSingleFile("rt_ma_seed4.single.bin", kAv2MaModelConfig);
+  ASSERT_NE(single, nullptr) << "rt_ma_seed4.single.bin (make_test_blobs) missing or refused";
+  const WeightBlob* blobs[3] = {ma, ma, single};
+  const model::WeightPanels panels[3] = {model::WeightPanels(), model::WeightPanels{pack, nullptr, 0},
+                                         model::WeightPanels()};
+  const char* names[3] = {"no panels", "companion", "single file"};
   const ops::KernelSet active = ops::ActiveKernelSet();
   for (int set = 0; set < ops::kKernelSetCount; ++set) {
-    if (!ops::UseKernelSet(static_cast<ops::KernelSet>(set))) continue;
-    SCOPED_TRACE(ops::GemmIsaName());
-    Harness<SmallCfg> h;
-    ASSERT_STATUS(h.model->Init(*ma), Status::kOk);
-    const uint64_t hash = RunFixedStream<SmallCfg>(h.model.get(), h.out.get(), nullptr);
-    ASSERT_NE(hash, 0u);
-    if (ma->header().crc32 != kBlobCrc) {
-      ASSERT_TRUE(ops::UseKernelSet(active));
-      GTEST_SKIP() << "fixture blob changed (crc 0x" << std::hex << ma->header().crc32 << "); hash 0x" << hash;
+    for (int source = 0; source < 3; ++source) {
+      if (!ops::UseKernelSet(static_cast<ops::KernelSet>(set))) continue;
+      SCOPED_TRACE(ops::GemmIsaName());
+      SCOPED_TRACE(names[source]);
+      Harness<SmallCfg> h;
+      ASSERT_STATUS(h.model->Init(*blobs[source], panels[source]), Status::kOk);
+      const uint64_t hash = RunFixedStream<SmallCfg>(h.model.get(), h.out.get(), nullptr);
+      ASSERT_NE(hash, 0u);
+      if (ma->header().crc32 != kBlobCrc) {
+        ASSERT_TRUE(ops::UseKernelSet(active));
+        GTEST_SKIP() << "fixture blob changed (crc 0x" << std::hex << ma->header().crc32 << "); hash 0x" << hash;
+      }
+      EXPECT_EQ(hash, kGolden[set]) << std::hex << "0x" << hash;
     }
-    EXPECT_EQ(hash, kGolden[set]) << std::hex << "0x" << hash;
   }
   ASSERT_TRUE(ops::UseKernelSet(active));
 }

@@ -2,8 +2,11 @@
 // codegen/sharp-pack): the loader refuses every kind of broken or mismatched
 // file with its status, the panels are exactly what PackWeights makes (so the
 // GEMMs read the layout they expect), and Init with it copies nothing and
-// allocates nothing. That the three panel sources give the same bits is
-// EngineDeterminismTest.GoldenBits (test_sharp_model.cpp).
+// allocates nothing. The same for the single-file panel form (sharp-pack
+// --single-file), which holds the panels itself and refuses a second source.
+// That every panel source gives the same bits is the GoldenBits tests
+// (test_sharp_model.cpp, test_multi_agent_model.cpp); the panel form's loader
+// checks are test_blob_panel_form.cpp.
 #include <gtest/gtest.h>
 
 #include <cstdint>
@@ -13,8 +16,10 @@
 
 #include "sharp/blob/crc32.h"
 #include "sharp/blob/packed_weights.h"
+#include "sharp/engine/multi_agent_engine.h"
 #include "sharp/engine/world_engine.h"
 #include "sharp/engine_config.h"
+#include "sharp/model/multi_agent_model.h"
 #include "sharp/model/sharp_model.h"
 #include "sharp/model/weights.h"
 #include "sharp/ops/gemm.h"
@@ -197,6 +202,111 @@ TEST(PackedWeightsTest, AMatrixMissingFromTheCompanionIsRefusedAtInit) {
   EXPECT_STATUS(model->Init(*f.blob, small), Status::kPackBufferTooSmall);
   EXPECT_STATUS(model->Init(*f.blob, buffer->panels()), Status::kOk);
   EXPECT_EQ(model->packed_weight_floats(), SharpModel<SmallCfg>::kPackedWeightFloats);
+}
+
+// ---------------------------------------------------------------- the single file
+// Its panels are PackWeights' bytes of the blob's matrices (so the companion's
+// too), every other tensor is the blob's, bit for bit; it holds each weight once.
+TEST(SingleFileTest, HoldsTheBlobsTensorsAndTheCompanionsPanels) {
+  Fixture f;
+  REQUIRE_FIXTURE(f);
+  const WeightBlob* single = testing::BiasedFixtureSingleFile();
+  ASSERT_NE(single, nullptr) << "rt_seed1.single.bin (make_test_blobs) missing or refused";
+  const PackedWeights* pack = testing::BiasedFixturePack();
+  ASSERT_NE(pack, nullptr);
+  EXPECT_TRUE(single->panel_form());
+  EXPECT_FALSE(f.blob->panel_form());
+  EXPECT_EQ(single->tensor_count(), f.blob->tensor_count());
+  size_t matrices = 0;
+  for (size_t i = 0; i < blob::kTensorCount; ++i) {
+    const auto id = static_cast<blob::TensorId>(i);
+    SCOPED_TRACE(blob::kTensorTable[i].name);
+    const float* raw = f.blob->tensor(id);
+    ASSERT_EQ(single->numel(id), f.blob->numel(id));
+    if (raw == nullptr) continue;
+    if (!blob::kTensorTable[i].gemm) {
+      EXPECT_EQ(std::memcmp(single->tensor(id), raw, 4 * f.blob->numel(id)), 0);
+      continue;
+    }
+    const TensorShape shape = f.blob->shape(id);
+    const int n = static_cast<int>(shape.dims[0]), k = static_cast<int>(shape.numel() / shape.dims[0]);
+    std::vector<float> expect(ops::PackedWeightFloats(n, k));
+    ops::PackWeights(n, k, raw, k, expect.data());
+    ASSERT_EQ(single->tensor(id), nullptr);
+    ASSERT_NE(single->panels(id), nullptr);
+    EXPECT_EQ(std::memcmp(single->panels(id), expect.data(), expect.size() * sizeof(float)), 0);
+    EXPECT_EQ(std::memcmp(pack->Find(blob::kTensorTable[i].name, n, k), expect.data(), expect.size() * 4), 0);
+    ++matrices;
+  }
+  EXPECT_EQ(matrices, 108u);  // the 111 of the companion less three embedding tables
+  EXPECT_LT(single->file_size(), f.blob->file_size() + f.blob->file_size() / 50);  // padding < 2 %
+}
+
+// The engines point at the file's panels: nothing copied, nothing allocated,
+// and the weights' pointers lie inside the file.
+TEST(SingleFileTest, InitPointsIntoTheFileAndAllocatesNothing) {
+  const WeightBlob* single = testing::BiasedFixtureSingleFile();
+  if (single == nullptr) GTEST_SKIP() << "SHARP_TESTDATA/rt_seed1.single.bin not available";
+  auto engine = std::make_unique<engine::WorldEngine<SmallCfg>>();
+  {
+    testing::AllocationCounter counter;
+    ASSERT_STATUS(engine->Init(*single), Status::kOk);
+    EXPECT_EQ(counter.count(), 0u);
+  }
+  EXPECT_EQ(engine->model().packed_weight_floats(), 0u);
+  model::SharpWeights w;
+  ASSERT_STATUS(model::ResolveSharpWeights(*single, SharpModel<SmallCfg>::kDims, &w), Status::kOk);
+  const uint8_t* lo = single->data();
+  const uint8_t* hi = lo + single->file_size();
+  for (const ops::LinearWeights& l : {w.h_proj, w.lane_embed.first3, w.lane_embed.second0, w.decoder.pi.l2}) {
+    EXPECT_EQ(l.weight, nullptr);  // no torch-layout copy in this form
+    const auto* p = reinterpret_cast<const uint8_t*>(l.packed);
+    EXPECT_TRUE(p >= lo && p + ops::PackedWeightFloats(l.out, l.in) * sizeof(float) <= hi);
+  }
+  EXPECT_EQ(w.blocks[0].attn.in_proj_weight, nullptr);
+  EXPECT_NE(w.blocks[0].attn.in_proj_packed, nullptr);
+}
+
+// A companion or a packing buffer beside the single file is a deployment
+// mistake: kBlobPanelForm, before anything else, and nothing initialised.
+TEST(SingleFileTest, RefusesASecondPanelSource) {
+  Fixture f;
+  REQUIRE_FIXTURE(f);
+  const WeightBlob* single = testing::BiasedFixtureSingleFile();
+  ASSERT_NE(single, nullptr);
+  PackedWeights p;
+  EXPECT_STATUS(LoadPackedWeights(f.file.data(), f.file.size(), *single, &p), Status::kBlobPanelForm);
+  EXPECT_FALSE(p.loaded());
+  auto model = std::make_unique<SharpModel<SmallCfg>>();
+  auto buffer = std::make_unique<model::PanelBuffer<SharpModel<SmallCfg>>>();
+  EXPECT_STATUS(model->Init(*single, model::WeightPanels{testing::BiasedFixturePack(), nullptr, 0}),
+                Status::kBlobPanelForm);
+  EXPECT_STATUS(model->Init(*single, buffer->panels()), Status::kBlobPanelForm);
+  EXPECT_FALSE(model->initialized());
+  auto engine = std::make_unique<engine::WorldEngine<SmallCfg>>();
+  EXPECT_STATUS(engine->Init(*single, buffer->panels()), Status::kBlobPanelForm);
+  EXPECT_FALSE(engine->initialized());
+  EXPECT_STATUS(model->Init(*single), Status::kOk);
+}
+
+TEST(SingleFileTest, MultiAgentEngineReadsItAndRefusesASecondSource) {
+  const WeightBlob* single = testing::FixtureSingleFile("rt_ma_seed4.single.bin", kAv2MaModelConfig);
+  if (single == nullptr) GTEST_SKIP() << "SHARP_TESTDATA/rt_ma_seed4.single.bin not available";
+  using MaCfg = Av2MaEngineConfig<16, 48, 4>;
+  auto engine = std::make_unique<engine::MultiAgentWorldEngine<MaCfg>>();
+  auto buffer = std::make_unique<model::PanelBuffer<MultiAgentModel<MaCfg>>>();
+  EXPECT_STATUS(engine->Init(*single, buffer->panels()), Status::kBlobPanelForm);
+  model::WeightPanels tiny;  // too small a buffer is still the form's mistake first
+  tiny.buffer = buffer->floats;
+  tiny.buffer_floats = 1;
+  EXPECT_STATUS(engine->Init(*single, tiny), Status::kBlobPanelForm);
+  testing::AllocationCounter counter;
+  EXPECT_STATUS(engine->Init(*single), Status::kOk);
+  EXPECT_EQ(counter.count(), 0u);
+  EXPECT_EQ(engine->model().packed_weight_floats(), 0u);
+  // The single-agent engine is told the variant, as with the plain blob.
+  auto sa = std::make_unique<SharpModel<SmallCfg>>();
+  EXPECT_STATUS(sa->Init(*single), Status::kBlobVariantMismatch);
 }
 
 }  // namespace

@@ -3,9 +3,10 @@
 // Per preset: the compiled ModelConfig equals the official one, the blob of
 // another preset is refused with kBlobSizeMismatch, and over a multi-step
 // stream at the default capacity the engine allocates nothing after Init,
-// gives the same bits on 1 and 2 workers and on a rerun, and a rejected step
-// changes nothing. Parity with the reference: tests/python/test_preset_parity.py.
-// Blobs: $SHARP_TESTDATA/rt_av1_seed21.bin, rt_nus_seed22.bin, rt_custom_seed23.bin
+// gives the same bits on 1 and 2 workers and on a rerun from the single-file
+// panel form, and a rejected step changes nothing. Parity with the reference:
+// tests/python/test_preset_parity.py. Blobs: $SHARP_TESTDATA/rt_av1_seed21.bin,
+// rt_nus_seed22.bin, rt_custom_seed23.bin and their .single.bin
 // (tests/make_test_blobs.sh).
 #include <gtest/gtest.h>
 
@@ -83,9 +84,11 @@ struct Fixture {
 
 // The fixture blob's bytes, or null when $SHARP_TESTDATA or the file is missing.
 const platform::AlignedFile* FixtureFile(const char* name) {
-  static Fixture slots[4];
-  static const char* names[4] = {"rt_av1_seed21.bin", "rt_nus_seed22.bin", "rt_custom_seed23.bin", "rt_seed1.bin"};
-  for (int i = 0; i < 4; ++i) {
+  static Fixture slots[7];
+  static const char* names[7] = {"rt_av1_seed21.bin",        "rt_nus_seed22.bin",        "rt_custom_seed23.bin",
+                                 "rt_seed1.bin",             "rt_av1_seed21.single.bin", "rt_nus_seed22.single.bin",
+                                 "rt_custom_seed23.single.bin"};
+  for (int i = 0; i < 7; ++i) {
     if (std::strcmp(names[i], name) != 0) continue;
     if (!slots[i].read) {
       const char* dir = std::getenv("SHARP_TESTDATA");
@@ -188,16 +191,21 @@ int FrameStep(int i) {
   return Cfg::kPreset == Preset::kNuscenes ? kFrames[i] / 5 : kFrames[i];
 }
 
+// `rerun` reads the single-file panel form (NAME.single.bin): the same bits.
 template <class Cfg>
 void CheckPreset(const char* blob_name) {
   const platform::AlignedFile* f = FixtureFile(blob_name);
   REQUIRE_FILE(f);
-  WeightBlob blob;
+  const std::string single_name = std::string(blob_name, std::strlen(blob_name) - 4) + ".single.bin";
+  const platform::AlignedFile* sf = FixtureFile(single_name.c_str());
+  REQUIRE_FILE(sf);
+  WeightBlob blob, single;
   ASSERT_STATUS(LoadWeightBlob(f->data(), f->size(), Cfg::kModel, &blob), Status::kOk);
+  ASSERT_STATUS(LoadWeightBlob(sf->data(), sf->size(), Cfg::kModel, &single), Status::kOk);
   Engine<Cfg> serial, threaded, rerun;
   ASSERT_STATUS(serial.model->Init(blob), Status::kOk);
   ASSERT_STATUS(threaded.model->Init(blob), Status::kOk);
-  ASSERT_STATUS(rerun.model->Init(blob), Status::kOk);
+  ASSERT_STATUS(rerun.model->Init(single), Status::kOk);
   platform::WorkerPool pool;
   ASSERT_TRUE(pool.Init(2));
   TaskRunnerFor<platform::WorkerPool> runner(&pool);
@@ -227,7 +235,7 @@ void CheckPreset(const char* blob_name) {
     }
     ASSERT_STATUS(rerun.model->Step(0, *rerun.in, rerun.out.get()), Status::kOk);
     EXPECT_EQ(std::memcmp(serial.out.get(), threaded.out.get(), sizeof(ModelOutput<Cfg>)), 0) << "1 vs 2 workers";
-    EXPECT_EQ(std::memcmp(serial.out.get(), rerun.out.get(), sizeof(ModelOutput<Cfg>)), 0) << "rerun";
+    EXPECT_EQ(std::memcmp(serial.out.get(), rerun.out.get(), sizeof(ModelOutput<Cfg>)), 0) << "rerun, single file";
     // Outputs are finite, the probabilities a distribution over the preset's K modes.
     float sum = 0.0f;
     for (int k = 0; k < Cfg::kNumModes; ++k) sum += serial.out->probability[k];

@@ -329,20 +329,25 @@ TEST(EngineDeterminismTest, GoldenBits) {
   // on x86-64 and AArch64 (.ci/cross.sh runs this test under qemu).
   constexpr uint64_t kGolden[ops::kKernelSetCount] = {kGoldenPortable, kGoldenFma, kGoldenFma, kGoldenFma};
   // The same bits whichever way the weight panels come (model::WeightPanels):
-  // the companion file (codegen/sharp-pack), an Init-packed buffer, none.
+  // the companion file (codegen/sharp-pack), an Init-packed buffer, none; and
+  // from the single-file panel form (sharp-pack --single-file), which holds them.
   const PackedWeights* pack = testing::BiasedFixturePack();
   ASSERT_NE(pack, nullptr) << "rt_seed1.pack (make_test_blobs) missing or refused";
+  const WeightBlob* single = testing::BiasedFixtureSingleFile();
+  ASSERT_NE(single, nullptr) << "rt_seed1.single.bin (make_test_blobs) missing or refused";
   auto buffer = std::make_unique<model::PanelBuffer<SharpModel<SmallCfg>>>();
-  const model::WeightPanels panel_sources[3] = {model::WeightPanels{pack, nullptr, 0}, buffer->panels(),
-                                                model::WeightPanels()};
+  const model::WeightPanels panel_sources[4] = {model::WeightPanels{pack, nullptr, 0}, buffer->panels(),
+                                                model::WeightPanels(), model::WeightPanels()};
+  const WeightBlob* blobs[4] = {blob, blob, blob, single};
+  const char* names[4] = {"companion", "buffer", "no panels", "single file"};
   const ops::KernelSet active = ops::ActiveKernelSet();
   for (int set = 0; set < ops::kKernelSetCount; ++set) {
-   for (int source = 0; source < 3; ++source) {
+   for (int source = 0; source < 4; ++source) {
     if (!ops::UseKernelSet(static_cast<ops::KernelSet>(set))) continue;
     SCOPED_TRACE(ops::GemmIsaName());
-    SCOPED_TRACE(source == 0 ? "companion" : source == 1 ? "buffer" : "no panels");
+    SCOPED_TRACE(names[source]);
     Harness<SmallCfg> h;
-    ASSERT_STATUS(h.model->Init(*blob, panel_sources[source]), Status::kOk);
+    ASSERT_STATUS(h.model->Init(*blobs[source], panel_sources[source]), Status::kOk);
     uint64_t hash = Fnv1a(nullptr, 0);
     for (int step : {10, 20, 40}) {
       MakeScene(11, step, 13, 41, h.in.get());

@@ -53,8 +53,8 @@ class PackedWeights {
 };
 
 // Validates [data, data + size) (size = the file's exact length) in this
-// order: kInvalidArgument (null data or out, blob not loaded),
-// kPackMisaligned, kPackTruncated (shorter than the header), kPackBadMagic,
+// order: kInvalidArgument (null data or out, blob not loaded), kBlobPanelForm
+// (`blob` is the single-file panel form: it needs no companion), kPackMisaligned, kPackTruncated (shorter than the header), kPackBadMagic,
 // kPackWrongEndianness, kPackUnsupportedVersion, kPackBadHeader (sizes,
 // offsets, trailing bytes), kPackTruncated (shorter than file_size),
 // kPackCrcMismatch, kPackPanelMismatch (not this build's kGemmPanel),

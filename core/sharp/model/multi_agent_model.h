@@ -61,6 +61,7 @@ class MultiAgentModel {
   Status Init(const WeightBlob& blob, const model::WeightPanels& panels = model::WeightPanels()) {
     initialized_ = false;
     if (!blob.loaded()) return Status::kInvalidArgument;
+    if (model::CheckPanelSource(blob, panels) != Status::kOk) return Status::kBlobPanelForm;
     if (!model::HasMultiAgentTensors(blob)) return Status::kBlobVariantMismatch;
     const bool buffer = panels.companion == nullptr && (panels.buffer != nullptr || panels.buffer_floats != 0);
     if (buffer && (panels.buffer == nullptr || panels.buffer_floats < kPackedWeightFloats)) {

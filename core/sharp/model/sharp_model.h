@@ -146,13 +146,15 @@ class SharpModel {
   SharpModel& operator=(const SharpModel&) = delete;
 
   // Resolves every tensor of the network in `blob`; `panels` says where the
-  // packed weight panels are (model::WeightPanels; default: packed on the
-  // fly). The model keeps pointers into both, which must outlive it. On
+  // packed weight panels of a plain blob are (model::WeightPanels; default:
+  // packed on the fly); the single-file panel form brings its own, and
+  // refuses a companion or buffer with kBlobPanelForm. The model keeps pointers into both, which must outlive it. On
   // failure the model is not initialized; stream states are never touched.
   Status Init(const WeightBlob& blob, const model::WeightPanels& panels = model::WeightPanels()) {
     initialized_ = false;
     if (CheckBuildFingerprint() != Status::kOk) return Status::kBuildConfigMismatch;
     if (!blob.loaded()) return Status::kInvalidArgument;
+    if (model::CheckPanelSource(blob, panels) != Status::kOk) return Status::kBlobPanelForm;
     if (!ops::KernelSetRunnable()) return Status::kKernelSetUnsupported;  // the ops would trap
     // A multi-agent blob carries the consistency module and new_mode_embed.
     if (model::HasMultiAgentTensors(blob) != detail::MultiAgentOf<Cfg>::value) return Status::kBlobVariantMismatch;

@@ -174,7 +174,8 @@ constexpr size_t PackedSharpWeightFloats(const WeightDims& d) {
          d.target_depth * block;                                                                     // target blocks
 }
 
-// Where Init finds the GEMMs' packed weight panels (sharp/ops/gemm.h), in
+// Where Init finds the GEMMs' packed weight panels (sharp/ops/gemm.h) of a
+// plain blob; the single-file panel form holds its own (all three empty), in
 // order of preference:
 //   * companion: the blob's companion file made at conversion time by
 //     codegen/sharp-pack and validated by LoadPackedWeights: Init copies
@@ -190,6 +191,11 @@ struct WeightPanels {
   float* buffer = nullptr;
   size_t buffer_floats = 0;
 };
+
+// kBlobPanelForm when `blob` is the single-file panel form and `panels` names
+// a companion or a buffer (the blob has its panels; a second source is a
+// deployment mistake), else kOk.
+Status CheckPanelSource(const WeightBlob& blob, const WeightPanels& panels);
 
 // Static storage for the `buffer` form, sized for Model (a SharpModel,
 // MultiAgentModel or engine type with kPackedWeightFloats).
@@ -213,6 +219,8 @@ size_t PackSharpWeights(SharpWeights* w, float* storage, size_t capacity);
 // there. On failure *w is unchanged.
 Status AttachPackedSharpWeights(const WeightBlob& blob, const PackedWeights& pack, SharpWeights* w);
 
+// In the panel form the GEMM weights get their panels (`packed`, `*_packed`)
+// and a null torch-layout pointer (`weight`, `*_weight`).
 // kInvalidArgument: `out` null or the blob not loaded; kBlobTensorMissing: a
 // tensor this configuration needs is absent; kBlobTensorShapeMismatch: a
 // tensor has another element count than `dims` implies. On failure *out is

@@ -5,6 +5,11 @@
 #include "sharp/blob/crc32.h"
 #include "sharp/ops/gemm.h"
 
+// The panel form of the blob (blob_loader.cpp) checks its panel width against
+// the layout's, which must be the GEMMs'.
+static_assert(sharp::blob::kPanelWidth == static_cast<uint32_t>(sharp::ops::kGemmPanel),
+              "layout.py PANEL_WIDTH differs from ops::kGemmPanel");
+
 namespace sharp {
 namespace {
 
@@ -48,6 +53,7 @@ Status LoadPackedWeights(const void* data, size_t size, const WeightBlob& blob, 
   if (out == nullptr) return Status::kInvalidArgument;
   out->Reset();
   if (data == nullptr || !blob.loaded()) return Status::kInvalidArgument;
+  if (blob.panel_form()) return Status::kBlobPanelForm;  // it holds its own panels
   const uint8_t* p = static_cast<const uint8_t*>(data);
   if (reinterpret_cast<uintptr_t>(p) % pack::kAlignment != 0) return Status::kPackMisaligned;
   if (size < pack::kHeaderSize) return Status::kPackTruncated;

@@ -21,14 +21,17 @@ class Resolver {
   explicit Resolver(const WeightBlob& blob) : blob_(blob) {}
   Status status() const { return status_; }
 
-  // The tensor called `name` with exactly `numel` elements, or null (and a status).
-  const float* Get(const char* name, uint64_t numel) {
+  // The tensor called `name` with exactly `numel` elements, or null (and a
+  // status). A GEMM weight passes `panels`: in the panel form it gets the
+  // blob's panels there and null as the result (there is no torch-layout copy).
+  const float* Get(const char* name, uint64_t numel, const float** panels = nullptr) {
     if (status_ != Status::kOk) return nullptr;
     for (size_t i = 0; i < blob::kTensorCount; ++i) {
       if (std::strcmp(blob::kTensorTable[i].name, name) != 0) continue;
       const auto id = static_cast<blob::TensorId>(i);
       const float* p = blob_.tensor(id);
-      if (p == nullptr) {
+      const float* q = panels != nullptr ? blob_.panels(id) : nullptr;
+      if (p == nullptr && q == nullptr) {
         status_ = Status::kBlobTensorMissing;
         return nullptr;
       }
@@ -36,6 +39,7 @@ class Resolver {
         status_ = Status::kBlobTensorShapeMismatch;
         return nullptr;
       }
+      if (panels != nullptr) *panels = q;
       return p;
     }
     status_ = Status::kBlobTensorMissing;
@@ -47,7 +51,7 @@ class Resolver {
     Name(w, "%s.weight", name);
     Name(b, "%s.bias", name);
     ops::LinearWeights l;
-    l.weight = Get(w, static_cast<uint64_t>(out) * in);
+    l.weight = Get(w, static_cast<uint64_t>(out) * in, &l.packed);
     l.bias = bias ? Get(b, static_cast<uint64_t>(out)) : nullptr;
     l.out = out;
     l.in = in;
@@ -68,11 +72,11 @@ class Resolver {
     char n[blob::kTensorNameCapacity + 1];
     ops::MhaWeights a;
     Name(n, "%s.in_proj_weight", prefix);
-    a.in_proj_weight = Get(n, 3ull * d * d);
+    a.in_proj_weight = Get(n, 3ull * d * d, &a.in_proj_packed);
     Name(n, "%s.in_proj_bias", prefix);
     a.in_proj_bias = Get(n, 3ull * d);
     Name(n, "%s.out_proj.weight", prefix);
-    a.out_proj_weight = Get(n, 1ull * d * d);
+    a.out_proj_weight = Get(n, 1ull * d * d, &a.out_proj_packed);
     Name(n, "%s.out_proj.bias", prefix);
     a.out_proj_bias = Get(n, 1ull * d);
     return a;
@@ -262,6 +266,15 @@ class Attacher final : public WeightVisitor {
   const PackedWeights& pack_;
   Status status_ = Status::kOk;
 };
+
+}  // namespace
+
+Status CheckPanelSource(const WeightBlob& blob, const WeightPanels& panels) {
+  const bool other = panels.companion != nullptr || panels.buffer != nullptr || panels.buffer_floats != 0;
+  return blob.panel_form() && other ? Status::kBlobPanelForm : Status::kOk;
+}
+
+namespace {
 
 template <class W>
 Status Attach(const WeightBlob& blob, const PackedWeights& pack, W* w) {

@@ -54,6 +54,17 @@ const platform::AlignedFile& FixtureFile(const char* name) {
   return it->second;
 }
 
+const WeightBlob* FixtureSingleFile(const char* name, const ModelConfig& config) {
+  static std::map<std::string, WeightBlob> blobs;
+  auto it = blobs.find(name);
+  if (it == blobs.end()) {
+    it = blobs.try_emplace(name).first;
+    const platform::AlignedFile& f = FixtureFile(name);
+    if (f.size() > 0) LoadWeightBlob(f.data(), f.size(), config, &it->second);
+  }
+  return it->second.loaded() ? &it->second : nullptr;
+}
+
 const PackedWeights* FixturePack(const char* name, const WeightBlob* blob) {
   static std::map<std::string, PackedWeights> packs;
   if (blob == nullptr) return nullptr;

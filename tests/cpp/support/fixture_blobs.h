@@ -23,6 +23,12 @@ inline const PackedWeights* UnbiasedFixturePack() {
   return FixturePack("rt_seed2_unbiased.pack", UnbiasedFixtureBlob());
 }
 
+// The single-file panel form of a fixture blob (NAME.single.bin, made by
+// codegen/sharp-pack --single-file in make_test_blobs), loaded with `config`;
+// null when missing or refused.
+const WeightBlob* FixtureSingleFile(const char* name, const ModelConfig& config);
+inline const WeightBlob* BiasedFixtureSingleFile() { return FixtureSingleFile("rt_seed1.single.bin", kAv2ModelConfig); }
+
 // The bytes of a fixture file (SHARP_TESTDATA/name), 64-byte aligned; empty if missing.
 const platform::AlignedFile& FixtureFile(const char* name);
 
