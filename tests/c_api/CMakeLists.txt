@@ -22,7 +22,10 @@ target_compile_options(sharp_cpp_twin PRIVATE -Wall -Wextra)
 # The C program also runs the engines with the blobs' companion files (same
 # hashes, checked inside), so it gets them beside the blobs.
 add_test(NAME c_api COMMAND ${SHARP_C_API_RUN} same-packed $<TARGET_FILE:sharp_cpp_twin> $<TARGET_FILE:sharp_c_api_test>)
-set(_sharp_c_api_tests c_api)
+# The same C program from the single-file panel forms: the plain blobs' hashes.
+add_test(NAME c_api_single_file
+         COMMAND ${SHARP_C_API_RUN} same-single $<TARGET_FILE:sharp_cpp_twin> $<TARGET_FILE:sharp_c_api_test>)
+set(_sharp_c_api_tests c_api c_api_single_file)
 
 # A sharp.h with engine sizes other than the library's fails the library's
 # build (compile-fail: the header edited, the C API's static_asserts fire).

@@ -6,10 +6,13 @@
  * calls with the blobs' companion files (codegen/sharp-pack): every kind of
  * broken or mismatched companion is refused with its status, and the probe
  * sequence gives the hashes of the run without one ("sa_packed_hash", checked
- * here). The engines live in static buffers sized and aligned by sharp.h's
- * compile-time macros; every failing init leaves *engine NULL, and a step on
- * memory no successful init wrote (zeros, 0xA5, random bytes, another engine
- * type's, a copy) is refused. Exit 0 only if every check passed.
+ * here). Given the single-file panel forms (codegen/sharp-pack --single-file)
+ * as SA_BLOB and MA_BLOB, the same checks and hashes run from them, and a
+ * companion beside one is refused (SHARP_STATUS_BLOB_PANEL_FORM). The engines
+ * live in static buffers sized and aligned by sharp.h's compile-time macros;
+ * every failing init leaves *engine NULL, and a step on memory no successful
+ * init wrote (zeros, 0xA5, random bytes, another engine type's, a copy) is
+ * refused. Exit 0 only if every check passed.
  * Usage: sharp_c_api_test SA_BLOB MA_BLOB [SA_PACK MA_PACK]
  * (ctest c_api always passes the companions; the consumer projects,
  * tests/consumer/, build this file against an installed library and pass the
@@ -277,6 +280,9 @@ static void check_pack_refusals(init_packed_fn init, void* memory, size_t size, 
   CHECK(e == memory);
 }
 
+/* The single-file panel form (its magic): it holds its panels. */
+static int is_single_file(const file_bytes* blob) { return blob->size >= 8 && memcmp(blob->data, "SHARPWP", 8) == 0; }
+
 /* ------------------------------------------------------------ the engines */
 
 /* Three standing vehicles 16.5 m and more from every lane of the probe scene:
@@ -498,6 +504,15 @@ static void run_world(file_bytes* blob, file_bytes* pack, const file_bytes* ma_b
     CHECK(world_result.targets[i].num_outliers == FAR_TRACKS);
   }
 
+  if (pack != NULL && is_single_file(blob)) { /* a second panel source: refused, no engine */
+    CHECK_INIT_FAILS(e, sharp_world_engine_init_packed(memory, SHARP_WORLD_ENGINE_SIZE, blob->data, blob->size,
+                                                       pack->data, pack->size, NULL, &e),
+                     SHARP_STATUS_BLOB_PANEL_FORM);
+    CHECK_STATUS(sharp_world_engine_step((sharp_world_engine*)memory, &scene, &world_result),
+                 SHARP_STATUS_ENGINE_BAD_HANDLE);
+    pack = NULL;
+  }
+
   /* With the companion file: every refusal leaves no engine; the good one
    * gives the bits of the run without it. */
   if (pack == NULL) return;
@@ -550,6 +565,12 @@ static void run_ma(file_bytes* blob, file_bytes* pack, const file_bytes* sa_blob
   CHECK_STATUS(sharp_ma_engine_step(e, &scene, &ma_result), SHARP_STATUS_OK);
   CHECK(ma_result.num_rows == 2 && ma_result.rows[0].num_outliers == FAR_TRACKS &&
         ma_result.rows[1].num_outliers == FAR_TRACKS);
+  if (pack != NULL && is_single_file(blob)) {
+    CHECK_INIT_FAILS(e, sharp_ma_engine_init_packed(memory, size, blob->data, blob->size, pack->data, pack->size, NULL, &e),
+                     SHARP_STATUS_BLOB_PANEL_FORM);
+    CHECK_STATUS(sharp_ma_engine_step((sharp_ma_engine*)memory, &scene, &ma_result), SHARP_STATUS_ENGINE_BAD_HANDLE);
+    pack = NULL;
+  }
   if (pack == NULL) return;
 
   CHECK_INIT_FAILS(e, sharp_ma_engine_init_packed(memory, 16, blob->data, blob->size, pack->data, pack->size, NULL, &e),

@@ -5,8 +5,9 @@
  * is WorldEngine<Av2WorldDefault> (single-agent AV2, 64 agents / 256 lanes,
  * 16 target streams, up to 16 targets per step), sharp_ma_engine is
  * MultiAgentWorldEngine<Av2MaDefault> (8 rows). Plain C structs with
- * fixed-width fields only (no bool, no enum-typed fields). Memory, the weight
- * blob and its companion file are the caller's; no call allocates or throws.
+ * fixed-width fields only (no bool, no enum-typed fields). Memory and the
+ * weight file (the single-file panel form, or a blob and its companion file)
+ * are the caller's; no call allocates or throws.
  * Not thread-safe per engine; different engines may step concurrently.
  * Every call returns a sharp_status (the values of sharp::Status): what each
  * means, which calls return it and the order of the checks are
@@ -253,17 +254,22 @@ typedef struct sharp_world_engine sharp_world_engine; /* opaque; lives in the ca
 size_t sharp_world_engine_size(void);      /* SHARP_WORLD_ENGINE_SIZE, at run time */
 size_t sharp_world_engine_alignment(void); /* SHARP_WORLD_ENGINE_ALIGN, at run time */
 
-/* Places an engine in `memory` and initialises it from the blob (a
- * single-agent AV2 blob with the same-instance bias). `options` NULL: the
- * defaults. *engine is the engine when the call returns SHARP_STATUS_OK and
- * NULL after every failure: SHARP_STATUS_INVALID_ARGUMENT (memory or engine
- * NULL), SHARP_STATUS_ENGINE_MEMORY_MISALIGNED (memory not
+/* Places an engine in `memory` and initialises it from the weight file (a
+ * single-agent AV2 model with the same-instance bias): the single-file panel
+ * form (`codegen/sharp-pack --single-file blob.bin weights.bin`, the form to
+ * deploy: the matrix products read its panels in place, nothing is copied) or
+ * a plain blob (the products then pack their panels on every step; same
+ * bits). Either may be read-only memory or flash, 64-byte aligned, resident
+ * and unchanged while the engine is used; blob_size is its exact length.
+ * `options` NULL: the defaults. *engine is the engine when the call returns
+ * SHARP_STATUS_OK and NULL after every failure: SHARP_STATUS_INVALID_ARGUMENT
+ * (memory or engine NULL), SHARP_STATUS_ENGINE_MEMORY_MISALIGNED (memory not
  * SHARP_WORLD_ENGINE_ALIGN-aligned), SHARP_STATUS_ENGINE_MEMORY_TOO_SMALL
- * (memory_size < SHARP_WORLD_ENGINE_SIZE), then the blob's and the options'
- * refusals (SHARP_STATUS_BLOB_*, SHARP_STATUS_ENGINE_BAD_OPTIONS). Calling
- * init again on the same memory starts a fresh engine. The handle is only
- * valid at the address init placed it: a copy of the memory elsewhere, or
- * memory no successful init wrote, is refused with
+ * (memory_size < SHARP_WORLD_ENGINE_SIZE), then the weight file's and the
+ * options' refusals (SHARP_STATUS_BLOB_*, SHARP_STATUS_ENGINE_BAD_OPTIONS).
+ * Calling init again on the same memory starts a fresh engine. The handle is
+ * only valid at the address init placed it: a copy of the memory elsewhere,
+ * or memory no successful init wrote, is refused with
  * SHARP_STATUS_ENGINE_BAD_HANDLE by step and reset. */
 sharp_status sharp_world_engine_init(void* memory, size_t memory_size, const void* blob, size_t blob_size,
                                      const sharp_engine_options* options, sharp_world_engine** engine);
@@ -277,7 +283,9 @@ sharp_status sharp_world_engine_init(void* memory, size_t memory_size, const voi
  * be read-only memory or flash. pack NULL: SHARP_STATUS_INVALID_ARGUMENT
  * (without a companion call sharp_world_engine_init). A refused companion
  * is SHARP_STATUS_PACK_* (misaligned, truncated, corrupt, made from another
- * blob, a matrix missing); *engine is NULL after every failure. */
+ * blob, a matrix missing); a single-file panel form as `blob` is
+ * SHARP_STATUS_BLOB_PANEL_FORM (it holds its panels: pass it alone to
+ * sharp_world_engine_init). *engine is NULL after every failure. */
 sharp_status sharp_world_engine_init_packed(void* memory, size_t memory_size, const void* blob, size_t blob_size,
                                             const void* pack, size_t pack_size, const sharp_engine_options* options,
                                             sharp_world_engine** engine);
@@ -334,8 +342,8 @@ typedef struct sharp_ma_engine sharp_ma_engine;
 
 size_t sharp_ma_engine_size(void);      /* SHARP_MA_ENGINE_SIZE, at run time */
 size_t sharp_ma_engine_alignment(void); /* SHARP_MA_ENGINE_ALIGN, at run time */
-/* As sharp_world_engine_init, for a multi-agent blob (a single-agent blob:
- * SHARP_STATUS_BLOB_VARIANT_MISMATCH). */
+/* As sharp_world_engine_init, for a multi-agent model's single file or blob
+ * (a single-agent one: SHARP_STATUS_BLOB_VARIANT_MISMATCH). */
 sharp_status sharp_ma_engine_init(void* memory, size_t memory_size, const void* blob, size_t blob_size,
                                   const sharp_engine_options* options, sharp_ma_engine** engine);
 /* As sharp_world_engine_init_packed, with the multi-agent blob's companion. */
