@@ -2,8 +2,9 @@
 //   * LoadWeightBlob against each model configuration (single-agent and
 //     multi-agent, AV2 and the tiny test configuration) returns a status and
 //     no sanitizer report; a failed load leaves the WeightBlob empty; a
-//     successful one hands out tensors that lie inside the buffer (first and
-//     last element read, so ASan sees any pointer past it);
+//     successful one hands out tensors, or in the panel form a GEMM weight's
+//     panels (never both), that lie inside the buffer (first and last element
+//     read, so ASan sees any pointer past it);
 //   * the same bytes one byte off alignment are refused;
 //   * InspectWeightBlob, then every config entry and tensor entry it offers;
 //   * the loader never writes to the buffer.
@@ -92,13 +93,22 @@ class Arena {
   size_t size_ = 0;
 };
 
+// Floats the blob stores for tensor `id`: its elements, or its panels.
+inline uint64_t StoredFloats(const WeightBlob& b, blob::TensorId id) {
+  if (b.panels(id) == nullptr) return b.numel(id);
+  const TensorShape s = b.shape(id);
+  const uint64_t rows = (uint64_t{s.dims[0]} + blob::kPanelWidth - 1) / blob::kPanelWidth * blob::kPanelWidth;
+  return rows * (s.numel() / s.dims[0]);
+}
+
 inline void CheckLoadedTensors(const WeightBlob& b, const uint8_t* base, size_t size) {
   volatile float sink = 0.0f;
   for (size_t i = 0; i < blob::kTensorCount; ++i) {
     const blob::TensorId id = static_cast<blob::TensorId>(i);
-    const float* p = b.tensor(id);
+    if (b.tensor(id) != nullptr && b.panels(id) != nullptr) Violation("LoadWeightBlob: a tensor both plain and panels");
+    const float* p = b.tensor(id) != nullptr ? b.tensor(id) : b.panels(id);
     if (p == nullptr) continue;
-    const uint64_t n = b.numel(id);
+    const uint64_t n = StoredFloats(b, id);
     const uint8_t* first = reinterpret_cast<const uint8_t*>(p);
     if (n == 0 || first < base || first + n * sizeof(float) > base + size) {
       Violation("LoadWeightBlob: kOk with a tensor outside the buffer");

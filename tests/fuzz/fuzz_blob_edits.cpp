@@ -1,13 +1,15 @@
 // libFuzzer target: the blob loader on edits of a VALID blob (the mutator-
 // friendly variant of fuzz_blob_loader). Raw bytes rarely get past the CRC;
 // here the input is an edit script applied to a valid tiny-configuration blob
-// (tests/cpp/support/blob_builder.h, ~0.7 MB, in a reused buffer), which is
+// (tests/cpp/support/blob_builder.h, ~0.7 MB, in a reused buffer), plain or
+// in the single-file panel form, which is
 // then resealed (config hash and CRC recomputed) unless the script says not
 // to, so the structural
 // checks behind the CRC (config entries, tensor table, offsets, shapes,
 // layout hash) see the mutations.
 //
-// Script: byte 0 = flags (bit 0: do not reseal; bit 1: multi-agent blob),
+// Script: byte 0 = flags (bit 0: do not reseal; bit 1: multi-agent blob;
+// bit 2: the panel form),
 // then edits until the input ends, each a kind byte and its operands:
 //   kind % 8 in 0..2: an 8-, 32- or 64-bit value at an offset in the header,
 //                     config entries or tensor table (u16 % that region);
@@ -30,9 +32,14 @@ namespace {
 
 using sharp::testing::AlignedBuffer;
 
-const AlignedBuffer& Valid(bool multi_agent) {
+const AlignedBuffer& Valid(bool multi_agent, bool panel_form) {
+  using sharp::testing::MakeValidPanelSpec;
+  using sharp::testing::Serialize;
   static const AlignedBuffer sa = sharp::testing::BuildValidBlob(sharp::fuzz::kTinyConfig, 3);
   static const AlignedBuffer ma = sharp::testing::BuildValidBlob(sharp::fuzz::kTinyMaConfig, 5);
+  static const AlignedBuffer sa_panels = Serialize(MakeValidPanelSpec(sharp::fuzz::kTinyConfig, 3));
+  static const AlignedBuffer ma_panels = Serialize(MakeValidPanelSpec(sharp::fuzz::kTinyMaConfig, 5));
+  if (panel_form) return multi_agent ? ma_panels : sa_panels;
   return multi_agent ? ma : sa;
 }
 
@@ -66,7 +73,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static sharp::fuzz::Arena b;
   sharp::fuzz::ByteReader in(data, size);
   const uint8_t flags = in.U8();
-  const AlignedBuffer& valid = Valid((flags & 2) != 0);
+  const AlignedBuffer& valid = Valid((flags & 2) != 0, (flags & 4) != 0);
   b.Hold(valid.data(), valid.size(), valid.size() + kMaxGrowth);
   // Header, config entries and tensor table: everything before the data.
   const size_t region = static_cast<size_t>(GetLe(valid.data() + sharp::testing::blob_offsets::kDataOffset, 8));

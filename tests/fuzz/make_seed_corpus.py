@@ -104,14 +104,18 @@ def main():
     write(out, "scenario_file", "truncated.scenario", cut[:len(cut) // 3])
 
     # blob_loader: header, config entries and the start of the tensor table of real blobs.
-    for name, n in (("rt_seed1.bin", 4096), ("rt_ma_seed4.bin", 4096), ("rt_seed1.bin", 200)):
+    for name, n in (("rt_seed1.bin", 4096), ("rt_ma_seed4.bin", 4096), ("rt_seed1.bin", 200),
+                    ("rt_seed1.single.bin", 4096)):
         with open(os.path.join(blob_dir, name), "rb") as f:
-            write(out, "blob_loader", f"{name[:-4]}_head{n}", f.read(n))
+            write(out, "blob_loader", f"{name[:-4].replace('.', '_')}_head{n}", f.read(n))
     write(out, "blob_loader", "empty", b"")
 
     # blob_edits: flags byte, then edits (fuzz_blob_edits.cpp).
     write(out, "blob_edits", "valid_sa", b"\x00")
     write(out, "blob_edits", "valid_ma", b"\x02")
+    write(out, "blob_edits", "valid_sa_panels", b"\x04")
+    write(out, "blob_edits", "valid_ma_panels", b"\x06")
+    write(out, "blob_edits", "panel_width", b"\x04\x01" + struct.pack("<HI", 120, 32))
     write(out, "blob_edits", "tensor_count", b"\x00\x01" + struct.pack("<HI", 28, 3))
     write(out, "blob_edits", "table_dims", b"\x00\x01" + struct.pack("<HI", 128 + 64 * 20 + 88, 9))
     write(out, "blob_edits", "append", b"\x00\x05" + struct.pack("<h", 64))
