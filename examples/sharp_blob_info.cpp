@@ -96,9 +96,14 @@ int main(int argc, char** argv) {
   std::printf("%s: SHARP weight blob v%u, %" PRIu64 " bytes, producer \"%s\", CRC-32 %08x ok\n", argv[1],
               h.version, h.file_size, h.producer, h.crc32);
   std::printf("variant: %s\n", Variant(view));
+  if (h.panel != 0) {
+    std::printf("form: single-file panel form (GEMM weights as panels of %u columns)\n", h.panel);
+  } else {
+    std::printf("form: plain blob\n");
+  }
   PrintConfig(view);
   const uint64_t elements = PrintTensors(view);
-  std::printf("%" PRIu64 " float32 elements (%.1f MiB of weights)\n", elements,
+  std::printf("%" PRIu64 " float32 values stored (%.1f MiB of weights)\n", elements,
               static_cast<double>(elements) * 4.0 / (1024.0 * 1024.0));
 
   struct Candidate {
