@@ -156,7 +156,7 @@ const char* sharp_status_description(sharp_status status);
 #define SHARP_MA_ENGINE_SIZE 14079936u
 #elif UINTPTR_MAX == 0xFFFFFFFFu /* ILP32: armhf */
 #define SHARP_WORLD_ENGINE_SIZE 14852352u
-#define SHARP_MA_ENGINE_SIZE 14075904u
+#define SHARP_MA_ENGINE_SIZE 14075968u
 #endif
 #define SHARP_WORLD_ENGINE_ALIGN 64u
 #define SHARP_MA_ENGINE_ALIGN 64u
