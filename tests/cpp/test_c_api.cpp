@@ -46,7 +46,7 @@ TEST(CApiStatus, EveryStatusHasItsCName) {
       ++named;
     }
   }
-  EXPECT_EQ(named, 73);  // every code of status.h
+  EXPECT_EQ(named, 74);  // every code of status.h
   EXPECT_EQ(CName("kBlobCrcMismatch"), "SHARP_STATUS_BLOB_CRC_MISMATCH");
   EXPECT_EQ(SHARP_STATUS_BUILD_CONFIG_MISMATCH, static_cast<int32_t>(sharp::Status::kBuildConfigMismatch));
 }
@@ -80,7 +80,7 @@ TEST(CApiStatus, EveryStatusHasADescription) {
     EXPECT_EQ(d.back(), '.') << sharp::StatusName(s);
     EXPECT_LE(Sentences(d), 2) << sharp::StatusName(s) << ": " << d;
   }
-  EXPECT_EQ(described, 73);  // every code of status.h
+  EXPECT_EQ(described, 74);  // every code of status.h
 }
 
 // docs/c_api.md states these sizes (fixed by sharp.h on LP64 targets).
