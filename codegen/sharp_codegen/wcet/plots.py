@@ -32,10 +32,15 @@ def ccdf(x):
 
 
 def _log_y(ax):
-    """Log y axis with decade ticks only (minor log ticks cost seconds of layout per figure)."""
+    """Log y axis, decade ticks only, labelled 1e-N (minor ticks and mathtext cost seconds per figure)."""
     ax.set_yscale("log")
     ax.yaxis.set_major_locator(matplotlib.ticker.LogLocator(base=10.0, numticks=9))
     ax.yaxis.set_minor_locator(matplotlib.ticker.NullLocator())
+    ax.yaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(_decade))  # plain text, no mathtext parse
+
+
+def _decade(y, _pos):
+    return f"1e{int(round(np.log10(y)))}" if y > 0 else ""
 
 
 def _save(fig, path):
