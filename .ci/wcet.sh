@@ -74,7 +74,7 @@ synthesise() {
 }
 
 # report.md and the plots exist; every run has its section and every subsection once; each
-# run's pWCET lines say "given" or "not given: <why>" for both fits; every linked plot exists.
+# run's pWCET lines say "given" or "not given: <why>" for each of the three fits; every linked plot exists.
 check_report() {
   local rep=$out/report/report.md fail=0 r s n
   [[ -s $rep && -s $out/report/step_exceedance.svg ]] || { echo "FAIL: wcet: report.md or step_exceedance.svg missing" >&2; return 1; }
@@ -89,8 +89,8 @@ check_report() {
     n=$(grep -cx "$s" "$rep" || true)
     ((n == ${#runs[@]})) || { echo "FAIL: wcet: '$s' $n times, expected ${#runs[@]}" >&2; fail=1; }
   done
-  n=$(grep -cE '^- (GEV|GPD): (given \(per step\)|not given: .+)\.$' "$rep" || true)
-  ((n == 2 * ${#runs[@]})) || { echo "FAIL: wcet: $n pWCET verdict lines, expected $((2 * ${#runs[@]}))" >&2; fail=1; }
+  n=$(grep -cE '^- (GEV|Gumbel|GPD): (given \(per step\)|not given: .+)\.$' "$rep" || true)
+  ((n == 3 * ${#runs[@]})) || { echo "FAIL: wcet: $n pWCET verdict lines, expected $((3 * ${#runs[@]}))" >&2; fail=1; }
   n=0
   for s in $(grep -oE '\(block_[A-Za-z0-9_]+_exceedance\.svg\)' "$rep" | tr -d '()'); do
     [[ -s $out/report/$s ]] || { echo "FAIL: wcet: $s linked but missing" >&2; fail=1; }

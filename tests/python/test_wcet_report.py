@@ -1,5 +1,5 @@
 """codegen/sharp-wcet-report (sharp_codegen/wcet/): on synthetic sharp_wcet CSVs, the tail fit
-recovers a known Gumbel law and gives a pWCET that grows as the probability falls; autocorrelated
+(GEV, Gumbel, GPD) recovers a known Gumbel law and gives a pWCET that grows as the probability falls; autocorrelated
 steps (AR(1), phi = 0.9) are refused a pWCET; a malformed CSV exits 2 and writes nothing; the
 report, its sections and the SVG plots are written, byte-identical run to run.
 
@@ -69,7 +69,7 @@ class TailFitRecoversGumbel(unittest.TestCase):
     def test_pwcet_given_monotone_and_near_the_true_quantile(self):
         a = analysis.analyse(runs.Run("g.csv", "", {}, np.arange(len(self.x)), self.x, self.x, self.x, {}))
         self.assertEqual(a.rejected_tests(), [])
-        for fit in (a.gev, a.gpd):
+        for fit in a.fits.values():
             self.assertTrue(a.gives(fit), a.refusal(fit.method))
             values = [fit.pwcet[p] for p in tail.PROBABILITIES]  # 1e-9, 1e-12, 1e-15
             self.assertEqual(values, sorted(values))
@@ -77,6 +77,14 @@ class TailFitRecoversGumbel(unittest.TestCase):
         for p in tail.PROBABILITIES:  # Gumbel quantile: mu - beta ln(-ln(1 - p))
             true_ms = LOC_MS - SCALE_MS * math.log(-math.log1p(-p))
             self.assertAlmostEqual(a.gev.pwcet[p] / 1e6, true_ms, delta=0.2 * (true_ms - LOC_MS))  # 9+ decades past the data
+
+    def test_gumbel_fit_has_xi_zero_and_the_true_quantiles(self):
+        fit = tail.fit_gev(self.x, xi_zero=True)
+        self.assertEqual((fit.method, fit.xi), ("Gumbel", 0.0))
+        self.assertAlmostEqual(fit.scale / 1e6, SCALE_MS, delta=0.15 * SCALE_MS)
+        for p in tail.PROBABILITIES:
+            true_ms = LOC_MS - SCALE_MS * math.log(-math.log1p(-p))
+            self.assertAlmostEqual(fit.pwcet[p] / 1e6, true_ms, delta=0.1 * (true_ms - LOC_MS))
 
     def test_gev_step_exceedance_inverts_the_pwcet(self):
         fit = tail.fit_gev(self.x)
@@ -95,9 +103,9 @@ class IidTests(unittest.TestCase):
         x = synthetic.step_times(np.random.default_rng(2), 1000, "ar1", LOC_MS, SCALE_MS, 0.9)
         a = analysis.analyse(runs.Run("a.csv", "", {}, np.arange(len(x)), x, x, x, {}))
         self.assertEqual([t.name for t in a.rejected_tests()], [t.name for t in a.tests])
-        for method in ("GEV", "GPD"):
+        for method in analysis.METHODS:
             self.assertIn("not given: i.i.d. rejected", a.refusal(method))
-        self.assertFalse(a.gives(a.gev) or a.gives(a.gpd))
+        self.assertFalse(a.any_given())
 
     def test_alternating_series_has_too_many_runs_and_lag1_correlation(self):
         x = np.tile([1.0, 2.0], 100)
@@ -148,7 +156,8 @@ class ReportFiles(unittest.TestCase):
 
     def test_pwcet_given_for_iid_and_not_for_ar1(self):
         warm, ar1 = self.report.split("## Run `ar1`")[0].split("## Run `warm`")[1], self.report.split("## Run `ar1`")[1]
-        self.assertIn("- GEV: given (per step).", warm)
+        for method in analysis.METHODS:
+            self.assertIn(f"- {method}: given (per step).", warm)
         self.assertIn("- GEV: not given: i.i.d. rejected (Ljung-Box p = ", ar1)
         self.assertNotIn("given (per step)", ar1.split("## Plots")[0])
 

@@ -16,7 +16,7 @@ EXIT_INPUT = 2
 def parse_args(argv):
     ap = argparse.ArgumentParser(prog="sharp-wcet-report", description=(
         "Timing evidence from sharp_wcet CSVs: per run the step and block figures, i.i.d. tests, "
-        "GEV / GPD tail fits and pWCET at 1e-9, 1e-12, 1e-15 per step; a comparison across runs; "
+        "GEV / Gumbel / GPD tail fits and pWCET at 1e-9, 1e-12, 1e-15 per step; a comparison across runs; "
         "exceedance plots (docs/wcet.md)."))
     ap.add_argument("csv", nargs="+", help="sharp_wcet CSV files, one per run (warm, cold, co-runner, ...)")
     ap.add_argument("--out", required=True, help="directory for report.md and the SVG plots (created)")
@@ -80,7 +80,7 @@ def main(argv=None) -> int:
         return 1
     if not a.quiet:
         for an in analyses:
-            given = "pWCET given" if an.gives(an.gev) or an.gives(an.gpd) else "no pWCET"
+            given = "pWCET given" if an.any_given() else "no pWCET"
             print(f"sharp-wcet-report: {an.run.name}: {len(an.run.wall_ns)} steps, max "
                   f"{an.run.wall_ns.max() / 1e6:.3f} ms, {given}")
         print(f"sharp-wcet-report: wrote {len(written)} files to {a.out}")

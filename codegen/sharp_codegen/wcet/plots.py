@@ -22,6 +22,7 @@ plt.rcParams.update({"svg.hashsalt": "sharp-wcet-report", "svg.fonttype": "path"
                      "figure.figsize": (7.0, 4.5), "font.size": 9, "axes.grid": True, "grid.alpha": 0.3})
 METADATA = {"Date": None, "Creator": None, "Format": None, "Type": None}
 COLOURS = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+STYLE = {"GEV": ("--", "o"), "Gumbel": ("-.", "^"), "GPD": (":", "s")}  # fitted line, pWCET marker
 
 
 def ccdf(x):
@@ -52,14 +53,14 @@ def _save(fig, path):
 def _tail_curve(ax, fit, colour, x_max):
     """A given fit's per-step exceedance from the bulk of its data out to its 1e-15 point."""
     top = max(fit.pwcet[PROBABILITIES[-1]], x_max)
-    xs = np.linspace(fit.law.ppf(0.05) if fit.method == "GEV" else fit.loc, top, 200)
+    xs = np.linspace(fit.law.ppf(0.05) if fit.block_maxima else fit.loc, top, 200)
     ys = fit.step_exceedance(xs)
     keep = ys > 0
-    style = "--" if fit.method == "GEV" else ":"
-    ax.plot(xs[keep] / 1e6, ys[keep], style, color=colour, lw=1.0, label=f"  {fit.method} fit")
+    line, marker = STYLE[fit.method]
+    ax.plot(xs[keep] / 1e6, ys[keep], line, color=colour, lw=1.0, label=f"  {fit.method} fit")
     ps = sorted(fit.pwcet)
-    ax.plot([fit.pwcet[p] / 1e6 for p in ps], ps, "o" if fit.method == "GEV" else "s",
-            mfc="none", color=colour, ms=5, label=f"  pWCET ({fit.method})")
+    ax.plot([fit.pwcet[p] / 1e6 for p in ps], ps, marker, mfc="none", color=colour, ms=5,
+            label=f"  pWCET ({fit.method})")
 
 
 def step_plot(analyses, path):
@@ -68,7 +69,7 @@ def step_plot(analyses, path):
     for i, a in enumerate(analyses):
         colour = COLOURS[i % len(COLOURS)]
         v, p = ccdf(a.run.wall_ns)
-        given = [f for f in (a.gev, a.gpd) if a.gives(f)]
+        given = [f for f in a.fits.values() if a.gives(f)]
         ax.step(v / 1e6, p, where="post", color=colour, lw=1.2,
                 label=a.run.name + ("" if given else " (no pWCET)"))
         for fit in given:  # a refused fit is not drawn: a curve would read as a claim

@@ -11,7 +11,7 @@ from typing import List
 import numpy as np
 
 from . import iid, runs, tail
-from .analysis import Analysis
+from .analysis import METHODS, Analysis
 
 P_HEADLINE = 1e-12
 
@@ -32,7 +32,7 @@ def table(head: List[str], rows: List[List[str]], right_from: int = 1) -> List[s
 
 
 def _pwcet_cell(a: Analysis, fit, p) -> str:
-    return ms(fit.pwcet[p]) if a.gives(fit) else "not given"
+    return ms(fit.pwcet[p]) if a.gives(fit) else "not given"  # a.gives(None) is False
 
 
 def comparison(analyses: List[Analysis]) -> List[str]:
@@ -41,11 +41,10 @@ def comparison(analyses: List[Analysis]) -> List[str]:
         x = a.run.wall_ns
         rows.append([f"`{a.run.name}`", a.run.label(), str(len(x)), ms(np.median(x)), ms(np.mean(x)),
                      ms(x.max()), f"{x.max() / np.median(x):.3f}",
-                     "rejected" if a.rejected_tests() else "not rejected",
-                     _pwcet_cell(a, a.gev, P_HEADLINE) if a.gev else "not given",
-                     _pwcet_cell(a, a.gpd, P_HEADLINE) if a.gpd else "not given"])
+                     "rejected" if a.rejected_tests() else "not rejected"]
+                    + [_pwcet_cell(a, f, P_HEADLINE) for f in a.fits.values()])
     head = ["run", "set-up", "steps", "median (ms)", "mean (ms)", "max = WCOT (ms)", "max / median",
-            "i.i.d.", f"pWCET {P_HEADLINE:.0e} GEV (ms)", f"pWCET {P_HEADLINE:.0e} GPD (ms)"]
+            "i.i.d."] + [f"pWCET {P_HEADLINE:.0e} {m} (ms)" for m in METHODS]
     return ["## Runs compared", ""] + table(head, rows, right_from=2) + [""]
 
 
@@ -63,6 +62,9 @@ def method(alpha: float) -> List[str]:
             f"no fit below {tail.MIN_BLOCKS * b0} steps). A per-step exceedance probability p is a per-block "
             "probability P_block = 1 - (1 - p)^b (exact, not the approximation b p); the pWCET is the "
             "fitted GEV's quantile at 1 - P_block.",
+            "- Gumbel: the same block maxima fitted with xi fixed at 0. With tens of blocks the estimate of xi "
+            "is uncertain by about 0.1 and a negative estimate bounds the tail just above the data; where "
+            "the GEV's xi is near 0 or negative, the Gumbel pWCET is the conservative figure.",
             f"- GPD: maximum likelihood fit of the excesses over the {tail.THRESHOLD_QUANTILE:.0%} quantile u "
             f"(at least {tail.MIN_EXCEEDANCES}); P(step > x) = (k / n) (1 - H(x - u)) with k exceedances, so "
             "the pWCET is u + H^-1(1 - p n / k).",
@@ -123,7 +125,7 @@ def independence(a: Analysis) -> List[str]:
 
 def tail_fits(a: Analysis) -> List[str]:
     rows = []
-    for method, fit in (("GEV", a.gev), ("GPD", a.gpd)):
+    for method, fit in a.fits.items():
         if fit is None:
             rows.append([method, "too few steps", "–", "–", "–", "–", "–", "–"])
             continue
@@ -138,12 +140,11 @@ def tail_fits(a: Analysis) -> List[str]:
 
 def pwcet(a: Analysis) -> List[str]:
     lines = ["### pWCET", ""]
-    fits = [("GEV", a.gev), ("GPD", a.gpd)]
-    for method, _ in fits:
+    for method in METHODS:
         why = a.refusal(method)
         lines.append(f"- {method}: {why}." if why else f"- {method}: given (per step).")
-    rows = [[f"{p:.0e}"] + [_pwcet_cell(a, f, p) if f else "not given" for _, f in fits] for p in tail.PROBABILITIES]
-    lines += [""] + table(["exceedance probability per step", "GEV pWCET (ms)", "GPD pWCET (ms)"], rows)
+    rows = [[f"{p:.0e}"] + [_pwcet_cell(a, f, p) for f in a.fits.values()] for p in tail.PROBABILITIES]
+    lines += [""] + table(["exceedance probability per step"] + [f"{m} pWCET (ms)" for m in METHODS], rows)
     return lines + ["", f"Observed maximum for comparison: {ms(a.run.wall_ns.max())} ms.", ""]
 
 

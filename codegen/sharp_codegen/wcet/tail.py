@@ -1,8 +1,8 @@
 """Extreme-value tail of the step times: GEV of block maxima, GPD of peaks over a threshold.
 
-Two fits of one tail, because they fail differently: block maxima (GEV) use
-every b-th extreme and need many blocks; peaks over threshold (GPD) use every
-large step and depend on the threshold. Each fit is checked with a
+Several fits of one tail, because they fail differently: block maxima (GEV,
+and the Gumbel: GEV with xi = 0) use every b-th extreme and need many blocks;
+peaks over threshold (GPD) use every large step and depend on the threshold. Each fit is checked with a
 Kolmogorov-Smirnov test of its own data against the fitted law; its pWCET is
 given only when that test does not reject. Fits run on standardised data
 (median 0, unit spread) so the optimiser sees numbers near 1, then are mapped
@@ -26,7 +26,7 @@ MIN_EXCEEDANCES = 20
 
 @dataclass
 class TailFit:
-    method: str              # "GEV" or "GPD"
+    method: str              # "GEV", "Gumbel" (GEV with xi = 0) or "GPD"
     params: str              # how the data were taken (block size, threshold)
     n_fit: int               # block maxima or exceedances fitted
     xi: float
@@ -39,10 +39,14 @@ class TailFit:
     rate: float = 1.0         # GPD: fraction of steps above u; GEV: 1
     block: int = 1            # GEV: block size b; GPD: 1
 
+    @property
+    def block_maxima(self) -> bool:
+        return self.method in ("GEV", "Gumbel")
+
     def step_exceedance(self, x):
         """P(step > x) per step under the fit (valid in the tail it models)."""
         x = np.asarray(x, dtype=float)
-        if self.method == "GEV":
+        if self.block_maxima:
             return -np.expm1(np.log1p(-np.clip(self.law.sf(x), 0.0, 1.0)) / self.block)
         return self.rate * self.law.sf(x - self.loc)
 
@@ -64,8 +68,14 @@ def _standardise(x):
     return m, (s if s > 0 else 1.0)
 
 
-def fit_gev(x: np.ndarray) -> Optional[TailFit]:
-    """GEV (MLE) of the maxima of consecutive blocks of b steps; None with fewer than 200 steps."""
+def fit_gev(x: np.ndarray, xi_zero: bool = False) -> Optional[TailFit]:
+    """GEV (MLE) of the maxima of consecutive blocks of b steps; None with fewer than 200 steps.
+
+    xi_zero fixes the shape at 0 (Gumbel): with 20-100 blocks the MLE of xi
+    has a standard error near 0.1, and a slightly negative estimate bounds
+    the tail just above the data; the Gumbel fit is the usual conservative
+    counterpart when the data cannot tell xi from 0.
+    """
     b = block_size(len(x))
     if b is None:
         return None
@@ -74,11 +84,13 @@ def fit_gev(x: np.ndarray) -> Optional[TailFit]:
     m, s = _standardise(maxima)
     z = (maxima - m) / s
     beta0 = max(np.std(z) * np.sqrt(6.0) / np.pi, 1e-3)  # Gumbel moments as the start
-    c, loc, scale = stats.genextreme.fit(z, 0.0, loc=np.mean(z) - 0.5772 * beta0, scale=beta0)
+    start = dict(loc=np.mean(z) - 0.5772 * beta0, scale=beta0)
+    c, loc, scale = stats.genextreme.fit(z, 0.0, f0=0.0, **start) if xi_zero else \
+        stats.genextreme.fit(z, 0.0, **start)
     law = stats.genextreme(c, loc=m + s * loc, scale=s * scale)
     gof = stats.kstest(maxima, law.cdf)
-    fit = TailFit("GEV", f"block size b = {b}, {k} blocks", k, -c, m + s * loc, s * scale,
-                  float(gof.statistic), float(gof.pvalue), {}, law, block=b)
+    fit = TailFit("Gumbel" if xi_zero else "GEV", f"block size b = {b}, {k} blocks", k, -c + 0.0,
+                  m + s * loc, s * scale, float(gof.statistic), float(gof.pvalue), {}, law, block=b)
     for p in PROBABILITIES:
         fit.pwcet[p] = float(law.isf(-np.expm1(b * np.log1p(-p))))  # P_block = 1 - (1 - p)^b
     return fit
