@@ -13,6 +13,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.lines  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -57,15 +58,23 @@ def _tail_curve(ax, fit, colour, x_max):
     ys = fit.step_exceedance(xs)
     keep = ys > 0
     line, marker = STYLE[fit.method]
-    ax.plot(xs[keep] / 1e6, ys[keep], line, color=colour, lw=1.0, label=f"  {fit.method} fit")
+    ax.plot(xs[keep] / 1e6, ys[keep], line, color=colour, lw=1.0)
     ps = sorted(fit.pwcet)
-    ax.plot([fit.pwcet[p] / 1e6 for p in ps], ps, marker, mfc="none", color=colour, ms=5,
-            label=f"  pWCET ({fit.method})")
+    ax.plot([fit.pwcet[p] / 1e6 for p in ps], ps, marker, mfc="none", color=colour, ms=5)
+
+
+def _legend(ax, methods):
+    """Runs by colour (their measured lines carry the labels), then one grey key per fit drawn."""
+    keys = [matplotlib.lines.Line2D([], [], color="0.35", ls=STYLE[m][0], marker=STYLE[m][1], mfc="none",
+                                    lw=1.0, ms=5, label=f"{m} fit, pWCET points") for m in STYLE if m in methods]
+    handles, _ = ax.get_legend_handles_labels()
+    ax.legend(handles=handles + keys, fontsize=7, loc="upper right")
 
 
 def step_plot(analyses, path):
     """All runs' step times: empirical CCDF, each fitted tail and its pWCET points when given."""
     fig, ax = plt.subplots()
+    drawn = set()
     for i, a in enumerate(analyses):
         colour = COLOURS[i % len(COLOURS)]
         v, p = ccdf(a.run.wall_ns)
@@ -74,12 +83,13 @@ def step_plot(analyses, path):
                 label=a.run.name + ("" if given else " (no pWCET)"))
         for fit in given:  # a refused fit is not drawn: a curve would read as a claim
             _tail_curve(ax, fit, colour, v[-1])
+            drawn.add(fit.method)
     _log_y(ax)
     ax.set_ylim(1e-16, 1.5)
     ax.set_xlabel("step wall time (ms)")
     ax.set_ylabel("P(step time > x), per step")
     ax.set_title("Step time exceedance: measured, fitted tails, pWCET")
-    ax.legend(fontsize=7, loc="upper right")
+    _legend(ax, drawn)
     _save(fig, path)
 
 
