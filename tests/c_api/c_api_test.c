@@ -373,6 +373,58 @@ static uint64_t ma_script(sharp_ma_engine* e) {
   return h;
 }
 
+/* ------------------------------------------------------------ timing marks */
+
+/* A hook that counts begin and end marks per block and checks that they nest
+ * like brackets (the C API steps on the caller: worker 0 only). */
+#define MAX_BLOCK_ID 32
+typedef struct mark_counts {
+  long begin[MAX_BLOCK_ID];
+  long end[MAX_BLOCK_ID];
+  long depth;
+  long bad; /* an unknown block, another worker, or an end without its begin */
+} mark_counts;
+
+static void count_mark(void* ctx, const sharp_timing_mark* m) {
+  mark_counts* c = (mark_counts*)ctx;
+  if (m->block < 0 || m->block >= MAX_BLOCK_ID || m->worker != 0 ||
+      strcmp(sharp_timed_block_name(m->block), "SHARP_BLOCK_UNKNOWN") == 0) {
+    ++c->bad;
+    return;
+  }
+  if (m->end) {
+    ++c->end[m->block];
+    if (--c->depth < 0) ++c->bad;
+  } else {
+    ++c->begin[m->block];
+    ++c->depth;
+  }
+}
+
+/* Every block that began ended, and the blocks every step has were seen. */
+static void check_mark_counts(const mark_counts* c, int multi_agent) {
+  int b;
+  CHECK(c->bad == 0 && c->depth == 0);
+  for (b = 0; b < MAX_BLOCK_ID; ++b) CHECK(c->begin[b] == c->end[b]);
+  CHECK(c->begin[SHARP_BLOCK_WORLD_STEP] == PROBE_STEPS); /* refused steps are marked too */
+  CHECK(c->begin[SHARP_BLOCK_PREPARE_SCENE] > 0 && c->begin[SHARP_BLOCK_MODEL_STEP] > 0);
+  CHECK(c->begin[SHARP_BLOCK_SCENE_ENCODER] == c->begin[SHARP_BLOCK_MODEL_STEP]);
+  if (multi_agent) {
+    CHECK(c->begin[SHARP_BLOCK_CONSISTENCY_MODULE] > 0 && c->begin[SHARP_BLOCK_TARGET_BATCH] == 0);
+  } else {
+    CHECK(c->begin[SHARP_BLOCK_PREPROCESS_TARGET] > 0 && c->begin[SHARP_BLOCK_WORLD_FRAME] > 0);
+    CHECK(c->begin[SHARP_BLOCK_CONSISTENCY_MODULE] == 0);
+  }
+}
+
+static void check_block_names(void) {
+  CHECK(strcmp(sharp_timed_block_name(SHARP_BLOCK_WORLD_STEP), "SHARP_BLOCK_WORLD_STEP") == 0);
+  CHECK(strcmp(sharp_timed_block_name(SHARP_BLOCK_SCENE_ENCODER), "SHARP_BLOCK_SCENE_ENCODER") == 0);
+  CHECK(strcmp(sharp_timed_block_name(SHARP_BLOCK_CONSISTENCY_MODULE), "SHARP_BLOCK_CONSISTENCY_MODULE") == 0);
+  CHECK(strcmp(sharp_timed_block_name(5), "SHARP_BLOCK_UNKNOWN") == 0);
+  CHECK(strcmp(sharp_timed_block_name(-1), "SHARP_BLOCK_UNKNOWN") == 0);
+}
+
 /* Memory no successful init wrote at this address, each refused by step and
  * reset without a crash: zeros, 0xA5 fill, random bytes, a copy of a live
  * engine, and the live engine itself misaligned by a byte. */
@@ -455,6 +507,47 @@ static void check_world_init_failures(unsigned char* memory, file_bytes* blob, c
   CHECK_STATUS(sharp_world_engine_reset(NULL), SHARP_STATUS_INVALID_ARGUMENT);
 }
 
+/* The probe script again on a fresh engine with the counting hook: the same
+ * hash (marks change no result), every begin has its end; then the hook off
+ * (no more marks) and the handle checks of the call. The engine is left as
+ * the script without a hook leaves it. */
+static void check_world_timing_hook(unsigned char* memory, const file_bytes* blob, uint64_t h) {
+  static mark_counts counts;
+  sharp_world_engine* e = NULL;
+  long seen;
+  memset(&counts, 0, sizeof counts);
+  CHECK_STATUS(sharp_world_engine_init(memory, SHARP_WORLD_ENGINE_SIZE, blob->data, blob->size, NULL, &e), SHARP_STATUS_OK);
+  CHECK_STATUS(sharp_world_engine_set_timing_hook(e, count_mark, &counts), SHARP_STATUS_OK);
+  CHECK(world_script(e) == h);
+  check_mark_counts(&counts, 0);
+  seen = counts.begin[SHARP_BLOCK_WORLD_STEP];
+  CHECK_STATUS(sharp_world_engine_set_timing_hook(e, NULL, NULL), SHARP_STATUS_OK);
+  probe_scene_fill(5.0, &scene); /* a refused step (it changes nothing): marked if the hook were on */
+  scene.tracks[3].type = 42;
+  CHECK_STATUS(sharp_world_engine_step(e, &scene, &world_result), SHARP_STATUS_SCENE_BAD_OBJECT_TYPE);
+  CHECK(counts.begin[SHARP_BLOCK_WORLD_STEP] == seen);
+  CHECK_STATUS(sharp_world_engine_set_timing_hook(NULL, count_mark, &counts), SHARP_STATUS_INVALID_ARGUMENT);
+  CHECK_STATUS(sharp_world_engine_set_timing_hook((sharp_world_engine*)(memory + 1), count_mark, &counts),
+               SHARP_STATUS_ENGINE_BAD_HANDLE);
+  CHECK_STATUS(sharp_ma_engine_set_timing_hook((sharp_ma_engine*)e, count_mark, &counts),
+               SHARP_STATUS_ENGINE_BAD_HANDLE);
+  check_block_names();
+}
+
+static void check_ma_timing_hook(unsigned char* memory, const file_bytes* blob, uint64_t h) {
+  static mark_counts counts;
+  sharp_ma_engine* e = NULL;
+  memset(&counts, 0, sizeof counts);
+  CHECK_STATUS(sharp_ma_engine_init(memory, SHARP_MA_ENGINE_SIZE, blob->data, blob->size, NULL, &e), SHARP_STATUS_OK);
+  CHECK_STATUS(sharp_ma_engine_set_timing_hook(e, count_mark, &counts), SHARP_STATUS_OK);
+  CHECK(ma_script(e) == h);
+  check_mark_counts(&counts, 1);
+  CHECK_STATUS(sharp_ma_engine_set_timing_hook(e, NULL, NULL), SHARP_STATUS_OK);
+  CHECK_STATUS(sharp_ma_engine_set_timing_hook(NULL, NULL, NULL), SHARP_STATUS_INVALID_ARGUMENT);
+  CHECK_STATUS(sharp_world_engine_set_timing_hook((sharp_world_engine*)e, count_mark, &counts),
+               SHARP_STATUS_ENGINE_BAD_HANDLE);
+}
+
 static void run_world(file_bytes* blob, file_bytes* pack, const file_bytes* ma_blob, const file_bytes* ma_pack) {
   unsigned char* memory = world_memory;
   sharp_world_engine* e = NULL;
@@ -472,6 +565,7 @@ static void run_world(file_bytes* blob, file_bytes* pack, const file_bytes* ma_b
   CHECK((unsigned char*)e == memory);
   h = world_script(e);
   printf("sa_hash: %016llx\n", (unsigned long long)h);
+  check_world_timing_hook(memory, blob, h);
 
   /* Step-level refusals of the scene (each changes nothing). */
   probe_scene_fill(5.0, &scene);
@@ -557,6 +651,7 @@ static void run_ma(file_bytes* blob, file_bytes* pack, const file_bytes* sa_blob
   CHECK_STATUS(sharp_world_engine_reset((sharp_world_engine*)e), SHARP_STATUS_ENGINE_BAD_HANDLE);
   h = ma_script(e);
   printf("ma_hash: %016llx\n", (unsigned long long)h);
+  check_ma_timing_hook(memory, blob, h);
   probe_scene_fill(5.0, &scene);
   scene.num_targets = SHARP_MA_MAX_ROWS + 1;
   CHECK_STATUS(sharp_ma_engine_step(e, &scene, &ma_result), SHARP_STATUS_STEP_BAD_ROW_COUNT);

@@ -218,6 +218,54 @@ typedef struct sharp_engine_options {
 
 sharp_engine_options sharp_engine_default_options(void);
 
+/* ---------------------------------------------------- per-block timing marks */
+
+/* sharp::TimedBlock: the blocks of a step an engine marks at their start and
+ * end (docs/integration.md section 3 lists them). An int32_t holding one of
+ * these values, as sharp_status. */
+typedef int32_t sharp_timed_block;
+
+enum sharp_timed_block_code {
+  /* world-frame engines: the first two in both, the rest the world engine's */
+  SHARP_BLOCK_WORLD_STEP = 0,         /* a whole step, validation included */
+  SHARP_BLOCK_PREPARE_SCENE = 1,      /* scene checks and the per-step track table */
+  SHARP_BLOCK_PREPROCESS_TARGET = 2,  /* one target's model input (row = its result row) */
+  SHARP_BLOCK_TARGET_BATCH = 3,       /* the model steps of a batch of targets */
+  SHARP_BLOCK_WORLD_FRAME = 4,        /* one target's outputs to the world frame */
+  /* one model step of one stream, in order */
+  SHARP_BLOCK_MODEL_STEP = 10,
+  SHARP_BLOCK_ENCODERS = 11,
+  SHARP_BLOCK_TARGET_CENTRIC_ENCODER = 12,
+  SHARP_BLOCK_CONTEXT_STREAMER = 13,
+  SHARP_BLOCK_SCENE_ENCODER = 14,
+  SHARP_BLOCK_MULTIMODAL_DECODER = 15,
+  SHARP_BLOCK_AUXILIARY_PREDICTOR = 16,
+  SHARP_BLOCK_TRAJECTORY_RELAY = 17,
+  SHARP_BLOCK_OUTPUTS = 18,
+  /* the multi-agent model */
+  SHARP_BLOCK_CONSISTENCY_MODULE = 20
+};
+
+/* sharp::TimingMark: one block boundary. */
+typedef struct sharp_timing_mark {
+  int32_t block;   /* a sharp_timed_block */
+  int32_t end;     /* 0: the block starts; 1: it has ended */
+  int32_t row;     /* world engines: the target's result row; -1 where none */
+  int32_t stream;  /* model blocks: the model stream; -1 where none */
+  int32_t worker;  /* the worker running the block: always 0 here (the C API steps on the caller) */
+} sharp_timing_mark;
+
+/* Called at the start and the end of every block of a step, on the thread
+ * that calls step, with the mark valid for the call only. It runs inside the
+ * step: it must not call the engine, should be short and bounded (read a
+ * clock, store the mark), and its own time is inside every enclosing block.
+ * Marks never change results. */
+typedef void (*sharp_timing_fn)(void* ctx, const sharp_timing_mark* mark);
+
+/* "SHARP_BLOCK_SCENE_ENCODER" for SHARP_BLOCK_SCENE_ENCODER, ...;
+ * "SHARP_BLOCK_UNKNOWN" for a value that is none of them. Never NULL. */
+const char* sharp_timed_block_name(sharp_timed_block block);
+
 /* ------------------------------------------------ single-agent world engine */
 
 /* Per target (sharp::engine::WorldTargetResult at 64 agents). */
@@ -304,6 +352,13 @@ sharp_status sharp_world_engine_step(sharp_world_engine* engine, const sharp_sce
  * a handle no successful init returned (nothing is touched then). */
 sharp_status sharp_world_engine_reset(sharp_world_engine* engine);
 
+/* Sets the engine's timing hook: fn(ctx, mark) at every block boundary of
+ * every later step (fn NULL: off, the default after init; off costs one
+ * branch per boundary). The C++ engine's SetTimingHook (sharp/timing_hook.h).
+ * SHARP_STATUS_INVALID_ARGUMENT for engine NULL, SHARP_STATUS_ENGINE_BAD_HANDLE
+ * for a handle no successful init returned (nothing is touched then). */
+sharp_status sharp_world_engine_set_timing_hook(sharp_world_engine* engine, sharp_timing_fn fn, void* ctx);
+
 /* ------------------------------------------------- multi-agent world engine */
 
 typedef struct sharp_ma_row_result {
@@ -355,6 +410,9 @@ sharp_status sharp_ma_engine_init_packed(void* memory, size_t memory_size, const
 sharp_status sharp_ma_engine_step(sharp_ma_engine* engine, const sharp_scene_input* scene,
                                   sharp_ma_step_result* result);
 sharp_status sharp_ma_engine_reset(sharp_ma_engine* engine);
+/* As sharp_world_engine_set_timing_hook (blocks: WORLD_STEP, PREPARE_SCENE,
+ * the rows' model steps and CONSISTENCY_MODULE). */
+sharp_status sharp_ma_engine_set_timing_hook(sharp_ma_engine* engine, sharp_timing_fn fn, void* ctx);
 
 #ifdef __cplusplus
 }

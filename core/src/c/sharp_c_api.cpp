@@ -20,6 +20,7 @@
 #include "sharp/model/weights.h"
 #include "sharp/scene/scene_input.h"
 #include "sharp/status.h"
+#include "sharp/timing_hook.h"
 #include "status_table.h"
 
 namespace {
@@ -53,6 +54,46 @@ static_assert(SHARP_OBJECT_VEHICLE == static_cast<int>(scene::ObjectType::kVehic
                   SHARP_OBJECT_UNKNOWN == static_cast<int>(scene::ObjectType::kUnknown) &&
                   SHARP_OBJECT_UNKNOWN + 1 == scene::kNumObjectTypes,
               "sharp_object_type is sharp::scene::ObjectType");
+
+// Every C block id is the C++ one, one for one.
+#define SHARP_C_BLOCKS(X)                                                                                 \
+  X(kWorldStep, SHARP_BLOCK_WORLD_STEP)                                                                   \
+  X(kPrepareScene, SHARP_BLOCK_PREPARE_SCENE)                                                             \
+  X(kPreprocessTarget, SHARP_BLOCK_PREPROCESS_TARGET)                                                     \
+  X(kTargetBatch, SHARP_BLOCK_TARGET_BATCH)                                                               \
+  X(kWorldFrame, SHARP_BLOCK_WORLD_FRAME)                                                                 \
+  X(kModelStep, SHARP_BLOCK_MODEL_STEP)                                                                   \
+  X(kEncoders, SHARP_BLOCK_ENCODERS)                                                                      \
+  X(kTargetCentricEncoder, SHARP_BLOCK_TARGET_CENTRIC_ENCODER)                                            \
+  X(kContextStreamer, SHARP_BLOCK_CONTEXT_STREAMER)                                                       \
+  X(kSceneEncoder, SHARP_BLOCK_SCENE_ENCODER)                                                             \
+  X(kMultimodalDecoder, SHARP_BLOCK_MULTIMODAL_DECODER)                                                   \
+  X(kAuxiliaryPredictor, SHARP_BLOCK_AUXILIARY_PREDICTOR)                                                 \
+  X(kTrajectoryRelay, SHARP_BLOCK_TRAJECTORY_RELAY)                                                       \
+  X(kOutputs, SHARP_BLOCK_OUTPUTS)                                                                        \
+  X(kConsistencyModule, SHARP_BLOCK_CONSISTENCY_MODULE)
+#define SHARP_C_SAME_BLOCK(cpp, c) \
+  static_assert(c == static_cast<int32_t>(sharp::TimedBlock::cpp), #c " != sharp::TimedBlock::" #cpp);
+SHARP_C_BLOCKS(SHARP_C_SAME_BLOCK)
+#undef SHARP_C_SAME_BLOCK
+
+// A C engine's timing callback. The C++ hook points at it and calls the C
+// function with the mark converted field by field (no layout punning).
+struct CTimingHook {
+  sharp_timing_fn fn = nullptr;
+  void* ctx = nullptr;
+};
+
+void CallCTimingHook(void* ctx, const sharp::TimingMark& m) {
+  const CTimingHook* h = static_cast<const CTimingHook*>(ctx);
+  sharp_timing_mark c;
+  c.block = static_cast<int32_t>(m.block);
+  c.end = m.end ? 1 : 0;
+  c.row = m.row;
+  c.stream = m.stream;
+  c.worker = m.worker;
+  h->fn(h->ctx, &c);
+}
 
 int Clamp(int32_t n, int cap) { return n < 0 ? 0 : (n > cap ? cap : n); }
 
@@ -163,6 +204,7 @@ void CopyStepHeader(const CppResult& r, CResult* out) {
 struct sharp_world_engine {
   static constexpr uint64_t kMagic = 0x31474E4557524853ull;  // "SHRWENG1"
   HandleTag tag;
+  CTimingHook hook;  // in the tag's padding before the 64-byte aligned engine: no size change
   engine::WorldEngine<CWorldCfg> engine;
   sharp::WeightBlob blob;
   sharp::PackedWeights pack;
@@ -173,6 +215,7 @@ struct sharp_world_engine {
 struct sharp_ma_engine {
   static constexpr uint64_t kMagic = 0x31474E45414D4853ull;  // "SHMAENG1"
   HandleTag tag;
+  CTimingHook hook;
   engine::MultiAgentWorldEngine<CMaCfg> engine;
   sharp::WeightBlob blob;
   sharp::PackedWeights pack;
@@ -300,6 +343,22 @@ sharp_status Reset(E* e) {
   return SHARP_STATUS_OK;
 }
 
+// fn null: the C++ hook off too (no call per mark).
+template <class E>
+sharp_status SetTimingHook(E* e, sharp_timing_fn fn, void* ctx) {
+  if (e == nullptr) return SHARP_STATUS_INVALID_ARGUMENT;
+  if (!Trusted(e)) return SHARP_STATUS_ENGINE_BAD_HANDLE;
+  e->hook.fn = fn;
+  e->hook.ctx = ctx;
+  sharp::TimingHook h;
+  if (fn != nullptr) {
+    h.mark = &CallCTimingHook;
+    h.ctx = &e->hook;
+  }
+  e->engine.SetTimingHook(h);
+  return SHARP_STATUS_OK;
+}
+
 }  // namespace
 
 extern "C" {
@@ -318,6 +377,18 @@ const char* sharp_status_name(sharp_status status) {
 
 const char* sharp_status_description(sharp_status status) {
   return sharp::StatusDescription(static_cast<Status>(status));
+}
+
+const char* sharp_timed_block_name(sharp_timed_block block) {
+  switch (block) {
+#define SHARP_C_BLOCK_NAME(cpp, c) \
+  case c:                          \
+    return #c;
+    SHARP_C_BLOCKS(SHARP_C_BLOCK_NAME)
+#undef SHARP_C_BLOCK_NAME
+    default:
+      return "SHARP_BLOCK_UNKNOWN";
+  }
 }
 
 sharp_engine_options sharp_engine_default_options(void) {
@@ -365,6 +436,10 @@ sharp_status sharp_world_engine_step(sharp_world_engine* e, const sharp_scene_in
 
 sharp_status sharp_world_engine_reset(sharp_world_engine* e) { return Reset(e); }
 
+sharp_status sharp_world_engine_set_timing_hook(sharp_world_engine* e, sharp_timing_fn fn, void* ctx) {
+  return SetTimingHook(e, fn, ctx);
+}
+
 // ---------------------------------------------------------------- multi-agent
 
 size_t sharp_ma_engine_size(void) { return sizeof(sharp_ma_engine); }
@@ -397,5 +472,9 @@ sharp_status sharp_ma_engine_step(sharp_ma_engine* e, const sharp_scene_input* s
 }
 
 sharp_status sharp_ma_engine_reset(sharp_ma_engine* e) { return Reset(e); }
+
+sharp_status sharp_ma_engine_set_timing_hook(sharp_ma_engine* e, sharp_timing_fn fn, void* ctx) {
+  return SetTimingHook(e, fn, ctx);
+}
 
 }  // extern "C"
