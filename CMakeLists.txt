@@ -13,6 +13,9 @@ set(SHARP_VERSION 0.1.0)  # the package version (sharpConfigVersion.cmake); bump
 option(SHARP_BUILD_TESTS "Build the test suite" ${PROJECT_IS_TOP_LEVEL})
 option(SHARP_BUILD_EXAMPLES "Build the examples and tools" ${PROJECT_IS_TOP_LEVEL})
 option(SHARP_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ${PROJECT_IS_TOP_LEVEL})
+# On-target tools (platform/tools/: sharp_wcet): need only the library and the
+# POSIX layer, so the library-only and cross presets build them too.
+option(SHARP_BUILD_TOOLS "Build the on-target measurement tools (sharp_wcet)" ${PROJECT_IS_TOP_LEVEL})
 option(SHARP_INSTALL "Generate the install rules and the exported CMake package (sharp::sharp)" ${PROJECT_IS_TOP_LEVEL})
 # Kernel sets (sharp/ops/kernel_set.h): "auto" compiles SSE2, AVX2+FMA and
 # AVX-512 into one library and picks the best the CPU offers at run time;

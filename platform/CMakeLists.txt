@@ -10,3 +10,8 @@ find_package(Threads REQUIRED)
 target_link_libraries(sharp_platform PUBLIC Threads::Threads)
 # kernel_env.cpp sets the library's kernel set from SHARP_KERNELS.
 target_link_libraries(sharp_platform PUBLIC sharp_core)
+
+# On-target tools (sharp_wcet): programs on the library and this layer.
+if(SHARP_BUILD_TOOLS)
+  add_subdirectory(tools)
+endif()

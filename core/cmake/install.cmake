@@ -4,7 +4,7 @@
 #   target_link_libraries(app PRIVATE sharp::platform)   # optional: POSIX clock, log, files, worker pool
 # Layout under the prefix: include/sharp/** (C++ and the C API, sharp/c/sharp.h),
 # include/sharp_platform/*.h, lib/libsharp_core.a, lib/libsharp_platform.a,
-# lib/cmake/sharp/ (config, version, targets).
+# lib/cmake/sharp/ (config, version, targets), bin/sharp_wcet (SHARP_BUILD_TOOLS).
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
@@ -20,6 +20,10 @@ install(DIRECTORY ${PROJECT_SOURCE_DIR}/core/sharp DESTINATION ${CMAKE_INSTALL_I
         FILES_MATCHING PATTERN "*.h")
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/platform/sharp_platform DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
         FILES_MATCHING PATTERN "*.h")
+# The on-target tools (sharp_wcet) where they are built: bin/.
+if(SHARP_BUILD_TOOLS)
+  install(TARGETS sharp_wcet RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
 install(EXPORT sharpTargets NAMESPACE sharp:: DESTINATION ${SHARP_INSTALL_CMAKEDIR})
 
 configure_package_config_file(${CMAKE_CURRENT_LIST_DIR}/sharpConfig.cmake.in
