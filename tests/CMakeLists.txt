@@ -64,6 +64,15 @@ if(SHARP_BUILD_EXAMPLES)
                        FIXTURES_REQUIRED test_blobs LABELS examples)
 endif()
 
+# sharp_wcet (platform/tools/) on the fixture blobs: the CSV's form, never
+# its timings (tests/wcet/check_sharp_wcet.sh).
+if(TARGET sharp_wcet)
+  add_test(NAME sharp_wcet
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/wcet/check_sharp_wcet.sh $<TARGET_FILE:sharp_wcet>
+                   ${SHARP_TESTDATA_DIR} ${CMAKE_CURRENT_BINARY_DIR}/wcet)
+  set_tests_properties(sharp_wcet PROPERTIES FIXTURES_REQUIRED test_blobs LABELS wcet)
+endif()
+
 # README.md's "Using the library" code blocks compile as written.
 add_test(NAME readme_snippets
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/readme/check_snippets.sh ${CMAKE_SOURCE_DIR} ${CMAKE_C_COMPILER}

@@ -5,7 +5,7 @@
 # consumer with find_package(sharp) and runs it; c_only: the same with a
 # project of LANGUAGES C only (c_only/) that links nothing but sharp::sharp;
 # library_preset: builds the library alone with CMakePresets.json's `library`
-# preset (its own binary dir), installs it, and builds and runs the C++, C and
+# preset (its own binary dir), installs it (bin/sharp_wcet included), and builds and runs the C++, C and
 # C-only consumers against that install, as docs/quickstart.md says; fetchcontent: builds the
 # library from SOURCE_DIR inside the consumer and runs it; subdirectory:
 # configures only (the cache guard). The programs must print the hashes of
@@ -25,6 +25,7 @@ case $mode in
     cmake --build "$work/library" -j2 >>"$work/library.log"
     cmake --install "$work/library" --prefix "$work/prefix" >"$work/install.log"
     test ! -e "$work/library/tests" # the preset builds no tests
+    test -x "$work/prefix/bin/sharp_wcet" # but the on-target tool, installed
     for project in "$here" "$here/c_only"; do
       name=$(basename "$project")
       cmake -S "$project" -B "$work/$name" -DCMAKE_C_COMPILER="$cc" -DCMAKE_CXX_COMPILER="$cxx" \
