@@ -8,6 +8,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#if defined(__linux__)
+#include <sys/prctl.h>
+#endif
+
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
@@ -81,6 +85,11 @@ bool CoRunner::StartStressNg(const std::vector<int>& cpus, size_t bytes) {
   if (pid < 0) return false;
   if (pid == 0) {
     setpgid(0, 0);  // its own group: Stop ends stress-ng and its workers, nothing else
+#if defined(__linux__)
+    // Outside the terminal's group, so a Ctrl-C would not reach it: it ends
+    // with this process instead (stress-ng then ends its workers).
+    prctl(PR_SET_PDEATHSIG, SIGTERM);
+#endif
     const int null = open("/dev/null", O_RDWR);
     if (null >= 0) {
       dup2(null, 1);

@@ -1,14 +1,17 @@
 #include "mark_recorder.h"
 
+#include <new>
+
 #include "sharp_platform/clock.h"
 
 namespace sharp::wcet {
 
-void MarkRecorder::Reserve(size_t capacity) {
-  records_.reset(new MarkRecord[capacity]);
-  capacity_ = capacity;
+bool MarkRecorder::Reserve(size_t capacity) {
+  records_.reset(new (std::nothrow) MarkRecord[capacity]);
+  capacity_ = records_ != nullptr ? capacity : 0;
   next_.store(0);
   dropped_.store(0);
+  return records_ != nullptr;
 }
 
 TimingHook MarkRecorder::Hook() {

@@ -32,9 +32,9 @@ struct BlockTime {
 
 class MarkRecorder {
  public:
-  // Room for `capacity` marks (allocated here). Until then, and between
-  // steps, the hook only counts.
-  void Reserve(size_t capacity);
+  // Room for `capacity` marks (allocated here); false when the memory is
+  // not there. Until then, and between steps, the hook only counts.
+  bool Reserve(size_t capacity);
   // The hook to hand to the engine's SetTimingHook.
   TimingHook Hook();
   // Marks from now on belong to measured step `sample`; -1: count only.

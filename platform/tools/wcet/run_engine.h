@@ -120,7 +120,11 @@ int RunEngine(Environment& env, int lane_points, Measurement* m) {
     m->failed_warmup += (s != Status::kOk || FailedRows(*result) != 0) ? 1 : 0;
   }
   const size_t per_step = static_cast<size_t>(m->marks_per_step);
-  m->marks.Reserve(per_step * static_cast<size_t>(o.samples) + per_step);
+  if (!m->marks.Reserve(per_step * static_cast<size_t>(o.samples) + per_step)) {
+    m->error = "no memory for " + std::to_string(o.samples) + " steps of " + std::to_string(per_step) +
+               " marks: fewer --samples";
+    return 1;
+  }
   m->steps.assign(static_cast<size_t>(o.samples), StepSample{});
   env.BeginMeasurement();
   MeasureSteps(env, e.get(), scene.get(), result.get(), gen, t, m);
