@@ -73,8 +73,11 @@ run world_av1 1 world warm --weights "$data/rt_av1_seed21.bin" --preset av1 --ta
 run world_nus 1 world warm --weights "$data/rt_nus_seed22.bin" --preset nus --targets 1
 run ma_warm 3 ma warm --weights "$data/rt_ma_seed4.bin" --targets 2
 run ma_cold 2 ma cold --weights "$data/rt_ma_seed4.bin" --pack "$data/rt_ma_seed4.pack" --targets 2
-grep -qx '# panels: companion' "$out/world_cold.csv" && grep -qx '# panels: buffer' "$out/world_warm.csv" ||
-  { echo "FAIL: panels header (companion with --pack, buffer without)"; fail=1; }
+run world_single 2 world warm --weights "$data/rt_seed1.single.bin" --targets 1
+run ma_single 2 ma warm --weights "$data/rt_ma_seed4.single.bin" --targets 2
+grep -qx '# panels: companion' "$out/world_cold.csv" && grep -qx '# panels: buffer' "$out/world_warm.csv" &&
+  grep -qx '# panels: single file' "$out/world_single.csv" && grep -qx '# panels: single file' "$out/ma_single.csv" ||
+  { echo "FAIL: panels header (companion with --pack, buffer without, the single file's own)"; fail=1; }
 grep -q 'block,kConsistencyModule,' "$out/ma_warm.csv" || { echo "FAIL: ma run without kConsistencyModule rows"; fail=1; }
 
 usage() {  # WHY ARGS...: must exit 2

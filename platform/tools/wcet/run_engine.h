@@ -46,6 +46,7 @@ struct Weights {
   bool Load(const Environment& env, const ModelConfig& config, size_t buffer_floats, std::string* error) {
     Status s = LoadWeightBlob(env.blob.data(), env.blob.size(), config, &blob);
     if (s != Status::kOk) return Fail("weights", s, error);
+    if (blob.panel_form()) return true;  // the single file holds its panels: nothing else to give
     if (env.pack.size() > 0) {
       s = LoadPackedWeights(env.pack.data(), env.pack.size(), blob, &pack);
       if (s != Status::kOk) return Fail("pack", s, error);
@@ -97,7 +98,7 @@ int RunEngine(Environment& env, int lane_points, Measurement* m) {
   const Options& o = env.options;
   Weights w;
   if (!w.Load(env, Cfg::kModel, Engine::kPackedWeightFloats, &m->error)) return 1;
-  m->panels = w.panels.companion != nullptr ? "companion" : "buffer";
+  m->panels = w.blob.panel_form() ? "single file" : w.panels.companion != nullptr ? "companion" : "buffer";
   std::unique_ptr<Engine> e(new Engine);  // megabytes: on the heap, before the measurement
   std::unique_ptr<typename Engine::SceneInput> scene(new typename Engine::SceneInput);
   std::unique_ptr<Result> result(new Result);
