@@ -95,6 +95,14 @@ add_test(NAME preset_compile_fail_control
          COMMAND ${CMAKE_CXX_COMPILER} -std=c++17 -fsyntax-only -I${CMAKE_SOURCE_DIR}/core
                  ${CMAKE_CURRENT_SOURCE_DIR}/cpp/compile_fail/bad_config.cpp)
 
+# docs/safety/requirements.md against the sources: every requirement names a
+# test that exists, every status has a requirement, ids unique. Reads sources
+# only, no build dependency; tests/python/test_safety_traceability.py shows it
+# failing when a requirement's test is renamed.
+add_test(NAME safety_traceability
+         COMMAND ${SHARP_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/safety/check_traceability.py --root ${CMAKE_SOURCE_DIR})
+set_tests_properties(safety_traceability PROPERTIES LABELS safety)
+
 # Python tests: one ctest entry per file.
 file(GLOB SHARP_PY_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
 foreach(py ${SHARP_PY_TESTS})
