@@ -128,6 +128,15 @@ class TraceabilityCheck(unittest.TestCase):
         self.assertEqual(rc, 1, out)
         self.assertIn("SR-mem-2: malformed id", out)
 
+    def test_manual_citing_a_missing_requirement_fails(self):
+        copy_sources(self.tmp)
+        with open(os.path.join(self.tmp, "docs", "safety", "safety_manual.md"), "w") as f:
+            f.write("# Manual\n\nSee SR-MEM-001 and SR-MEM-999.\n")
+        rc, out = run("--root", self.tmp)
+        self.assertEqual(rc, 1, out)
+        self.assertIn("docs/safety/safety_manual.md:3: cites SR-MEM-999, which is no requirement", out)
+        self.assertNotIn("SR-MEM-001, which", out)
+
     def test_requirement_without_test_fails(self):
         old = "- Verified by: ctest `bench_instruction_invariance`\n"
         rc, out = run("--requirements", self.altered_doc(old, ""))

@@ -9,7 +9,8 @@ Checks, reading sources only (no build needed):
         tests/fuzz/CMakeLists.txt, CI stage file;
   (iii) every sharp::Status value of core/sharp/status.h is named by a
         requirement's "Statuses" line, and every name there is a status;
-  (iv)  requirement ids are well formed and unique.
+  (iv)  requirement ids are well formed and unique, and every id the other
+        files of docs/safety/ cite (the safety manual) exists.
 
 Usage: check_traceability.py [--root DIR] [--requirements FILE] [--list]
 Exit 0 when every check passes, 1 with one line per finding otherwise,
@@ -277,6 +278,17 @@ def check(root, req_path):
         for s in r.statuses:
             if s not in statuses:
                 findings.append("%s: Statuses names %s, which is no value of sharp::Status" % (where, s))
+
+    # Requirement ids cited elsewhere in docs/safety/ (the safety manual) exist.
+    safety_dir = os.path.join(root, "docs", "safety")
+    if os.path.isdir(safety_dir):
+        for f in sorted(os.listdir(safety_dir)):
+            path = os.path.join(safety_dir, f)
+            if f.endswith(".md") and os.path.abspath(path) != os.path.abspath(req_path):
+                for n, line in enumerate(open(path), 1):
+                    for rid in re.findall(r"\bSR-[A-Z]+-\d{3}\b", line):
+                        if rid not in seen:
+                            findings.append("docs/safety/%s:%d: cites %s, which is no requirement" % (f, n, rid))
 
     covered = {s for r in reqs for s in r.statuses}
     for s in statuses:
