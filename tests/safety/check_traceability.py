@@ -226,6 +226,8 @@ def check(root, req_path):
     findings = []
     text = open(req_path).read()
     rel = os.path.relpath(req_path, root)
+    if rel.startswith(".."):  # a file outside the tree (a test's altered copy): name it as given
+        rel = req_path
     reqs = parse_requirements(text)
     if not reqs:
         return ["%s: no requirement found (want '### SR-GROUP-NNN title' blocks)" % rel], reqs, 0
