@@ -105,6 +105,16 @@ class EngineCore {
   // and the model's. mark null: off (the default).
   void SetTimingHook(const TimingHook& hook) { model_.SetTimingHook(hook); }
 
+  // PROFILING ONLY, never on in production (off by default; the C API has no
+  // such call): every target set of every streaming row holds every token of
+  // its row, whatever the geometry (SharpModel::SetProfileFullTargetSets).
+  // With engine/worst_scene.h it makes the configuration's most expensive
+  // step, for instruction counts and timing bounds; the predictions are then
+  // not the model's. Kept by Init and Reset. A call, not an EngineOptions
+  // field: the engines' sizes are the C API's compile-time constants.
+  void SetProfileFullTargetSets(bool on) { model_.SetProfileFullTargetSets(on); }
+  bool profile_full_target_sets() const { return model_.profile_full_target_sets(); }
+
   // Forgets every stream, every slot and the previous step's time; the
   // weights and options stay. The recovery after a real clock discontinuity
   // (kEngineClockJump on every step) or any other break of the sequence.

@@ -99,6 +99,11 @@ class MultiAgentModel {
   void SetTimingHook(const TimingHook& hook) { rows_.SetTimingHook(hook); }
   const TimingHook& timing_hook() const { return rows_.timing_hook(); }
 
+  // Profiling only (SharpModel::SetProfileFullTargetSets): every row's
+  // target sets hold every token.
+  void SetProfileFullTargetSets(bool on) { rows_.SetProfileFullTargetSets(on); }
+  bool profile_full_target_sets() const { return rows_.profile_full_target_sets(); }
+
   // Forgets a stream's memory (out of range: ignored).
   void ResetStream(int stream) { rows_.ResetStream(stream); }
   const State* stream_state(int stream) const { return rows_.stream_state(stream); }

@@ -203,6 +203,14 @@ class SharpModel {
   void SetTimingHook(const TimingHook& hook) { hook_ = hook; }
   const TimingHook& timing_hook() const { return hook_; }
 
+  // Profiling only, never on in production (off by default): every token
+  // of a streaming step joins every mode's target set whatever its distance
+  // to the previous endpoint. That is the work of the worst geometry (every
+  // token within 30 m of every endpoint), reached whatever the scene, for
+  // instruction counts and timing bounds; the outputs are not the model's.
+  void SetProfileFullTargetSets(bool on) { full_target_sets_ = on; }
+  bool profile_full_target_sets() const { return full_target_sets_; }
+
   // Forgets the stream's memory: the next Step is that stream's first. Out of
   // range streams are ignored.
   void ResetStream(int stream) {
@@ -517,7 +525,8 @@ class SharpModel {
     p.relay_index = model::RelayIndex(p.in.timestamp, st.timestamp, Cfg::kFrameRate);
     model::ReprojectPrevious(&st.glo_y_hat[0][0][0], kK, kTf, p.relay_index, p.in.theta, &p.c.previous[0][0]);
     model::MemoryPose(p.in.timestamp, p.in.theta, p.in.origin, st.timestamp, st.theta, st.origin, p.pose);
-    model::TargetCentricEncoder<Cfg>::Forward(w_, p.c.tokens, &p.c.previous[0][0], &p.c.sets, p.arena(), p.ex);
+    model::TargetCentricEncoder<Cfg>::Forward(w_, p.c.tokens, &p.c.previous[0][0], &p.c.sets, p.arena(), p.ex,
+                                              full_target_sets_);
   }
 
   // x = tokens + pos_embed, then the instance-aware context streamer over the memory.
@@ -675,6 +684,7 @@ class SharpModel {
 
   model::SharpWeights w_{};
   bool initialized_ = false;
+  bool full_target_sets_ = false;  // SetProfileFullTargetSets
   TaskRunner* runner_ = nullptr;
   TimingHook hook_{};
   size_t packed_used_ = 0;

@@ -5,7 +5,8 @@
 //   endpoint e_k = previous[k][target_offset] (re-projected into this frame),
 //   heading h_k = atan2 of previous[k][offset] - previous[k][offset - 4];
 //   set_k = tokens with |center - e_k| <= 30 m (strictly greater is out),
-//           plus token 0 (the focal agent) always, in token order;
+//           plus token 0 (the focal agent) always, in token order
+//           (every token with `all_tokens`: profiling only, see Forward);
 //   member feature = token (type-embedded, WITHOUT pos_embed)
 //                    + target_pos_embed([center - e_k, cos(a - h_k), sin(a - h_k)])
 //                    (translated, not rotated, into the endpoint frame);
@@ -63,19 +64,23 @@ class TargetCentricEncoder {
       3 * Pad16(kD);
   static constexpr size_t ScratchFloats(int workers) { return static_cast<size_t>(workers) * kModeScratchFloats; }
 
-  // previous: [K][T_f][2] previous predictions in this frame.
+  // previous: [K][T_f][2] previous predictions in this frame. all_tokens:
+  // every token joins every set whatever its distance (the work of the
+  // worst geometry, every token within 30 m of every endpoint; profiling
+  // only, SharpModel::SetProfileFullTargetSets); false is the model.
   static void Forward(const SharpWeights& w, const SceneTokens<Cfg>& tok, const float* previous,
-                      TargetSets<Cfg>* out, Scratch scratch, const Exec& ex) {
+                      TargetSets<Cfg>* out, Scratch scratch, const Exec& ex, bool all_tokens = false) {
     float* base = scratch.Take(static_cast<size_t>(ex.workers) * kModeScratchFloats);
     auto task = [&](int k, int wk) {
-      Mode(w, tok, previous, k, out, Scratch(base + wk * kModeScratchFloats, kModeScratchFloats), ex.Serial(wk));
+      Mode(w, tok, previous, k, out, Scratch(base + wk * kModeScratchFloats, kModeScratchFloats), ex.Serial(wk),
+           all_tokens);
     };
     ex.For(kK, task);
   }
 
   // Mode k's set; serial on `ex`.
   static void Mode(const SharpWeights& w, const SceneTokens<Cfg>& tok, const float* previous, int k,
-                   TargetSets<Cfg>* out, Scratch scratch, const Exec& exec) {
+                   TargetSets<Cfg>* out, Scratch scratch, const Exec& exec, bool all_tokens) {
     ops::GemmScratch* gs = exec.gemm;
     const int n = tok.count();
     Scratch keep = scratch;
@@ -97,7 +102,7 @@ class TargetCentricEncoder {
           const float rx = tok.center[i][0] - ex;
           const float ry = tok.center[i][1] - ey;
           const float dist = std::sqrt(rx * rx + ry * ry);
-          if (i != 0 && dist > Cfg::kTargetRadius) continue;
+          if (!all_tokens && i != 0 && dist > Cfg::kTargetRadius) continue;
           out->member[k][count] = static_cast<int16_t>(i);
           PoseFeatures(rx, ry, tok.angle[i] - heading, geo + 4 * count);
           ++count;
