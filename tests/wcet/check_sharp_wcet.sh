@@ -75,6 +75,9 @@ run ma_warm 3 ma warm --weights "$data/rt_ma_seed4.bin" --targets 2
 run ma_cold 2 ma cold --weights "$data/rt_ma_seed4.bin" --pack "$data/rt_ma_seed4.pack" --targets 2
 run world_single 2 world warm --weights "$data/rt_seed1.single.bin" --targets 1
 run ma_single 2 ma warm --weights "$data/rt_ma_seed4.single.bin" --targets 2
+run world_full_sets 2 world warm --weights "$data/rt_seed1.single.bin" --targets 2 --profile-full-target-sets
+grep -q '^# full_target_sets: yes' "$out/world_full_sets.csv" && grep -q '^# full_target_sets: no' "$out/world_warm.csv" ||
+  { echo "FAIL: full_target_sets header (yes with --profile-full-target-sets, no without)"; fail=1; }
 grep -qx '# panels: companion' "$out/world_cold.csv" && grep -qx '# panels: buffer' "$out/world_warm.csv" &&
   grep -qx '# panels: single file' "$out/world_single.csv" && grep -qx '# panels: single file' "$out/ma_single.csv" ||
   { echo "FAIL: panels header (companion with --pack, buffer without, the single file's own)"; fail=1; }

@@ -83,10 +83,6 @@ int Check(const Options& o, bool mode_given) {
   if (o.targets == 0) return Fail("--targets is required", nullptr);
   if (o.samples == 0) return Fail("--samples is required", nullptr);
   if (!mode_given) return Fail("--mode is required", nullptr);
-  if (o.full_target_sets) {
-    return Fail("--profile-full-target-sets needs the engines' full-target-set profiling option, "
-                "which this library does not have yet", nullptr);
-  }
   return 0;
 }
 

@@ -22,7 +22,7 @@ struct Options {
   bool corunner = false; // memory-bandwidth co-runner on the other cores
   int cpu = -1;          // pin the measuring thread; -1: not pinned
   bool rt = false;       // SCHED_FIFO where permitted
-  bool full_target_sets = false;  // reserved (docs/wcet.md)
+  bool full_target_sets = false;  // SetProfileFullTargetSets: every target set full (profiling only)
 };
 
 // 0: parsed; 2: usage error (printed to stderr with the usage); 3: --help (printed).

@@ -110,6 +110,7 @@ int RunEngine(Environment& env, int lane_points, Measurement* m) {
   }
   m->kernel_set = ops::KernelSetName(ops::ActiveKernelSet());
   m->capacity = CapacityLine<Cfg>(lane_points);
+  e->SetProfileFullTargetSets(o.full_target_sets);  // the worst geometry whatever the endpoints
   e->SetTimingHook(m->marks.Hook());  // counts only until Reserve and SetSample
   const FullScene gen(lane_points);
   double t = 10.0;
