@@ -33,6 +33,10 @@ sharp_bench_tool(sharp_bench_step bench_step.cpp benchmark::benchmark)
 # sharp_bench_ma_step: the multi-agent step (8 rows at 64/256), first and streaming, 1 and 2 threads.
 sharp_bench_tool(sharp_bench_ma_step bench_ma_step.cpp benchmark::benchmark)
 
+# sharp_bench_world_step: the worst world-level steps (engine/worst_scene.h, full target sets):
+# WorldEngine at 1, 8, 16 targets and the MA engine at 8 rows, first and streaming, 1 and 2 threads.
+sharp_bench_tool(sharp_bench_world_step bench_world_step.cpp benchmark::benchmark)
+
 # sharp_bench_presets: the B = 1 streaming step of AV1, nuScenes and the custom D = 64 set
 # at their default capacities, 1 and 2 threads (docs/presets.md).
 sharp_bench_tool(sharp_bench_presets bench_presets.cpp benchmark::benchmark)
@@ -60,6 +64,10 @@ endif()
 
 sharp_bench_tool(sharp_time_steps sharp_time_steps.cpp ${SHARP_BENCH_NPY_LIB})
 
+# sharp_world_once: one world-engine or MA-engine step at the worst case
+# (engine/worst_scene.h, SetProfileFullTargetSets) between callgrind client requests.
+sharp_bench_tool(sharp_world_once sharp_world_once.cpp)
+
 # GemmNT / GemmNN / GemmPacked / AttendShortSequences / AttendKeyMajor wrapped at link time to count the FLOPs they perform.
 sharp_bench_tool(sharp_flop_model_check flop_model_check.cpp)
 target_link_options(sharp_flop_model_check PRIVATE
@@ -78,7 +86,8 @@ if(SHARP_BUILD_TESTS)
   add_test(NAME bench_step_stack_bound COMMAND sharp_time_steps stack --scene worst --limit-kib 64)
   set_tests_properties(bench_step_stack_bound PROPERTIES FIXTURES_REQUIRED test_blobs
                        ENVIRONMENT "SHARP_TESTDATA=${CMAKE_BINARY_DIR}/testdata" LABELS bench)
-  # Instruction-count invariance under callgrind: ~40 s of CPU, so labelled
+  # Instruction-count invariance under callgrind (model, world and MA steps):
+  # ~3 min of CPU, so labelled
   # "slow" (ctest -LE slow leaves it out); skips (77) in AVX-512 builds, which
   # valgrind 3.19 cannot run.
   find_program(SHARP_VALGRIND valgrind)
@@ -86,7 +95,7 @@ if(SHARP_BUILD_TESTS)
     add_test(NAME bench_instruction_invariance
              COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_instruction_invariance.sh ${CMAKE_BINARY_DIR})
     set_tests_properties(bench_instruction_invariance PROPERTIES FIXTURES_REQUIRED test_blobs SKIP_RETURN_CODE 77
-                         TIMEOUT 300 ENVIRONMENT "SHARP_TESTDATA=${CMAKE_BINARY_DIR}/testdata" LABELS "bench;slow")
+                         TIMEOUT 900 ENVIRONMENT "SHARP_TESTDATA=${CMAKE_BINARY_DIR}/testdata" LABELS "bench;slow")
   endif()
 endif()
 # ---- end measurement side ----
