@@ -37,6 +37,10 @@ sharp_bench_tool(sharp_bench_ma_step bench_ma_step.cpp benchmark::benchmark)
 # WorldEngine at 1, 8, 16 targets and the MA engine at 8 rows, first and streaming, 1 and 2 threads.
 sharp_bench_tool(sharp_bench_world_step bench_world_step.cpp benchmark::benchmark)
 
+# sharp_bench_subnormal: the worst model step on normal inputs against inputs
+# that make intermediates subnormal, with and without FTZ/DAZ (docs/performance.md).
+sharp_bench_tool(sharp_bench_subnormal bench_subnormal.cpp benchmark::benchmark)
+
 # sharp_bench_presets: the B = 1 streaming step of AV1, nuScenes and the custom D = 64 set
 # at their default capacities, 1 and 2 threads (docs/presets.md).
 sharp_bench_tool(sharp_bench_presets bench_presets.cpp benchmark::benchmark)
