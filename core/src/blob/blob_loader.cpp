@@ -541,7 +541,7 @@ struct EntryFields {
 };
 
 EntryFields DecodeEntry(const uint8_t* e) {
-  EntryFields f;
+  EntryFields f{};
   f.dtype = LoadU32(e + ten::kDtype);
   f.ndim = LoadU32(e + ten::kNdim);
   for (uint32_t k = 0; k < blob::kMaxDims; ++k) f.dims[k] = LoadU32(e + ten::kDims + 4 * k);

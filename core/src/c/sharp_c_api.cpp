@@ -36,7 +36,7 @@ using CMaCfg = sharp::Av2MaDefault;
 // Every C status is the C++ one, one for one (status_table.h lists both
 // names; tests/cpp/test_c_api.cpp checks that no C++ status lacks a C name).
 #define SHARP_C_SAME(cpp, c, description) \
-  static_assert(c == static_cast<int32_t>(Status::cpp), #c " != sharp::Status::" #cpp);
+  static_assert((c) == static_cast<int32_t>(Status::cpp), #c " != sharp::Status::" #cpp);
 SHARP_STATUS_TABLE(SHARP_C_SAME)
 #undef SHARP_C_SAME
 
@@ -73,7 +73,7 @@ static_assert(SHARP_OBJECT_VEHICLE == static_cast<int>(scene::ObjectType::kVehic
   X(kOutputs, SHARP_BLOCK_OUTPUTS)                                                                        \
   X(kConsistencyModule, SHARP_BLOCK_CONSISTENCY_MODULE)
 #define SHARP_C_SAME_BLOCK(cpp, c) \
-  static_assert(c == static_cast<int32_t>(sharp::TimedBlock::cpp), #c " != sharp::TimedBlock::" #cpp);
+  static_assert((c) == static_cast<int32_t>(sharp::TimedBlock::cpp), #c " != sharp::TimedBlock::" #cpp);
 SHARP_C_BLOCKS(SHARP_C_SAME_BLOCK)
 #undef SHARP_C_SAME_BLOCK
 

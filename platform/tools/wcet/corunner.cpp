@@ -40,7 +40,7 @@ std::string FindOnPath(const char* name) {
   while (start <= dirs.size()) {
     size_t end = dirs.find(':', start);
     if (end == std::string::npos) end = dirs.size();
-    const std::string file = dirs.substr(start, end - start) + "/" + name;
+    std::string file = dirs.substr(start, end - start) + "/" + name;
     if (end > start && access(file.c_str(), X_OK) == 0) return file;
     start = end + 1;
   }

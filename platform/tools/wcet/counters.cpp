@@ -14,7 +14,7 @@
 namespace sharp::wcet {
 
 uint64_t ThreadCpuNanos() {
-  timespec ts;
+  timespec ts{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
   return static_cast<uint64_t>(ts.tv_sec) * 1000000000ull + static_cast<uint64_t>(ts.tv_nsec);
 }
@@ -25,7 +25,7 @@ CycleCounter::~CycleCounter() {
 
 std::string CycleCounter::Open() {
 #if defined(__linux__) && defined(SYS_perf_event_open)
-  perf_event_attr attr;
+  perf_event_attr attr{};
   std::memset(&attr, 0, sizeof attr);
   attr.type = PERF_TYPE_HARDWARE;
   attr.size = sizeof attr;

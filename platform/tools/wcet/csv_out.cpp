@@ -31,7 +31,7 @@ std::string Hex(uint32_t v) {
 
 std::string UtcNow() {
   const std::time_t t = std::time(nullptr);
-  std::tm tm;
+  std::tm tm{};
   char text[32] = "unknown";
   if (gmtime_r(&t, &tm) != nullptr) std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &tm);
   return text;

@@ -35,7 +35,7 @@ std::string CpuInfoValue(const char* key) {
 // x86: "model name"; ARM: "Hardware", else the implementer/part numbers.
 std::string CpuModel() {
   for (const char* key : {"model name", "Hardware", "Processor", "cpu model"}) {
-    const std::string v = CpuInfoValue(key);
+    std::string v = CpuInfoValue(key);
     if (!v.empty()) return v;
   }
   const std::string impl = CpuInfoValue("CPU implementer"), part = CpuInfoValue("CPU part");
@@ -53,7 +53,7 @@ int OnlineCpus() {
 }
 
 std::string MachineLine() {
-  utsname u;
+  utsname u{};
   std::string os = "unknown OS";
   if (uname(&u) == 0) os = std::string(u.sysname) + " " + u.release + " " + u.machine;
   return CpuModel() + "; " + std::to_string(OnlineCpus()) + " cpus online; " + os;
@@ -69,7 +69,7 @@ std::string PinThread(int cpu) {
 }
 
 std::string MakeRealtime(int priority) {
-  sched_param p;
+  sched_param p{};
   std::memset(&p, 0, sizeof p);
   p.sched_priority = priority;
   const int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &p);
