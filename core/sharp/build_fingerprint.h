@@ -25,6 +25,7 @@ uint32_t LibraryBuildFingerprint();
 
 // Internal linkage on purpose: every translation unit gets its own copy,
 // compiled with its own flags, so the value is the includer's.
+// NOLINTNEXTLINE(cert-dcl59-cpp): internal linkage on purpose: each includer gets its own copy (above)
 namespace {
 
 // Whether this translation unit fuses a * b + c. With a = b = 1 + 2^-12 the

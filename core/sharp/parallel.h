@@ -28,6 +28,7 @@ class TaskRunner {
 };
 
 // Runs every task on the calling thread, in order (the default).
+// NOLINTNEXTLINE(cppcoreguidelines-virtual-class-destructor): final; the base destructor is protected
 class SerialRunner final : public TaskRunner {
  public:
   int workers() const override { return 1; }

@@ -5,6 +5,7 @@
 
 namespace sharp::platform {
 
+// NOLINTNEXTLINE(cppcoreguidelines-no-malloc): the buffer of posix_memalign, owned by AlignedFile
 AlignedFile::~AlignedFile() { std::free(data_); }
 
 bool ReadFileAligned(const char* path, AlignedFile* out) {
@@ -19,11 +20,14 @@ bool ReadFileAligned(const char* path, AlignedFile* out) {
   const size_t capacity = (static_cast<size_t>(size > 0 ? size : 1) + 63) / 64 * 64;
   ok = ok && posix_memalign(&mem, 64, capacity) == 0;
   ok = ok && std::fread(mem, 1, static_cast<size_t>(size), f) == static_cast<size_t>(size);
+  // NOLINTNEXTLINE(cert-err33-c): closing a stream only read: nothing to report
   std::fclose(f);
   if (!ok) {
+    // NOLINTNEXTLINE(cppcoreguidelines-no-malloc): the buffer of posix_memalign, owned by AlignedFile
     std::free(mem);
     return false;
   }
+  // NOLINTNEXTLINE(cppcoreguidelines-no-malloc): the buffer of posix_memalign, owned by AlignedFile
   std::free(out->data_);
   out->data_ = static_cast<uint8_t*>(mem);
   out->size_ = static_cast<size_t>(size);

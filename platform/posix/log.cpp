@@ -5,6 +5,7 @@
 
 namespace sharp::platform {
 
+// NOLINTNEXTLINE(cert-dcl50-cpp): printf-style logging is the platform's API (-Wformat checks callers)
 void Log(const char* format, ...) {
   va_list args;
   va_start(args, format);

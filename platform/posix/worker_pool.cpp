@@ -31,6 +31,7 @@ constexpr int kSpinIterations = 1 << 12;
 
 void FutexWait(std::atomic<uint32_t>* word, uint32_t expected) {
 #if defined(__linux__)
+  // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast): the futex word of a std::atomic<uint32_t>
   syscall(SYS_futex, reinterpret_cast<uint32_t*>(word), FUTEX_WAIT_PRIVATE, expected, nullptr, nullptr, 0);
 #else
   (void)word;
@@ -41,6 +42,7 @@ void FutexWait(std::atomic<uint32_t>* word, uint32_t expected) {
 
 void FutexWakeAll(std::atomic<uint32_t>* word) {
 #if defined(__linux__)
+  // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast): the futex word of a std::atomic<uint32_t>
   syscall(SYS_futex, reinterpret_cast<uint32_t*>(word), FUTEX_WAKE_PRIVATE, 0x7fffffff, nullptr, nullptr, 0);
 #else
   (void)word;

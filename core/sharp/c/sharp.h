@@ -180,8 +180,10 @@ enum sharp_object_type {
 /* One frame of one track, world frame (sharp::scene::TrackFrame). Values of
  * a frame with valid == 0 are never read. */
 typedef struct sharp_track_frame {
+  /* cppcheck-suppress misra-c2012-12.3 ; two declarators, not the comma operator */
   double x, y;      /* metres, box centre */
   double heading;   /* radians, counter-clockwise from world +x */
+  /* cppcheck-suppress misra-c2012-12.3 ; two declarators, not the comma operator */
   double vx, vy;    /* m/s */
   int32_t valid;    /* nonzero: observed in this frame */
 } sharp_track_frame;

@@ -52,6 +52,7 @@ struct WithSpareStreams : Cfg {
 }  // namespace detail
 
 template <class Cfg, class ModelT, int Slots, int Spares>
+// NOLINTNEXTLINE(cppcoreguidelines-special-member-functions): copy deleted; the implicit destructor is right
 class EngineCore {
  public:
   using Model = ModelT;
@@ -187,6 +188,7 @@ class EngineCore {
   void BeginSlots(SlotTable& table, const SceneInput& scene, FreeFn&& free) const {
     table.FreeStale(scene.time_s, options_.slot_retention_s, free);
     for (int t = 0; t < scene.num_targets; ++t) {
+      // cppcheck-suppress shadowFunction ; the local slot index, named as in the rest of this file
       const int slot = table.Find(scene.target_ids[t]);
       if (slot >= 0) table.Protect(slot);
     }

@@ -11,6 +11,7 @@
 namespace sharp {
 
 template <class Cfg>
+// NOLINTNEXTLINE(cppcoreguidelines-pro-type-member-init): filled by the preprocessing before a step reads it
 struct ModelInput {
   static constexpr int kN = Cfg::kMaxAgents;
   static constexpr int kM = Cfg::kMaxLanes;

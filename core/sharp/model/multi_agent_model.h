@@ -26,6 +26,7 @@
 namespace sharp {
 
 template <class Cfg>
+// NOLINTNEXTLINE(cppcoreguidelines-special-member-functions): copy deleted; the implicit destructor is right
 class MultiAgentModel {
  public:
   using Rows = SharpModel<Cfg>;

@@ -72,6 +72,7 @@ struct MultiAgentOf<C, std::void_t<decltype(C::kMultiAgent)>> {
 }  // namespace detail
 
 template <class Cfg>
+// NOLINTNEXTLINE(cppcoreguidelines-special-member-functions): copy deleted; the implicit destructor is right
 class SharpModel {
  public:
   using Input = ModelInput<Cfg>;
@@ -381,6 +382,7 @@ class SharpModel {
   }
 
   // The per-step buffers of one worker's step.
+  // NOLINTNEXTLINE(cppcoreguidelines-pro-type-member-init): per-step working state, written before it is read
   struct Context {
     model::SceneTokens<Cfg> tokens;
     alignas(64) float x[kS][kD];
@@ -395,6 +397,7 @@ class SharpModel {
   };
 
   // One model step as it passes from stage to stage.
+  // NOLINTNEXTLINE(cppcoreguidelines-pro-type-member-init): per-step working state, written before it is read
   struct Pass {
     const Input& in;
     State& state;

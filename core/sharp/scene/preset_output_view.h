@@ -69,6 +69,7 @@ template <int T, int P, class Cfg>
 PresetOutputView<T, P> MakePresetView(ModelInput<Cfg>& in, PreprocessInfo<Cfg>& info) {
   static_assert(Cfg::kHistorySteps == T, "the preset's window length (T_h) differs from the configuration's");
   static_assert(Cfg::kLanePoints == P, "the preset's centerline length differs from the configuration's");
+  // NOLINTNEXTLINE(bugprone-sizeof-expression): an array extent, not a pointer
   static_assert(sizeof in.x_angles[0] / sizeof in.x_angles[0][0] >= T, "x_angles holds at least the window");
   static_assert(Cfg::kMaxAgents <= 32767 && Cfg::kMaxLanes <= 32767, "token indices are int16");
   return PresetOutputView<T, P>{Cfg::kMaxAgents,
@@ -82,6 +83,7 @@ PresetOutputView<T, P> MakePresetView(ModelInput<Cfg>& in, PreprocessInfo<Cfg>& 
                                 in.x_type,
                                 in.x_centers,
                                 &in.x_angles[0][0],
+                                // NOLINTNEXTLINE(bugprone-sizeof-expression): an array extent, not a pointer
                                 static_cast<int>(sizeof in.x_angles[0] / sizeof in.x_angles[0][0]),
                                 in.agent_ids,
                                 in.lane_positions,

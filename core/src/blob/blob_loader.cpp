@@ -365,7 +365,9 @@ Status CheckHeaderFields(const uint8_t* b, bool panel_form, BlobHeaderInfo* info
   }
   // Bounded by the counts: none of these can overflow.
   const uint64_t config_offset = blob::kHeaderSize;
+  // cppcheck-suppress redundantAssignment ; a false positive: a const initialisation, no earlier value
   const uint64_t table_offset = config_offset + uint64_t{blob::kConfigEntrySize} * config_count;
+  // cppcheck-suppress redundantAssignment ; a false positive: a const initialisation, no earlier value
   const uint64_t table_end = table_offset + uint64_t{blob::kTensorEntrySize} * tensor_count;
   if (LoadU64(b + hdr::kConfigOffset) != config_offset) return Status::kBlobBadHeader;
   if (LoadU64(b + hdr::kTableOffset) != table_offset) return Status::kBlobBadHeader;
@@ -410,6 +412,7 @@ Status CheckConfigEntries(const uint8_t* b, uint32_t config_count, uint64_t conf
 // Checks from "blob base not 64-byte aligned" to "config_hash / key not
 // NUL-terminated" (data is not null). Fills `info` on success.
 Status ValidateContainer(const void* data, size_t size, BlobHeaderInfo* info) {
+  // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast): the address's alignment is the check
   if (reinterpret_cast<uintptr_t>(data) % blob::kAlignment != 0) return Status::kBlobMisaligned;
   if (size < blob::kHeaderSize) return Status::kBlobTruncated;
   const uint8_t* b = static_cast<const uint8_t*>(data);
@@ -558,6 +561,7 @@ bool StoredBytes(const EntryFields& f, uint32_t panel, uint64_t* bytes) {
   if (panels && f.ndim < 2) return false;
   *bytes = 4;
   for (uint32_t k = 0; k < f.ndim; ++k) {
+    // cppcheck-suppress redundantAssignment ; a false positive: a const initialisation, no earlier value
     const uint64_t dim = panels && k == 0 ? (uint64_t{f.dims[0]} + panel - 1) / panel * panel : f.dims[k];
     if (!CheckedMul(*bytes, dim, bytes)) return false;
   }
@@ -666,6 +670,7 @@ struct Table {
   const uint8_t* b;
   const BlobHeaderInfo& info;
   const uint8_t* entry(uint32_t i) const {
+    // cppcheck-suppress CastIntegerToAddressAtReturn ; a false positive: pointer plus offset
     return b + static_cast<size_t>(info.table_offset) + size_t{blob::kTensorEntrySize} * i;
   }
   // Index in kTensorTable of entry i; `hint` follows table order (one comparison per entry).
@@ -714,6 +719,8 @@ Status MatchNames(const Table& t, const ModelConfig& config, const float* ptrs[]
     const size_t k = t.Find(i, &hint);  // found: checked above
     if (ptrs[k] != nullptr) return Status::kBlobDuplicateTensor;
     // 64-byte aligned (base and offset are), in bounds: a valid float pointer.
+    // cppcheck-suppress invalidPointerCast ; little-endian binary32 at 64-byte offsets (checked at load)
+    // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast): aligned little-endian floats (checked at load)
     ptrs[k] = reinterpret_cast<const float*>(t.b + static_cast<size_t>(DecodeEntry(t.entry(i)).offset));
   }
   return Status::kOk;

@@ -42,8 +42,11 @@ const float* PackedWeights::Find(const char* name, int n, int k) const {
   if (base_ == nullptr || name == nullptr) return nullptr;
   for (uint32_t i = 0; i < count_; ++i) {
     const uint8_t* e = base_ + pack::kHeaderSize + static_cast<size_t>(i) * pack::kEntrySize;
+    // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast): the NUL-terminated name (checked at load)
     if (std::strcmp(reinterpret_cast<const char*>(e), name) != 0) continue;
     if (static_cast<int64_t>(Le32(e + kEntN)) != n || static_cast<int64_t>(Le32(e + kEntK)) != k) return nullptr;
+    // cppcheck-suppress invalidPointerCast ; little-endian binary32 panels, 64-byte offsets (checked at load)
+    // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast): aligned little-endian floats (checked at load)
     return reinterpret_cast<const float*>(base_ + Le64(e + kEntOffset));
   }
   return nullptr;
@@ -55,6 +58,7 @@ Status LoadPackedWeights(const void* data, size_t size, const WeightBlob& blob, 
   if (data == nullptr || !blob.loaded()) return Status::kInvalidArgument;
   if (blob.panel_form()) return Status::kBlobPanelForm;  // it holds its own panels
   const uint8_t* p = static_cast<const uint8_t*>(data);
+  // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast): the address's alignment is the check
   if (reinterpret_cast<uintptr_t>(p) % pack::kAlignment != 0) return Status::kPackMisaligned;
   if (size < pack::kHeaderSize) return Status::kPackTruncated;
   if (std::memcmp(p, pack::kMagic, sizeof pack::kMagic) != 0) return Status::kPackBadMagic;

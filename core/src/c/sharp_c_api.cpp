@@ -46,6 +46,7 @@ static_assert(SHARP_HISTORY_FRAMES == scene::kHistoryFrames && SHARP_LANE_POINTS
               "sharp.h scene capacities");
 static_assert(SHARP_NUM_MODES == CWorldCfg::kNumModes && SHARP_FUTURE_STEPS == CWorldCfg::kFutureSteps &&
                   SHARP_MAX_AGENTS == CWorldCfg::kMaxAgents && SHARP_NUM_MODES == CMaCfg::kNumModes &&
+                  // NOLINTNEXTLINE(misc-redundant-expression): sharp.h's sizes are checked against each configuration
                   SHARP_FUTURE_STEPS == CMaCfg::kFutureSteps && SHARP_MA_MAX_ROWS == CMaCfg::kMaxRows,
               "sharp.h model sizes");
 static_assert(SHARP_WORLD_SLOTS == CWorldCfg::kMaxStreams && SHARP_WORLD_MAX_TARGETS <= scene::kMaxTargets,
@@ -132,6 +133,7 @@ void ToScene(const sharp_scene_input& in, scene::SceneInput* out) {
 // Where the engine memory fails init, before anything is placed in it.
 Status CheckMemory(const void* memory, size_t size, size_t need, size_t align) {
   if (memory == nullptr) return Status::kInvalidArgument;
+  // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast): the address's alignment is the check
   if (reinterpret_cast<uintptr_t>(memory) % align != 0) return Status::kEngineMemoryMisaligned;
   if (size < need) return Status::kEngineMemoryTooSmall;
   return Status::kOk;
@@ -201,6 +203,7 @@ void CopyStepHeader(const CppResult& r, CResult* out) {
 
 // The PackedWeights view lives beside the blob's: the engine's panels point
 // into the caller's companion bytes through it (unused without a companion).
+// NOLINTNEXTLINE(cppcoreguidelines-pro-type-member-init): the step result is written by every step before it is read
 struct sharp_world_engine {
   static constexpr uint64_t kMagic = 0x31474E4557524853ull;  // "SHRWENG1"
   HandleTag tag;
@@ -212,6 +215,7 @@ struct sharp_world_engine {
   engine::WorldStepResult<CWorldCfg, SHARP_WORLD_MAX_TARGETS> result;
 };
 
+// NOLINTNEXTLINE(cppcoreguidelines-pro-type-member-init): the step result is written by every step before it is read
 struct sharp_ma_engine {
   static constexpr uint64_t kMagic = 0x31474E45414D4853ull;  // "SHMAENG1"
   HandleTag tag;
@@ -251,6 +255,7 @@ constexpr uint64_t Fingerprint<sharp_ma_engine>() {
 
 template <class E>
 bool Trusted(const E* e) {
+  // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast): the address's alignment is the check
   return reinterpret_cast<uintptr_t>(e) % alignof(E) == 0 && e->tag.magic == E::kMagic &&
          e->tag.fingerprint == Fingerprint<E>() && e->tag.self == e;
 }

@@ -226,6 +226,7 @@ class WeightVisitor {
   ~WeightVisitor() = default;
 };
 
+// NOLINTNEXTLINE(cppcoreguidelines-virtual-class-destructor): final; never deleted through a base
 class Packer final : public WeightVisitor {
  public:
   Packer(float* storage, size_t capacity) : storage_(storage), capacity_(capacity) {}
@@ -247,6 +248,7 @@ class Packer final : public WeightVisitor {
 
 // Points each matrix at its panels in the companion file, found by the name
 // of the blob tensor the weight was resolved from.
+// NOLINTNEXTLINE(cppcoreguidelines-virtual-class-destructor): final; never deleted through a base
 class Attacher final : public WeightVisitor {
  public:
   Attacher(const WeightBlob& blob, const PackedWeights& pack) : blob_(blob), pack_(pack) {}

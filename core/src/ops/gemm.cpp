@@ -30,6 +30,7 @@ void GemmPackedRowsAt(int m, int n, int k, const float* a, int lda, const float*
       float* row = scratch->pack + static_cast<size_t>(p) * kGemmPanel;
       for (int j = 0; j < kGemmPanel; ++j) {
         const int r = n0 + j0 + j;
+        // cppcheck-suppress knownConditionTrueFalse ; a false positive: cols < kGemmPanel on the last panel
         row[j] = j < cols ? whole.data[static_cast<size_t>(r / kGemmPanel) * kGemmPanel * k +
                                        static_cast<size_t>(p) * kGemmPanel + r % kGemmPanel]
                           : 0.0f;

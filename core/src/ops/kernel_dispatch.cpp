@@ -62,7 +62,9 @@ bool CpuHas(KernelSet set) {
 // executing instructions the CPU does not have).
 [[noreturn]] void Unsupported() { __builtin_trap(); }
 
+// NOLINTNEXTLINE(cppcoreguidelines-avoid-non-const-global-variables): the one process-wide kernel selection (atomic)
 std::atomic<const KernelTable*> g_active{nullptr};
+// NOLINTNEXTLINE(cppcoreguidelines-avoid-non-const-global-variables): the test hook hiding kernel sets (atomic)
 std::atomic<uint32_t> g_hidden{0};  // HideKernelSetsForTesting
 
 const KernelTable& Active() {

@@ -112,6 +112,7 @@ inline float CdistDirect(float ax, float ay, float px, float py) {
 // place (idx[0..k)). n is small (<= 512); std::sort does not allocate.
 template <class Key>
 void KeepNearest(int16_t* idx, int n, const Key* key, int k) {
+  // cppcheck-suppress arrayIndexThenCheck ; a false positive: a < b is the tie-break of the order, not a bound
   std::sort(idx, idx + n, [key](int16_t a, int16_t b) { return key[a] < key[b] || (key[a] == key[b] && a < b); });
   std::sort(idx, idx + k);
 }

@@ -43,6 +43,7 @@ Status FindTarget(const Prepared& scene, int64_t target_id, int* target) {
   }
   if (*target < 0) return Status::kSceneTargetNotFound;
   if (scene.dropped[*target]) return Status::kSceneBadTrack;
+  // cppcheck-suppress compareBoolExpressionWithInt ; kWindowOf<Prepared> is a variable template, not a comparison
   if (!scene.valid[*target][kWindowOf<Prepared> - 1]) return Status::kSceneTargetNotObserved;
   return Status::kOk;
 }
@@ -95,6 +96,7 @@ template <bool kWithPosition, class Frame, class Prepared, class Scratch, class 
 int SelectAgents(const Frame& f, const Prepared& scene, int target, Dist radius, Scratch& ws) {
   static_assert(std::is_same_v<Dist, decltype(RadiusDistance(f, 0.0f, 0.0f))>,
                 "the radius in the distance's precision");
+  // cppcheck-suppress compareBoolExpressionWithInt ; kWindowOf<Prepared> is a variable template, not a comparison
   constexpr int kLast = kWindowOf<Prepared> - 1;
   int num_agents = 0;
   for (int i = -1; i < scene.num_tracks; ++i) {
@@ -212,7 +214,9 @@ void FillAgentRow(const PresetOutputView<T, P>& out, int r, const Frame& f, cons
       out.x_velocity_diff[r][t] = both ? speed[t] - speed[t - 1] : 0.0f;
     }
   }
+  // cppcheck-suppress uninitvar ; a false positive: px and py were filled for every t < T above
   out.x_centers[r][0] = px[T - 1];
+  // cppcheck-suppress uninitvar ; a false positive: px and py were filled for every t < T above
   out.x_centers[r][1] = py[T - 1];
   out.x_key_valid_mask[r] = any;
   out.x_type[r] = type;
@@ -250,7 +254,9 @@ void WriteLanes(const PresetOutputView<T, P>& out, const Frame& f, const Prepare
     const int l = ws.lane_list[r];
     float x[P], y[P];
     for (int p = 0; p < P; ++p) Rotate(f, scene.lane_xy[l][p][0], scene.lane_xy[l][p][1], &x[p], &y[p]);
+    // cppcheck-suppress uninitvar ; a false positive: the loop above filled x and y through Rotate
     out.lane_centers[r][0] = (x[kPivot] + x[kPivot + 1]) * 0.5f;
+    // cppcheck-suppress uninitvar ; a false positive: the loop above filled x and y through Rotate
     out.lane_centers[r][1] = (y[kPivot] + y[kPivot + 1]) * 0.5f;
     out.lane_angles[r] = torch_math::Atan2(y[kPivot + 1] - y[kPivot], x[kPivot + 1] - x[kPivot]);
     const uint32_t bits = ws.lane_valid_bits[l];

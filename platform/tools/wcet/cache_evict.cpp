@@ -15,6 +15,7 @@ size_t ReadSysfsSize(const std::string& path) {
   if (f == nullptr) return 0;
   char text[64] = {};
   const bool ok = std::fgets(text, sizeof text, f) != nullptr;
+  // NOLINTNEXTLINE(cert-err33-c): closing a stream only read: nothing to report
   std::fclose(f);
   if (!ok) return 0;
   char* end = nullptr;
@@ -36,6 +37,7 @@ size_t SysfsLargestCache() {
     char type[32] = {};
     if (f != nullptr) {
       if (std::fgets(type, sizeof type, f) == nullptr) type[0] = '\0';
+      // NOLINTNEXTLINE(cert-err33-c): closing a stream only read: nothing to report
       std::fclose(f);
     }
     if (std::strncmp(type, "Instruction", 11) != 0 && bytes > best) best = bytes;

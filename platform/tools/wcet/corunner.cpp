@@ -95,6 +95,7 @@ bool CoRunner::StartStressNg(const std::vector<int>& cpus, size_t bytes) {
       dup2(null, 1);
       dup2(null, 2);
     }
+    // NOLINTNEXTLINE(cppcoreguidelines-pro-type-const-cast): execv's historical char* const* signature
     execv(exe.c_str(), const_cast<char* const*>(argv));
     _exit(127);
   }

@@ -25,6 +25,7 @@ std::string FileLine(const std::string& path, size_t bytes) {
 
 std::string Hex(uint32_t v) {
   char text[16];
+  // NOLINTNEXTLINE(cert-err33-c): 10 characters always fit the buffer of 16
   std::snprintf(text, sizeof text, "0x%08" PRIx32, v);
   return text;
 }
@@ -33,6 +34,7 @@ std::string UtcNow() {
   const std::time_t t = std::time(nullptr);
   std::tm tm{};
   char text[32] = "unknown";
+  // NOLINTNEXTLINE(cert-err33-c): on failure the text stays "unknown"
   if (gmtime_r(&t, &tm) != nullptr) std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &tm);
   return text;
 }

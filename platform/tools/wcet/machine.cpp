@@ -26,6 +26,7 @@ std::string CpuInfoValue(const char* key) {
     if (colon == nullptr) continue;
     value = colon + 1;
   }
+  // NOLINTNEXTLINE(cert-err33-c): closing a stream only read: nothing to report
   std::fclose(f);
   while (!value.empty() && (value.front() == ' ' || value.front() == '\t')) value.erase(0, 1);
   while (!value.empty() && (value.back() == '\n' || value.back() == ' ')) value.pop_back();

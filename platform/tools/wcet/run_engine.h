@@ -114,6 +114,7 @@ int RunEngine(Environment& env, int lane_points, Measurement* m) {
   e->SetTimingHook(m->marks.Hook());  // counts only until Reserve and SetSample
   const FullScene gen(lane_points);
   double t = 10.0;
+  // NOLINTNEXTLINE(cert-flp30-c): the induction variable is i; t is the scene time it carries
   for (long i = 0; i < o.warmup; ++i, t += 1.0) {
     gen.Fill(t, o.targets, scene.get());
     const size_t before = m->marks.counted();

@@ -8,6 +8,7 @@ void ScaleColumns(float* x, int ldx, int rows, int cols, float divisor) {
   }
 }
 
+// NOLINTNEXTLINE(bugprone-integer-division): head_dim = dim // heads as in the reference, then its sqrt
 float HeadDivisor(int dim, int heads) { return std::sqrt(static_cast<float>(dim / heads)); }
 
 // Softmax of one logits row; padding keys hold -inf (their weight is 0). A row
@@ -69,9 +70,11 @@ float BiasAndMax(float* row, int n, const float* bias, const float* key_bias) {
       v = v + b;
     }
     if (bias != nullptr || key_bias != nullptr) std::memcpy(row + j, &v, sizeof v);  // else unchanged
+    // cppcheck-suppress legacyUninitvar ; lanes is read only after j == 0 set it
     lanes = j == 0 ? v : vec::MaxKeepSecond(v, lanes);
   }
   float t[16];
+  // cppcheck-suppress uninitvar ; n >= 16 (the contract above): the loop set every lane
   std::memcpy(t, &lanes, sizeof t);
   for (int q = 0; j < n; ++j, ++q) {
     float x = row[j];
@@ -156,6 +159,7 @@ void BiasedSoftmaxRows(float* logits, int ld, int nrows, int n, const float* bia
       m[r] = BiasAndMax(rows[r], n, bias != nullptr ? bias + (i0 + r) * ld_bias : nullptr, key_bias);
       all_finite = all_finite && m[r] != kNoKeys;
     }
+    // cppcheck-suppress knownConditionTrueFalse ; a false positive: g is 4 except on the last group of rows
     if (g == 4 && all_finite) {
       ExpAndNormalize<4>(rows, m, n);
       continue;

@@ -133,6 +133,7 @@ inline F16 ExpImpl(F16 x) {
   F16 y = p * Pow2I(n1);
   y = y * Pow2I(n - n1);
   if (!kNonPositive) y = Select(x > Splat(88.7228394f), Splat(__builtin_inff()), y);
+  // NOLINTNEXTLINE(misc-redundant-expression): x != x is the NaN test of a vector
   return kNaNIsX ? Select(x != x, x, y) : y;
 #endif
 }
@@ -187,6 +188,7 @@ inline F16 GeluF(F16 x) {
   for (int i = 3; i >= 0; --i) p = MulAdd(p, t, Splat(kGeluA[i]));
   const F16 erfc = (t * p) * e;
   const F16 phi2 = Select(zs >= Splat(0.0f), Splat(2.0f) - erfc, erfc);
+  // NOLINTNEXTLINE(misc-redundant-expression): x != x is the NaN test of a vector
   return Select(x != x, x, (x * Splat(0.5f)) * phi2);  // NaN: x itself (its bits on every ISA)
 }
 #endif
