@@ -118,8 +118,8 @@ struct MhaShape {
 };
 
 constexpr size_t MultiHeadAttentionScratchFloats(int total_queries, int total_keys, int keys_per_seq, int dim) {
-  return static_cast<size_t>(total_queries) * dim * 2 + static_cast<size_t>(total_keys) * dim * 2 +
-         AttendScratchFloats(keys_per_seq);
+  return static_cast<size_t>(total_queries) * static_cast<size_t>(dim) * 2 +
+         static_cast<size_t>(total_keys) * static_cast<size_t>(dim) * 2 + AttendScratchFloats(keys_per_seq);
 }
 
 void MultiHeadAttention(const MhaWeights& w, const MhaShape& shape, const float* query, int ldq, const float* key,

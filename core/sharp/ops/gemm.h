@@ -104,7 +104,7 @@ constexpr bool PackedRowsViewable(int n0) { return n0 % kGemmPanel == 0; }
 
 inline PackedView PackedRows(const float* packed, int k, int n0) {
   PackedView v;
-  v.data = packed + static_cast<size_t>(n0) * k;
+  v.data = packed + static_cast<size_t>(n0) * static_cast<size_t>(k);
   v.k_stride = k;
   return v;
 }

@@ -56,7 +56,8 @@ inline float MaxFixed(const float* x, int n) {
     F16 v;
     __builtin_memcpy(&v, x + i, sizeof v);
     const I16 gt = v > l;
-    l = (F16)(((I16)v & gt) | ((I16)l & ~gt));  // vector casts reinterpret the bits
+    // vector casts reinterpret the bits
+    l = reinterpret_cast<F16>((reinterpret_cast<I16>(v) & gt) | (reinterpret_cast<I16>(l) & ~gt));
   }
   float t[16];
   __builtin_memcpy(t, &l, sizeof t);

@@ -60,7 +60,7 @@ constexpr float kSmallReductionLimit = 1.6e6f;
 
 // x = k * pi/2 + r, |r| <= pi/4, for |x| < kSmallReductionLimit; returns k mod 4.
 int Reduce(float x, double* r) {
-  const double xd = x;
+  const double xd = static_cast<double>(x);
   const double k = (xd * kTwoOverPi + kRound) - kRound;
   *r = (xd - k * kPio2Hi) - k * kPio2Lo;
   const int64_t ki = static_cast<int64_t>(k);
@@ -138,8 +138,8 @@ double AtanUnit(double t) {
 
 void SinCosD(float x, double* s, double* c) {
   if (!(x == x)) {
-    *s = x;
-    *c = x;
+    *s = static_cast<double>(x);
+    *c = static_cast<double>(x);
     return;
   }
   const float ax = x < 0.0f ? -x : x;
@@ -188,7 +188,7 @@ float CosF(float x) {
 
 float Atan2F(float y, float x) {
   if (!(x == x) || !(y == y)) return x + y;
-  const double xd = x, yd = y;
+  const double xd = static_cast<double>(x), yd = static_cast<double>(y);
   const double ax = xd < 0.0 ? -xd : xd;
   const double ay = yd < 0.0 ? -yd : yd;
   const bool y_neg = std::signbit(y);

@@ -7,7 +7,7 @@ namespace sharp::ops {
 
 void PackWeights(int n, int k, const float* w, int ldw, float* packed) {
   for (int j0 = 0; j0 < n; j0 += kGemmPanel) {
-    float* panel = packed + static_cast<size_t>(j0) * k;
+    float* panel = packed + static_cast<size_t>(j0) * static_cast<size_t>(k);
     for (int j = 0; j < kGemmPanel; ++j) {
       if (j0 + j < n) {
         const float* wj = w + static_cast<long>(j0 + j) * ldw;
@@ -31,8 +31,8 @@ void GemmPackedRowsAt(int m, int n, int k, const float* a, int lda, const float*
       for (int j = 0; j < kGemmPanel; ++j) {
         const int r = n0 + j0 + j;
         // cppcheck-suppress knownConditionTrueFalse ; a false positive: cols < kGemmPanel on the last panel
-        row[j] = j < cols ? whole.data[static_cast<size_t>(r / kGemmPanel) * kGemmPanel * k +
-                                       static_cast<size_t>(p) * kGemmPanel + r % kGemmPanel]
+        row[j] = j < cols ? whole.data[static_cast<size_t>(r / kGemmPanel) * kGemmPanel * static_cast<size_t>(k) +
+                                       static_cast<size_t>(p) * kGemmPanel + static_cast<size_t>(r % kGemmPanel)]
                           : 0.0f;
       }
     }
@@ -45,7 +45,8 @@ void GemmPackedRowsAt(int m, int n, int k, const float* a, int lda, const float*
 
 void UnpackWeights(int n, int k, const PackedView& w, float* out, int ldo) {
   for (int j = 0; j < n; ++j) {
-    const float* panel = w.data + static_cast<size_t>(j / kGemmPanel) * kGemmPanel * w.k_stride + j % kGemmPanel;
+    const float* panel =
+        w.data + static_cast<size_t>(j / kGemmPanel) * kGemmPanel * static_cast<size_t>(w.k_stride) + j % kGemmPanel;
     float* oj = out + static_cast<long>(j) * ldo;
     for (int p = 0; p < k; ++p) oj[p] = panel[static_cast<size_t>(p) * kGemmPanel];
   }

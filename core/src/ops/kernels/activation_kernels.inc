@@ -18,12 +18,12 @@ void InPlace16(float* x, int n) {
   }
   if (i < n) {
     float t[16] = {};
-    __builtin_memcpy(t, x + i, sizeof(float) * (n - i));
+    __builtin_memcpy(t, x + i, sizeof(float) * static_cast<size_t>(n - i));
     vec::F16 v;
     __builtin_memcpy(&v, t, sizeof v);
     v = Op::Apply(v);
     __builtin_memcpy(t, &v, sizeof v);
-    __builtin_memcpy(x + i, t, sizeof(float) * (n - i));
+    __builtin_memcpy(x + i, t, sizeof(float) * static_cast<size_t>(n - i));
   }
 }
 

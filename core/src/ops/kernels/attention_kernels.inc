@@ -30,12 +30,12 @@ void SoftmaxRow(float* row, int n) {
   }
   if (j < n) {
     float t[16] = {};
-    std::memcpy(t, row + j, sizeof(float) * (n - j));
+    std::memcpy(t, row + j, sizeof(float) * static_cast<size_t>(n - j));
     vec::F16 v;
     std::memcpy(&v, t, sizeof v);
     v = vec::ExpNonPositiveF(v - mv);  // v <= max
     std::memcpy(t, &v, sizeof v);
-    std::memcpy(row + j, t, sizeof(float) * (n - j));
+    std::memcpy(row + j, t, sizeof(float) * static_cast<size_t>(n - j));
   }
   const float inv = 1.0f / SumFixed(row, n);
   for (int i = 0; i < n; ++i) row[i] = row[i] * inv;
@@ -96,8 +96,8 @@ template <int kRows>
 void ExpAndNormalize(float* const* rows, const float* m, int n) {
   using vec::F16;
   const int full = n / 16 * 16;
-  F8 sum8[kRows];
-  F16 mv[kRows];
+  F8 sum8[size_t{kRows}];
+  F16 mv[size_t{kRows}];
   for (int r = 0; r < kRows; ++r) {
     sum8[r] = F8{0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f};
     mv[r] = vec::Splat(m[r]);
@@ -118,12 +118,12 @@ void ExpAndNormalize(float* const* rows, const float* m, int n) {
     std::memcpy(l, &sum8[r], sizeof l);
     if (full < n) {
       float e[16] = {};
-      std::memcpy(e, row + full, sizeof(float) * (n - full));
+      std::memcpy(e, row + full, sizeof(float) * static_cast<size_t>(n - full));
       F16 v;
       std::memcpy(&v, e, sizeof v);
       v = vec::ExpNonPositiveF(v - mv[r]);  // v <= max
       std::memcpy(e, &v, sizeof v);
-      std::memcpy(row + full, e, sizeof(float) * (n - full));
+      std::memcpy(row + full, e, sizeof(float) * static_cast<size_t>(n - full));
       for (int q = 0; q < n - full; ++q) l[q % 8] += e[q];
     }
     const float inv = 1.0f / (((l[0] + l[4]) + (l[2] + l[6])) + ((l[1] + l[5]) + (l[3] + l[7])));
@@ -177,7 +177,7 @@ void BiasedSoftmaxRows(float* logits, int ld, int nrows, int n, const float* bia
 // PackWeights for the columns the GEMM reads (no zero padding past n).
 void PackKeys(int n, int k, const float* w, int ldw, float* packed) {
   for (int j0 = 0; j0 < n; j0 += kGemmPanel) {
-    float* panel = packed + static_cast<size_t>(j0) * k;
+    float* panel = packed + static_cast<size_t>(j0) * static_cast<size_t>(k);
     const int cols = n - j0 < kGemmPanel ? n - j0 : kGemmPanel;
     for (int j = 0; j < cols; ++j) {
       const float* wj = w + static_cast<long>(j0 + j) * ldw;
@@ -286,8 +286,9 @@ void MultiHeadAttention(const MhaWeights& w, const MhaShape& s, const float* que
   const int nk = s.batch * s.keys_per_seq;
   // Layout: [q | k | v] projections (sized for the general case), attention output, softmax scratch.
   float* proj = scratch;
-  float* attn = proj + static_cast<size_t>(nq) * d + static_cast<size_t>(nk) * 2 * d;
-  float* soft = attn + static_cast<size_t>(nq) * d;
+  float* attn =
+      proj + static_cast<size_t>(nq) * static_cast<size_t>(d) + static_cast<size_t>(nk) * 2 * static_cast<size_t>(d);
+  float* soft = attn + static_cast<size_t>(nq) * static_cast<size_t>(d);
   AttendArgs a;
   a.batch = s.batch;
   a.queries_per_seq = s.queries_per_seq;
@@ -307,7 +308,7 @@ void MultiHeadAttention(const MhaWeights& w, const MhaShape& s, const float* que
     a.ldq = a.ldk = a.ldv = 3 * d;
   } else {
     float* q = proj;
-    float* kv = proj + static_cast<size_t>(nq) * d;
+    float* kv = proj + static_cast<size_t>(nq) * static_cast<size_t>(d);
     self::ProjectQueries(w, d, s.heads, query, ldq, nq, q, d, gs);
     if (key == value && ldk == ldv) {
       self::ProjectKeysValues(w, d, key, ldk, nk, kv, 2 * d, gs);

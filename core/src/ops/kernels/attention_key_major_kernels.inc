@@ -45,7 +45,7 @@ constexpr int kKeyMajorHeadDim = 16;
 // key inner): one key alone would be a chain of 16 dependent FMAs.
 template <int G>
 inline void LogitsGroup(const __m512* qt, const float* kr, int ldk, const float* kb, float* lt, __m512* mx) {
-  __m512 acc[G];
+  __m512 acc[size_t{G}];
 #pragma GCC unroll 12
   for (int g = 0; g < G; ++g) acc[g] = _mm512_setzero_ps();
   for (int p = 0; p < kKeyMajorHeadDim; ++p) {  // not unrolled: 128 distinct addresses would spill

@@ -39,14 +39,14 @@ template <int G>
 void AttendQueryGroup(int nk, const __m512* ktv, __m512 key_bias, bool has_pad, const float* q, int ldq,
                       const float* v, int ldv, const float* bias, int ld_bias, float* out, int ldo) {
   const __mmask16 valid = static_cast<__mmask16>((1u << nk) - 1u);
-  __m512 acc[G];
+  __m512 acc[size_t{G}];
   for (int i = 0; i < G; ++i) acc[i] = _mm512_setzero_ps();
   for (int p = 0; p < kHeadDim; ++p) {
     for (int i = 0; i < G; ++i) {
       acc[i] = _mm512_fmadd_ps(_mm512_set1_ps(q[static_cast<long>(i) * ldq + p]), ktv[p], acc[i]);
     }
   }
-  alignas(64) float pr[G][16];
+  alignas(64) float pr[size_t{G}][16];
   for (int i = 0; i < G; ++i) {
     __m512 x = acc[i];
     if (bias != nullptr) x = _mm512_add_ps(x, _mm512_maskz_loadu_ps(valid, bias + static_cast<long>(i) * ld_bias));
@@ -69,7 +69,7 @@ void AttendQueryGroup(int nk, const __m512* ktv, __m512 key_bias, bool has_pad, 
     const float sum = _mm_cvtss_f32(_mm_add_ss(l2, _mm_shuffle_ps(l2, l2, 1)));
     _mm512_store_ps(pr[i], _mm512_mul_ps(e, _mm512_set1_ps(1.0f / sum)));
   }
-  __m512 o[G];
+  __m512 o[size_t{G}];
   for (int i = 0; i < G; ++i) o[i] = _mm512_setzero_ps();
   for (int j = 0; j < nk; ++j) {
     const __m512 vj = _mm512_loadu_ps(v + static_cast<long>(j) * ldv);

@@ -190,18 +190,18 @@ struct TileArgs {
 // One MR x NV tile; the last vector has t.tail valid columns when kTail.
 template <int MR, int NV, bool kTail>
 void Tile(const TileArgs& t) {
-  V acc[MR][NV];
+  V acc[size_t{MR}][size_t{NV}];
 #pragma GCC unroll 8
   for (int r = 0; r < MR; ++r) {
 #pragma GCC unroll 4
     for (int v = 0; v < NV; ++v) acc[r][v] = Isa::Zero();
   }
-  const float* ar[MR];
+  const float* ar[size_t{MR}];
 #pragma GCC unroll 8
   for (int r = 0; r < MR; ++r) ar[r] = t.a + static_cast<long>(r) * t.lda;
   const float* bp = t.b;
   for (int p = 0; p < t.k; ++p, bp += t.ldb) {
-    V bv[NV];
+    V bv[size_t{NV}];
 #pragma GCC unroll 4
     for (int v = 0; v < NV; ++v) {
       bv[v] = (kTail && v == NV - 1) ? Isa::LoadN(bp + v * kW, t.tail) : Isa::Load(bp + v * kW);
@@ -213,7 +213,7 @@ void Tile(const TileArgs& t) {
       for (int v = 0; v < NV; ++v) acc[r][v] = Isa::Step(av, bv[v], acc[r][v]);
     }
   }
-  V bias[NV];
+  V bias[size_t{NV}];
 #pragma GCC unroll 4
   for (int v = 0; v < NV; ++v) bias[v] = Isa::Zero();
   if (t.bias != nullptr) {
@@ -326,7 +326,7 @@ void GemmPacked(int m, int n, int k, const float* a, int lda, const PackedView& 
               nullptr, ep.row_add_ld, ep.row_add_every, 0};
   for (int j0 = 0; j0 < n; j0 += kGemmPanel) {
     const int cols = n - j0 < kGemmPanel ? n - j0 : kGemmPanel;
-    t.b = w.data + static_cast<size_t>(j0) * w.k_stride;
+    t.b = w.data + static_cast<size_t>(j0) * static_cast<size_t>(w.k_stride);
     t.c = c + j0;
     t.bias = ep.bias != nullptr ? ep.bias + j0 : nullptr;
     t.row_add = ep.row_add != nullptr ? ep.row_add + j0 : nullptr;

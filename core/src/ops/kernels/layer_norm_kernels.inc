@@ -21,14 +21,14 @@ inline float Combine8(const F8& l) { return ((l[0] + l[4]) + (l[2] + l[6])) + ((
 template <int kRows>
 void LayerNormRows(const float* x, int ldx, int dim, const float* weight, const float* bias, float* y, int ldy,
                    float eps, float inv_dim) {
-  const float* xr[kRows];
+  const float* xr[size_t{kRows}];
   for (int r = 0; r < kRows; ++r) xr[r] = x + static_cast<long>(r) * ldx;
-  F8 l[kRows];
+  F8 l[size_t{kRows}];
   for (int r = 0; r < kRows; ++r) l[r] = Splat8(0.0f);
   for (int i = 0; i < dim; i += 8) {
     for (int r = 0; r < kRows; ++r) l[r] += Load8(xr[r] + i);
   }
-  F8 mean[kRows];
+  F8 mean[size_t{kRows}];
   for (int r = 0; r < kRows; ++r) mean[r] = Splat8(Combine8(l[r]) * inv_dim);
   for (int r = 0; r < kRows; ++r) l[r] = Splat8(0.0f);
   for (int i = 0; i < dim; i += 8) {
@@ -37,7 +37,7 @@ void LayerNormRows(const float* x, int ldx, int dim, const float* weight, const 
       l[r] += d * d;
     }
   }
-  F8 rstd[kRows];
+  F8 rstd[size_t{kRows}];
   for (int r = 0; r < kRows; ++r) rstd[r] = Splat8(1.0f / std::sqrt(Combine8(l[r]) * inv_dim + eps));
   for (int r = 0; r < kRows; ++r) {
     float* yr = y + static_cast<long>(r) * ldy;
