@@ -58,7 +58,7 @@ class AgentEncoder {
       Scratch s = scratch;
       float* feat = s.Take(static_cast<size_t>(kRows) * kF);
       float* x = s.Take(static_cast<size_t>(kRows) * kD);
-      uint8_t padding[kRows];
+      uint8_t padding[size_t{kRows}];
       for (int a = 0; a < na; ++a) {
         const int r = rows[a0 + a];
         for (int t = 0; t < kT; ++t) {

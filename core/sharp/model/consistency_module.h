@@ -112,8 +112,8 @@ class ConsistencyModule {
       const float* te = w.actor_type_embed + static_cast<size_t>(type) * kD;
       const float* pr = pos + static_cast<size_t>(r) * kD;
       for (int k = 0; k < kK; ++k) {
-        const float* m = x_modes + (static_cast<size_t>(r) * kK + k) * kD;
-        float* o = x + (static_cast<size_t>(r) * kK + k) * kD;
+        const float* m = x_modes + (static_cast<size_t>(r) * kK + static_cast<size_t>(k)) * kD;
+        float* o = x + (static_cast<size_t>(r) * kK + static_cast<size_t>(k)) * kD;
         for (int j = 0; j < kD; ++j) o[j] = m[j] + (pr[j] + te[j]);
       }
       if (trace != nullptr) {
@@ -130,7 +130,7 @@ class ConsistencyModule {
     const int tokens = n * kK;
     for (int i = 0; i < kConsistencyDepth; ++i) {
       SelfAttentionBlock(w.blocks1[i], kDims, x, 1, tokens, nullptr, s.Rest(), ex);
-      if (trace != nullptr) std::memcpy(trace->blocks1[i], x, sizeof(float) * tokens * kD);
+      if (trace != nullptr) std::memcpy(trace->blocks1[i], x, sizeof(float) * static_cast<size_t>(tokens) * kD);
     }
   }
 
@@ -139,8 +139,8 @@ class ConsistencyModule {
                                  const Exec& ex, ConsistencyTrace<Cfg>* trace) {
     for (int k = 0; k < kK; ++k) {
       for (int r = 0; r < n; ++r) {
-        std::memcpy(xt + (static_cast<size_t>(k) * n + r) * kD, x + (static_cast<size_t>(r) * kK + k) * kD,
-                    sizeof(float) * kD);
+        std::memcpy(xt + (static_cast<size_t>(k) * static_cast<size_t>(n) + static_cast<size_t>(r)) * kD,
+                    x + (static_cast<size_t>(r) * kK + static_cast<size_t>(k)) * kD, sizeof(float) * kD);
       }
     }
     for (int i = 0; i < kConsistencyDepth; ++i) {
@@ -164,7 +164,7 @@ class ConsistencyModule {
   static void ScoreWorlds(const ConsistencyWeights& w, int n, const float* xt, const float* traj, float* hidden,
                           float* mid, float* pooled, float* pi, ops::GemmScratch* gs,
                           ConsistencyTrace<Cfg>* trace) {
-    bool pooled_row[kR];
+    bool pooled_row[size_t{kR}];
     int count = 0;
     for (int r = 0; r < n; ++r) {
       const bool standing = r > 0 && AnyEndpointWithinOneMetre(traj + static_cast<size_t>(r) * 2 * kTf, kK,
@@ -179,7 +179,7 @@ class ConsistencyModule {
       for (int j = 0; j < kD; ++j) p[j] = 0.0f;
       for (int r = 0; r < n; ++r) {
         if (!pooled_row[r]) continue;
-        const float* xr = xt + (static_cast<size_t>(k) * n + r) * kD;
+        const float* xr = xt + (static_cast<size_t>(k) * static_cast<size_t>(n) + static_cast<size_t>(r)) * kD;
         for (int j = 0; j < kD; ++j) p[j] = p[j] + xr[j];
       }
       for (int j = 0; j < kD; ++j) p[j] = p[j] / divisor;
@@ -198,7 +198,8 @@ class ConsistencyModule {
   static void WriteOutputs(int n, const float* traj, const float* xt, float* y_hat, float* x_mode) {
     for (int k = 0; k < kK; ++k) {
       for (int r = 0; r < n; ++r) {
-        const size_t src = static_cast<size_t>(k) * n + r, dst = static_cast<size_t>(k) * kR + r;
+        const size_t src = static_cast<size_t>(k) * static_cast<size_t>(n) + static_cast<size_t>(r),
+                     dst = static_cast<size_t>(k) * kR + static_cast<size_t>(r);
         std::memcpy(y_hat + dst * 2 * kTf, traj + src * 2 * kTf, sizeof(float) * 2 * kTf);
         std::memcpy(x_mode + dst * kD, xt + src * kD, sizeof(float) * kD);
       }
@@ -208,14 +209,15 @@ class ConsistencyModule {
   // [K][n][D] -> [K][kR][D].
   static void TraceWorlds(const float* xt, int n, float* out) {
     for (int k = 0; k < kK; ++k) {
-      std::memcpy(out + static_cast<size_t>(k) * kR * kD, xt + static_cast<size_t>(k) * n * kD,
-                  sizeof(float) * n * kD);
+      std::memcpy(out + static_cast<size_t>(k) * kR * kD, xt + static_cast<size_t>(k) * static_cast<size_t>(n) * kD,
+                  sizeof(float) * static_cast<size_t>(n) * kD);
     }
   }
   static void TraceWorldTrajectories(const float* traj, int n, float* out) {
     for (int k = 0; k < kK; ++k) {
-      std::memcpy(out + static_cast<size_t>(k) * kR * 2 * kTf, traj + static_cast<size_t>(k) * n * 2 * kTf,
-                  sizeof(float) * n * 2 * kTf);
+      std::memcpy(out + static_cast<size_t>(k) * kR * 2 * kTf,
+                  traj + static_cast<size_t>(k) * static_cast<size_t>(n) * 2 * kTf,
+                  sizeof(float) * static_cast<size_t>(n) * 2 * kTf);
     }
   }
 };

@@ -85,7 +85,7 @@ class ContextStreamer {
       if (blk.id_bias_logit != nullptr) {
         const float strength = ops::SigmoidF(*blk.id_bias_logit) * Cfg::kMaxIdBias;
         for (int i = 0; i < na; ++i) {
-          float* bi = bias + static_cast<size_t>(i) * nm;
+          float* bi = bias + static_cast<size_t>(i) * static_cast<size_t>(nm);
           for (int j = 0; j < nm; ++j) bi[j] = ids[i] == mem_ids[j] ? strength : 0.0f;
         }
         seg[0].bias = bias;

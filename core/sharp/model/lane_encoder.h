@@ -174,11 +174,11 @@ class LaneEncoder {
  private:
   static void MaxOverPoints(const float* x, int lanes, int width, float* out) {
     for (int l = 0; l < lanes; ++l) {
-      float* o = out + static_cast<size_t>(l) * width;
-      const float* xl = x + static_cast<size_t>(l) * kP * width;
+      float* o = out + static_cast<size_t>(l) * static_cast<size_t>(width);
+      const float* xl = x + static_cast<size_t>(l) * kP * static_cast<size_t>(width);
       for (int i = 0; i < width; ++i) o[i] = xl[i];
       for (int p = 1; p < kP; ++p) {
-        const float* xp = xl + static_cast<size_t>(p) * width;
+        const float* xp = xl + static_cast<size_t>(p) * static_cast<size_t>(width);
         for (int i = 0; i < width; ++i) o[i] = xp[i] > o[i] ? xp[i] : o[i];
       }
     }

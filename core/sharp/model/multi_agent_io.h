@@ -13,6 +13,8 @@
 // Rows >= num_rows are zero.
 #pragma once
 
+#include <cstddef>
+
 namespace sharp {
 
 template <class Cfg>
@@ -24,14 +26,14 @@ struct MultiAgentOutput {
   int num_rows = 0;
 
   // Each row's single-agent output (official out['y_hat'][..., :2] and out['pi']).
-  float y_hat[kR][kK][kTf][2];
-  float pi[kR][kK];            // logits
-  float probability[kR][kK];   // softmax over that row's modes
+  float y_hat[size_t{kR}][size_t{kK}][size_t{kTf}][2];
+  float pi[size_t{kR}][size_t{kK}];           // logits
+  float probability[size_t{kR}][size_t{kK}];  // softmax over that row's modes
 
   // The consistency module's worlds (official scene_out['y_hat'], ['pi']).
-  float world_y_hat[kK][kR][kTf][2];  // world k, row r, in row r's frame
-  float world_pi[kK];                 // one logit per world
-  float world_probability[kK];        // softmax(world_pi), float32
+  float world_y_hat[size_t{kK}][size_t{kR}][size_t{kTf}][2];  // world k, row r, in row r's frame
+  float world_pi[size_t{kK}];                                 // one logit per world
+  float world_probability[size_t{kK}];                        // softmax(world_pi), float32
 };
 
 }  // namespace sharp

@@ -205,7 +205,7 @@ class MultiAgentModel {
       std::memcpy(out->probability[i], row_out_[i].probability, sizeof out->probability[i]);
     }
     for (int k = 0; k < kK; ++k) {
-      std::memcpy(out->world_y_hat[k], world_y_hat_[k], sizeof(float) * num_rows * kTf * 2);
+      std::memcpy(out->world_y_hat[k], world_y_hat_[k], sizeof(float) * static_cast<size_t>(num_rows) * kTf * 2);
     }
     std::memcpy(out->world_pi, world_pi_, sizeof out->world_pi);
     model::ModeProbabilities(world_pi_, kK, out->world_probability);
@@ -263,15 +263,15 @@ class MultiAgentModel {
   bool initialized_ = false;
   int bad_row_ = -1;
   size_t packed_used_ = 0;
-  ModelOutput<Cfg> row_out_[kMaxRows];
-  Status row_status_[kMaxRows] = {};
-  float x_modes_[kMaxRows][kK][kD];
-  float sa_y_hat_[kMaxRows][kK][kTf][2];
-  float origin_[kMaxRows][2];
-  float theta_[kMaxRows];
-  float world_y_hat_[kK][kMaxRows][kTf][2];
-  float world_x_mode_[kK][kMaxRows][kD];
-  float world_pi_[kK];
+  ModelOutput<Cfg> row_out_[size_t{kMaxRows}];
+  Status row_status_[size_t{kMaxRows}] = {};
+  float x_modes_[size_t{kMaxRows}][size_t{kK}][size_t{kD}];
+  float sa_y_hat_[size_t{kMaxRows}][size_t{kK}][size_t{kTf}][2];
+  float origin_[size_t{kMaxRows}][2];
+  float theta_[size_t{kMaxRows}];
+  float world_y_hat_[size_t{kK}][size_t{kMaxRows}][size_t{kTf}][2];
+  float world_x_mode_[size_t{kK}][size_t{kMaxRows}][size_t{kD}];
+  float world_pi_[size_t{kK}];
   alignas(64) float arena_[kConsistencyArenaFloats];
 };
 

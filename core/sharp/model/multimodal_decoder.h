@@ -43,7 +43,7 @@ class MultimodalDecoder {
       CrossAttentionBlock(dw.lane_blks[r], kDims, modes, kK, scene, n, scratch, ex);
       if (sets != nullptr) {
         // Each mode's query attends its own set (one task per mode).
-        const float* contexts[kK];
+        const float* contexts[size_t{kK}];
         for (int k = 0; k < kK; ++k) contexts[k] = &sets->feat[k][0][0];
         CrossAttentionSets(dw.target_blks[r], kDims, modes, kK, contexts, sets->count, kS, scratch, ex);
       }

@@ -3,6 +3,7 @@
 // encoders and the scene encoder works on this compact axis.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 
 namespace sharp::model {
@@ -14,12 +15,12 @@ struct SceneTokens {
 
   int num_agents = 0;  // valid agents
   int num_lanes = 0;   // valid lanes
-  int16_t row[kS];     // input row (agent row for i < num_agents, else lane row)
-  int16_t source[kS];  // official token index (agent row, or input num_agents + lane row)
-  float center[kS][2];
-  float angle[kS];     // agents: heading at the last history step; lanes: lane angle
-  float id[kS];        // float32 token id
-  alignas(64) float embed[kS][kD];  // encoder output + type embedding (no pos_embed)
+  int16_t row[size_t{kS}];     // input row (agent row for i < num_agents, else lane row)
+  int16_t source[size_t{kS}];  // official token index (agent row, or input num_agents + lane row)
+  float center[size_t{kS}][2];
+  float angle[size_t{kS}];                          // agents: heading at the last history step; lanes: lane angle
+  float id[size_t{kS}];                             // float32 token id
+  alignas(64) float embed[size_t{kS}][size_t{kD}];  // encoder output + type embedding (no pos_embed)
 
   int count() const { return num_agents + num_lanes; }
 };

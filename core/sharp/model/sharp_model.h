@@ -385,14 +385,14 @@ class SharpModel {
   // NOLINTNEXTLINE(cppcoreguidelines-pro-type-member-init): per-step working state, written before it is read
   struct Context {
     model::SceneTokens<Cfg> tokens;
-    alignas(64) float x[kS][kD];
-    alignas(64) float pos[kS][kD];
+    alignas(64) float x[size_t{kS}][size_t{kD}];
+    alignas(64) float pos[size_t{kS}][size_t{kD}];
     model::TargetSets<Cfg> sets;
-    float previous[kK][2 * kTf];
-    float modes[kK][kD];
-    float y_hat[kK][2 * kTf];
-    float pi[kK];
-    float others[kA][2 * kTf];
+    float previous[size_t{kK}][size_t{2 * kTf}];
+    float modes[size_t{kK}][size_t{kD}];
+    float y_hat[size_t{kK}][size_t{2 * kTf}];
+    float pi[size_t{kK}];
+    float others[size_t{kA}][size_t{2 * kTf}];
     alignas(64) float arena[kArenaFloats];
   };
 
@@ -613,15 +613,15 @@ class SharpModel {
     state.origin[1] = p.in.origin[1];
     state.theta = p.in.theta;
     state.timestamp = p.in.timestamp;
-    std::memcpy(state.ids, c.tokens.id, sizeof(float) * n);
-    std::memcpy(state.source_index, c.tokens.source, sizeof(int16_t) * n);
+    std::memcpy(state.ids, c.tokens.id, sizeof(float) * static_cast<size_t>(n));
+    std::memcpy(state.source_index, c.tokens.source, sizeof(int16_t) * static_cast<size_t>(n));
     std::memcpy(state.x_mode, c.modes, sizeof state.x_mode);
     std::memcpy(state.glo_y_hat, c.previous, sizeof state.glo_y_hat);
     std::memcpy(state.x_encoder, c.x, sizeof(float) * static_cast<size_t>(n) * kD);
     // Bytes past the stored tokens are zero, so equal memories compare equal.
     if (n < kS) {
-      std::memset(state.ids + n, 0, sizeof(float) * (kS - n));
-      std::memset(state.source_index + n, 0, sizeof(int16_t) * (kS - n));
+      std::memset(state.ids + n, 0, sizeof(float) * static_cast<size_t>(kS - n));
+      std::memset(state.source_index + n, 0, sizeof(int16_t) * static_cast<size_t>(kS - n));
       std::memset(&state.x_encoder[n][0], 0, sizeof(float) * static_cast<size_t>(kS - n) * kD);
     }
   }
@@ -691,9 +691,9 @@ class SharpModel {
   TaskRunner* runner_ = nullptr;
   TimingHook hook_{};
   size_t packed_used_ = 0;
-  State streams_[kStreams];
-  Context ctx_[kMaxWorkers];
-  ops::GemmScratch gemm_[kMaxWorkers];
+  State streams_[size_t{kStreams}];
+  Context ctx_[size_t{kMaxWorkers}];
+  ops::GemmScratch gemm_[size_t{kMaxWorkers}];
 };
 
 }  // namespace sharp

@@ -9,6 +9,7 @@
 // says which rows are real. Compare only valid rows.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 
 namespace sharp {
@@ -24,31 +25,31 @@ struct StepTrace {
 
   int num_agents;  // of the input (official N)
   int num_lanes;   // of the input (official M)
-  bool token_valid[kS];
+  bool token_valid[size_t{kS}];
 
-  float agent_encoder[kN][kD];  // after the max over time (before the type embedding)
-  float lane_encoder[kM][kD];   // after the max over points (before the type embedding)
-  float tokens[kS][kD];         // encoders + type embeddings (official x_encoder before pos_embed)
-  float pos_embed[kS][kD];      // pos_embed([x, y, cos, sin])
+  float agent_encoder[size_t{kN}][size_t{kD}];  // after the max over time (before the type embedding)
+  float lane_encoder[size_t{kM}][size_t{kD}];   // after the max over points (before the type embedding)
+  float tokens[size_t{kS}][size_t{kD}];         // encoders + type embeddings (official x_encoder before pos_embed)
+  float pos_embed[size_t{kS}][size_t{kD}];      // pos_embed([x, y, cos, sin])
 
   // Memory read (only when has_previous).
   bool has_previous;
   int relay_index;
   float memory_pose[4];                 // [dt, dtheta, dx, dy]
-  float previous_y_hat[kK][kTf][2];     // previous predictions re-projected into this frame
+  float previous_y_hat[size_t{kK}][size_t{kTf}][2];  // previous predictions re-projected into this frame
 
   // Target-centric context (only when has_previous): the official compressed
   // layout, i.e. each mode's set members in token order.
-  int target_count[kK];
-  int16_t target_members[kK][kS];       // official token index of each member
-  float target_sets[kK][kS][kD];        // rows [0, target_count[k])
+  int target_count[size_t{kK}];
+  int16_t target_members[size_t{kK}][size_t{kS}];         // official token index of each member
+  float target_sets[size_t{kK}][size_t{kS}][size_t{kD}];  // rows [0, target_count[k])
 
-  float streamed[kS][kD];        // after the instance-aware context streamer
-  float scene_encoded[kS][kD];   // after the scene encoder and `norm`
-  float decoder_modes[kK][kD];   // decoder output (before the relay)
-  float y_hat_decoder[kK][kTf][2];
-  float pi_decoder[kK];
-  float modes_relayed[kK][kD];   // x_mode after the relay (= decoder_modes at a first step)
+  float streamed[size_t{kS}][size_t{kD}];       // after the instance-aware context streamer
+  float scene_encoded[size_t{kS}][size_t{kD}];  // after the scene encoder and `norm`
+  float decoder_modes[size_t{kK}][size_t{kD}];  // decoder output (before the relay)
+  float y_hat_decoder[size_t{kK}][size_t{kTf}][2];
+  float pi_decoder[size_t{kK}];
+  float modes_relayed[size_t{kK}][size_t{kD}];  // x_mode after the relay (= decoder_modes at a first step)
 };
 
 }  // namespace sharp

@@ -15,6 +15,7 @@
 // Plain data of fixed size, trivially copyable; reset means all bytes zero.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 
 namespace sharp {
@@ -32,12 +33,12 @@ struct StreamState {
   float origin[2];     // that step's origin, world frame
   float theta;         // that step's heading
   float timestamp;     // that step's timestamp (seconds)
-  float ids[kMaxTokens];                 // float32 token ids (cache_ids)
-  int16_t source_index[kMaxTokens];      // each token's index in that step's official token axis
-                                         // (agent row i -> i, lane row j -> num_agents_input + j)
-  float x_mode[kK][kD];                  // mode features after the trajectory relay
-  float glo_y_hat[kK][kTf][2];           // predictions @ R^-1: world-oriented, relative to origin
-  alignas(64) float x_encoder[kMaxTokens][kD];  // encoded scene after the scene encoder's `norm`
+  float ids[size_t{kMaxTokens}];                // float32 token ids (cache_ids)
+  int16_t source_index[size_t{kMaxTokens}];     // each token's index in that step's official token axis
+                                                // (agent row i -> i, lane row j -> num_agents_input + j)
+  float x_mode[size_t{kK}][size_t{kD}];         // mode features after the trajectory relay
+  float glo_y_hat[size_t{kK}][size_t{kTf}][2];  // predictions @ R^-1: world-oriented, relative to origin
+  alignas(64) float x_encoder[size_t{kMaxTokens}][size_t{kD}];  // encoded scene after the scene encoder's `norm`
 
   bool IsAgent(int token) const { return token < num_agents; }
 };

@@ -35,9 +35,9 @@ struct TargetSets {
   static constexpr int kK = Cfg::kNumModes;
   static constexpr int kS = Cfg::kMaxTokens;
   static constexpr int kD = Cfg::kEmbedDim;
-  int count[kK];
-  int16_t member[kK][kS];  // compact token index of each member
-  alignas(64) float feat[kK][kS][kD];
+  int count[size_t{kK}];
+  int16_t member[size_t{kK}][size_t{kS}];  // compact token index of each member
+  alignas(64) float feat[size_t{kK}][size_t{kS}][size_t{kD}];
 };
 
 // The official code pads the sets to a common length and masks the padding;
@@ -72,8 +72,8 @@ class TargetCentricEncoder {
                       TargetSets<Cfg>* out, Scratch scratch, const Exec& ex, bool all_tokens = false) {
     float* base = scratch.Take(static_cast<size_t>(ex.workers) * kModeScratchFloats);
     auto task = [&](int k, int wk) {
-      Mode(w, tok, previous, k, out, Scratch(base + wk * kModeScratchFloats, kModeScratchFloats), ex.Serial(wk),
-           all_tokens);
+      Mode(w, tok, previous, k, out, Scratch(base + static_cast<size_t>(wk) * kModeScratchFloats, kModeScratchFloats),
+           ex.Serial(wk), all_tokens);
     };
     ex.For(kK, task);
   }

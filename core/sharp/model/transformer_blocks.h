@@ -38,7 +38,8 @@ struct BlockDims {
 
 // x[rows x D] += fc2(GELU(fc1(LN2(x)))). Scratch: rows * (D + hidden).
 constexpr size_t FeedForwardScratchFloats(int rows, const BlockDims& d) {
-  return Pad16(static_cast<size_t>(rows) * d.dim) + Pad16(static_cast<size_t>(rows) * d.hidden);
+  return Pad16(static_cast<size_t>(rows) * static_cast<size_t>(d.dim)) +
+         Pad16(static_cast<size_t>(rows) * static_cast<size_t>(d.hidden));
 }
 void FeedForwardResidual(const LayerNormWeights& norm2, const FeedForwardWeights& mlp, const BlockDims& d, float* x,
                          int rows, Scratch scratch, const Exec& ex);
@@ -46,8 +47,10 @@ void FeedForwardResidual(const LayerNormWeights& norm2, const FeedForwardWeights
 // Self-attention block over `batch` sequences of `seq_len` tokens each
 // (x is [batch*seq_len x D]); key_padding_mask [batch*seq_len] or null.
 constexpr size_t SelfAttentionBlockScratchFloats(int rows, int seq_len, const BlockDims& d, int workers) {
-  return Pad16(static_cast<size_t>(rows) * d.dim) + Pad16(static_cast<size_t>(rows) * 3 * d.dim) +
-         Pad16(static_cast<size_t>(rows) * d.dim) + Pad16(static_cast<size_t>(rows) * d.hidden) +
+  return Pad16(static_cast<size_t>(rows) * static_cast<size_t>(d.dim)) +
+         Pad16(static_cast<size_t>(rows) * 3 * static_cast<size_t>(d.dim)) +
+         Pad16(static_cast<size_t>(rows) * static_cast<size_t>(d.dim)) +
+         Pad16(static_cast<size_t>(rows) * static_cast<size_t>(d.hidden)) +
          static_cast<size_t>(workers) * Pad16(ops::AttendScratchFloats(seq_len));
 }
 void SelfAttentionBlock(const TransformerBlockWeights& w, const BlockDims& d, float* x, int batch, int seq_len,
@@ -55,8 +58,10 @@ void SelfAttentionBlock(const TransformerBlockWeights& w, const BlockDims& d, fl
 
 // Decoder cross-attention block: query [nq x D] in/out, context [nk x D].
 constexpr size_t CrossAttentionBlockScratchFloats(int nq, int nk, const BlockDims& d) {
-  return MaxOf(3 * Pad16(static_cast<size_t>(nq) * d.dim) + 2 * Pad16(static_cast<size_t>(nk) * d.dim) +
-                   Pad16(static_cast<size_t>(nk) * 2 * d.dim) + Pad16(ops::AttendScratchFloats(nk)),
+  return MaxOf(3 * Pad16(static_cast<size_t>(nq) * static_cast<size_t>(d.dim)) +
+                   2 * Pad16(static_cast<size_t>(nk) * static_cast<size_t>(d.dim)) +
+                   Pad16(static_cast<size_t>(nk) * 2 * static_cast<size_t>(d.dim)) +
+                   Pad16(ops::AttendScratchFloats(nk)),
                FeedForwardScratchFloats(nq, d));
 }
 void CrossAttentionBlock(const CrossBlockWeights& w, const BlockDims& d, float* query, int nq, const float* context,
@@ -66,11 +71,12 @@ void CrossAttentionBlock(const CrossBlockWeights& w, const BlockDims& d, float* 
 // attends contexts[i] (counts[i] rows, at most max_keys). Equal, row for
 // row, to nq calls of CrossAttentionBlock with one query each.
 constexpr size_t CrossAttentionSetsScratchFloats(int nq, int max_keys, const BlockDims& d, int workers) {
-  return MaxOf(3 * Pad16(static_cast<size_t>(nq) * d.dim) +
-                   static_cast<size_t>(workers) *
-                       (2 * Pad16(static_cast<size_t>(max_keys) * d.dim) +
-                        Pad16(static_cast<size_t>(max_keys) * 2 * d.dim) + Pad16(ops::AttendScratchFloats(max_keys))),
-               FeedForwardScratchFloats(nq, d));
+  return MaxOf(
+      3 * Pad16(static_cast<size_t>(nq) * static_cast<size_t>(d.dim)) +
+          static_cast<size_t>(workers) * (2 * Pad16(static_cast<size_t>(max_keys) * static_cast<size_t>(d.dim)) +
+                                          Pad16(static_cast<size_t>(max_keys) * 2 * static_cast<size_t>(d.dim)) +
+                                          Pad16(ops::AttendScratchFloats(max_keys))),
+      FeedForwardScratchFloats(nq, d));
 }
 void CrossAttentionSets(const CrossBlockWeights& w, const BlockDims& d, float* query, int nq,
                         const float* const* contexts, const int* counts, int max_keys, Scratch scratch,
@@ -89,8 +95,10 @@ struct AttentionSegment {
 };
 
 constexpr size_t InterBlockScratchFloats(int nq, int nk, const BlockDims& d, int workers) {
-  return 3 * Pad16(static_cast<size_t>(nq) * d.dim) + Pad16(static_cast<size_t>(nk) * d.dim) +
-         Pad16(static_cast<size_t>(nk) * 2 * d.dim) + Pad16(static_cast<size_t>(nq) * d.hidden) +
+  return 3 * Pad16(static_cast<size_t>(nq) * static_cast<size_t>(d.dim)) +
+         Pad16(static_cast<size_t>(nk) * static_cast<size_t>(d.dim)) +
+         Pad16(static_cast<size_t>(nk) * 2 * static_cast<size_t>(d.dim)) +
+         Pad16(static_cast<size_t>(nq) * static_cast<size_t>(d.hidden)) +
          static_cast<size_t>(workers) * Pad16(ops::AttendScratchFloats(nk));
 }
 void InterBlock(const TransformerBlockWeights& w, const BlockDims& d, float* x, int nq, const float* memory, int nk,

@@ -156,22 +156,22 @@ constexpr size_t PackedSharpWeightFloats(const WeightDims& d) {
   const size_t block = PackedWeightFloats(3 * dm, dm) + PackedWeightFloats(dm, dm) + PackedWeightFloats(f, dm) +
                        PackedWeightFloats(dm, f);
   const size_t interaction = PackedWeightFloats(dm, d.pose_features) + 2 * PackedWeightFloats(dm, dm) +
-                             d.interaction_depth * block;
-  return PackedWeightFloats(dm, d.hist_features) + d.encoder_depth * block +                     // agent encoder
-         PackedWeightFloats(128, 3) + PackedWeightFloats(256, 128) + PackedWeightFloats(256, 512) +  // lane encoder
-         PackedWeightFloats(dm, 256) +                                                               //
-         PackedWeightFloats(dm, 4) + PackedWeightFloats(dm, dm) +                                    // pos_embed
-         d.encoder_depth * block +                                                                   // scene encoder
-         2 * d.decoder_depth * block +                                                               // decoder blocks
-         PackedWeightFloats(2 * dm, dm) + PackedWeightFloats(1, 2 * dm) +                            // decoder.pi
-         PackedWeightFloats(2 * dm, dm) + PackedWeightFloats(2 * tf, 2 * dm) +                       // decoder.loc
-         PackedWeightFloats(256, dm) + PackedWeightFloats(2 * tf, 256) +                             // dense_predictor
-         2 * interaction +                                                                           // scene/traj_interact
+                             static_cast<size_t>(d.interaction_depth) * block;
+  return PackedWeightFloats(dm, d.hist_features) + static_cast<size_t>(d.encoder_depth) * block +      // agent encoder
+         PackedWeightFloats(128, 3) + PackedWeightFloats(256, 128) + PackedWeightFloats(256, 512) +    // lane encoder
+         PackedWeightFloats(dm, 256) +                                                                 //
+         PackedWeightFloats(dm, 4) + PackedWeightFloats(dm, dm) +                                      // pos_embed
+         static_cast<size_t>(d.encoder_depth) * block +                                                // scene encoder
+         static_cast<size_t>(2 * d.decoder_depth) * block +                                            // decoder blocks
+         PackedWeightFloats(2 * dm, dm) + PackedWeightFloats(1, 2 * dm) +                              // decoder.pi
+         PackedWeightFloats(2 * dm, dm) + PackedWeightFloats(2 * tf, 2 * dm) +                         // decoder.loc
+         PackedWeightFloats(256, dm) + PackedWeightFloats(2 * tf, 256) +                               // dense_predictor
+         2 * interaction +                                                                             // scene/traj_interact
          PackedWeightFloats(256, dm) + PackedWeightFloats(dm, 256) + PackedWeightFloats(2 * tf, dm) +  // stream_loc
-         PackedWeightFloats(dm, 2 * tf) + PackedWeightFloats(dm, dm) +                               // traj_embed
-         PackedWeightFloats(dm, 4) + PackedWeightFloats(dm, dm) +                                    // target_pos_embed
-         PackedWeightFloats(dm, 2) + PackedWeightFloats(dm, dm) +                                    // target_center_embed
-         d.target_depth * block;                                                                     // target blocks
+         PackedWeightFloats(dm, 2 * tf) + PackedWeightFloats(dm, dm) +                                 // traj_embed
+         PackedWeightFloats(dm, 4) + PackedWeightFloats(dm, dm) +                                      // target_pos_embed
+         PackedWeightFloats(dm, 2) + PackedWeightFloats(dm, dm) +                                      // target_center_embed
+         static_cast<size_t>(d.target_depth) * block;                                                  // target blocks
 }
 
 // Where Init finds the GEMMs' packed weight panels (sharp/ops/gemm.h) of a

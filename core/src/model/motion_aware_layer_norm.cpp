@@ -19,7 +19,7 @@ void MlnCode(const MlnWeights& w, int dim, const float pose[kPoseValues], float*
 void MlnApply(const float* gamma, const float* beta, int dim, const float* x, int rows, float* y) {
   ops::LayerNorm(x, dim, rows, dim, nullptr, nullptr, y, dim);
   for (int r = 0; r < rows; ++r) {
-    float* yr = y + static_cast<size_t>(r) * dim;
+    float* yr = y + static_cast<size_t>(r) * static_cast<size_t>(dim);
     for (int i = 0; i < dim; ++i) yr[i] = gamma[i] * yr[i] + beta[i];
   }
 }

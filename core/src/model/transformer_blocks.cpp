@@ -52,9 +52,9 @@ void AttendTasks(const ops::AttendArgs& a, float* soft, size_t soft_stride, cons
 void FeedForwardRows(const LayerNormWeights& norm2, const FeedForwardWeights& mlp, const BlockDims& d, float* x,
                      int r0, int r1, float* h, float* hidden, ops::GemmScratch* gs) {
   const int rows = r1 - r0;
-  float* xr = x + static_cast<size_t>(r0) * d.dim;
-  float* hr = h + static_cast<size_t>(r0) * d.dim;
-  float* hid = hidden + static_cast<size_t>(r0) * d.hidden;
+  float* xr = x + static_cast<size_t>(r0) * static_cast<size_t>(d.dim);
+  float* hr = h + static_cast<size_t>(r0) * static_cast<size_t>(d.dim);
+  float* hid = hidden + static_cast<size_t>(r0) * static_cast<size_t>(d.hidden);
   ops::LayerNorm(xr, d.dim, rows, d.dim, norm2.weight, norm2.bias, hr, d.dim);
   ops::Linear(mlp.fc1, hr, d.dim, rows, hid, d.hidden, gs, ops::Activation::kGelu);
   ops::Linear(mlp.fc2, hid, d.hidden, rows, xr, d.dim, gs, ops::Activation::kNone, /*accumulate=*/true);
@@ -63,8 +63,8 @@ void FeedForwardRows(const LayerNormWeights& norm2, const FeedForwardWeights& ml
 // Rows [r0, r1): x += attn Wo^T + bo, then the feed-forward residual.
 void OutputAndFeedForwardRows(const TransformerBlockWeights& w, const BlockDims& d, float* x, const float* attn,
                               int r0, int r1, float* h, float* hidden, ops::GemmScratch* gs) {
-  ops::ProjectOutput(w.attn, d.dim, attn + static_cast<size_t>(r0) * d.dim, d.dim, r1 - r0,
-                     x + static_cast<size_t>(r0) * d.dim, d.dim, /*accumulate=*/true, gs);
+  ops::ProjectOutput(w.attn, d.dim, attn + static_cast<size_t>(r0) * static_cast<size_t>(d.dim), d.dim, r1 - r0,
+                     x + static_cast<size_t>(r0) * static_cast<size_t>(d.dim), d.dim, /*accumulate=*/true, gs);
   FeedForwardRows(w.norm2, w.mlp, d, x, r0, r1, h, hidden, gs);
 }
 
@@ -72,8 +72,8 @@ void OutputAndFeedForwardRows(const TransformerBlockWeights& w, const BlockDims&
 
 void FeedForwardResidual(const LayerNormWeights& norm2, const FeedForwardWeights& mlp, const BlockDims& d, float* x,
                          int rows, Scratch s, const Exec& ex) {
-  float* h = s.Take(static_cast<size_t>(rows) * d.dim);
-  float* hidden = s.Take(static_cast<size_t>(rows) * d.hidden);
+  float* h = s.Take(static_cast<size_t>(rows) * static_cast<size_t>(d.dim));
+  float* hidden = s.Take(static_cast<size_t>(rows) * static_cast<size_t>(d.hidden));
   auto rows_task = [&](int r0, int r1, int w) { FeedForwardRows(norm2, mlp, d, x, r0, r1, h, hidden, ex.gemm + w); };
   ex.ForRows(rows, kRowGrain, rows_task);
 }
@@ -82,17 +82,17 @@ void SelfAttentionBlock(const TransformerBlockWeights& w, const BlockDims& d, fl
                         const uint8_t* key_padding_mask, Scratch scratch, const Exec& ex) {
   const int rows = batch * seq_len;
   Scratch s = scratch;
-  float* h = s.Take(static_cast<size_t>(rows) * d.dim);
-  float* qkv = s.Take(static_cast<size_t>(rows) * 3 * d.dim);
-  float* attn = s.Take(static_cast<size_t>(rows) * d.dim);
-  float* hidden = s.Take(static_cast<size_t>(rows) * d.hidden);
+  float* h = s.Take(static_cast<size_t>(rows) * static_cast<size_t>(d.dim));
+  float* qkv = s.Take(static_cast<size_t>(rows) * 3 * static_cast<size_t>(d.dim));
+  float* attn = s.Take(static_cast<size_t>(rows) * static_cast<size_t>(d.dim));
+  float* hidden = s.Take(static_cast<size_t>(rows) * static_cast<size_t>(d.hidden));
   const size_t soft_stride = Pad16(ops::AttendScratchFloats(seq_len));
   float* soft = s.Take(static_cast<size_t>(ex.workers) * soft_stride);
   auto project = [&](int r0, int r1, int wk) {
-    ops::LayerNorm(x + static_cast<size_t>(r0) * d.dim, d.dim, r1 - r0, d.dim, w.norm1.weight, w.norm1.bias,
-                   h + static_cast<size_t>(r0) * d.dim, d.dim);
-    ops::ProjectQkv(w.attn, d.dim, d.heads, h + static_cast<size_t>(r0) * d.dim, d.dim, r1 - r0,
-                    qkv + static_cast<size_t>(r0) * 3 * d.dim, 3 * d.dim, ex.gemm + wk);
+    ops::LayerNorm(x + static_cast<size_t>(r0) * static_cast<size_t>(d.dim), d.dim, r1 - r0, d.dim, w.norm1.weight,
+                   w.norm1.bias, h + static_cast<size_t>(r0) * static_cast<size_t>(d.dim), d.dim);
+    ops::ProjectQkv(w.attn, d.dim, d.heads, h + static_cast<size_t>(r0) * static_cast<size_t>(d.dim), d.dim, r1 - r0,
+                    qkv + static_cast<size_t>(r0) * 3 * static_cast<size_t>(d.dim), 3 * d.dim, ex.gemm + wk);
   };
   ex.ForRows(rows, kRowGrain, project);
   ops::AttendArgs a;
@@ -117,18 +117,18 @@ void CrossAttentionBlock(const CrossBlockWeights& w, const BlockDims& d, float* 
                          int nk, Scratch scratch, const Exec& ex) {
   {
     Scratch s = scratch;
-    float* qn = s.Take(static_cast<size_t>(nq) * d.dim);
-    float* q = s.Take(static_cast<size_t>(nq) * d.dim);
-    float* attn = s.Take(static_cast<size_t>(nq) * d.dim);
-    float* kn = s.Take(static_cast<size_t>(nk) * d.dim);
-    float* vn = s.Take(static_cast<size_t>(nk) * d.dim);
-    float* kv = s.Take(static_cast<size_t>(nk) * 2 * d.dim);
+    float* qn = s.Take(static_cast<size_t>(nq) * static_cast<size_t>(d.dim));
+    float* q = s.Take(static_cast<size_t>(nq) * static_cast<size_t>(d.dim));
+    float* attn = s.Take(static_cast<size_t>(nq) * static_cast<size_t>(d.dim));
+    float* kn = s.Take(static_cast<size_t>(nk) * static_cast<size_t>(d.dim));
+    float* vn = s.Take(static_cast<size_t>(nk) * static_cast<size_t>(d.dim));
+    float* kv = s.Take(static_cast<size_t>(nk) * 2 * static_cast<size_t>(d.dim));
     float* soft = s.Take(ops::AttendScratchFloats(nk));
     ops::GemmScratch* gs = ex.gemm;
     ops::LayerNorm(query, d.dim, nq, d.dim, w.norm1.weight, w.norm1.bias, qn, d.dim);
     // The context's keys and values: rows split between the workers.
     auto context_rows = [&](int r0, int r1, int wk) {
-      const size_t o = static_cast<size_t>(r0) * d.dim;
+      const size_t o = static_cast<size_t>(r0) * static_cast<size_t>(d.dim);
       ops::LayerNorm(context + o, d.dim, r1 - r0, d.dim, w.normk.weight, w.normk.bias, kn + o, d.dim);
       ops::LayerNorm(context + o, d.dim, r1 - r0, d.dim, w.normkv.weight, w.normkv.bias, vn + o, d.dim);
       ops::ProjectKeysOrValues(w.attn, d.dim, 1, kn + o, d.dim, r1 - r0, kv + 2 * o, 2 * d.dim, ex.gemm + wk);
@@ -151,7 +151,7 @@ void CrossAttentionBlock(const CrossBlockWeights& w, const BlockDims& d, float* 
     a.ldo = d.dim;
     ops::Attend(a, soft, gs);
     // The residual starts from the normalized query.
-    std::memcpy(query, qn, sizeof(float) * static_cast<size_t>(nq) * d.dim);
+    std::memcpy(query, qn, sizeof(float) * static_cast<size_t>(nq) * static_cast<size_t>(d.dim));
     ops::ProjectOutput(w.attn, d.dim, attn, d.dim, nq, query, d.dim, /*accumulate=*/true, gs);
   }
   FeedForwardResidual(w.norm2, w.mlp, d, query, nq, scratch, ex.Serial(0));
@@ -162,10 +162,10 @@ void CrossAttentionSets(const CrossBlockWeights& w, const BlockDims& d, float* q
                         const Exec& ex) {
   {
     Scratch s = scratch;
-    float* qn = s.Take(static_cast<size_t>(nq) * d.dim);
-    float* q = s.Take(static_cast<size_t>(nq) * d.dim);
-    float* attn = s.Take(static_cast<size_t>(nq) * d.dim);
-    const size_t keys = static_cast<size_t>(max_keys) * d.dim;
+    float* qn = s.Take(static_cast<size_t>(nq) * static_cast<size_t>(d.dim));
+    float* q = s.Take(static_cast<size_t>(nq) * static_cast<size_t>(d.dim));
+    float* attn = s.Take(static_cast<size_t>(nq) * static_cast<size_t>(d.dim));
+    const size_t keys = static_cast<size_t>(max_keys) * static_cast<size_t>(d.dim);
     const size_t per_worker = 2 * Pad16(keys) + Pad16(2 * keys) + Pad16(ops::AttendScratchFloats(max_keys));
     float* slices = s.Take(static_cast<size_t>(ex.workers) * per_worker);
     ops::LayerNorm(query, d.dim, nq, d.dim, w.norm1.weight, w.norm1.bias, qn, d.dim);
@@ -187,17 +187,17 @@ void CrossAttentionSets(const CrossBlockWeights& w, const BlockDims& d, float* q
       a.keys_per_seq = nk;
       a.heads = d.heads;
       a.head_dim = d.dim / d.heads;
-      a.q = q + static_cast<size_t>(i) * d.dim;
+      a.q = q + static_cast<size_t>(i) * static_cast<size_t>(d.dim);
       a.ldq = d.dim;
       a.k = kv;
       a.v = kv + d.dim;
       a.ldk = a.ldv = 2 * d.dim;
-      a.out = attn + static_cast<size_t>(i) * d.dim;
+      a.out = attn + static_cast<size_t>(i) * static_cast<size_t>(d.dim);
       a.ldo = d.dim;
       ops::Attend(a, soft, gs);
     };
     ex.For(nq, one);
-    std::memcpy(query, qn, sizeof(float) * static_cast<size_t>(nq) * d.dim);
+    std::memcpy(query, qn, sizeof(float) * static_cast<size_t>(nq) * static_cast<size_t>(d.dim));
     ops::ProjectOutput(w.attn, d.dim, attn, d.dim, nq, query, d.dim, /*accumulate=*/true, ex.gemm);
   }
   FeedForwardResidual(w.norm2, w.mlp, d, query, nq, scratch, ex.Serial(0));
@@ -206,22 +206,22 @@ void CrossAttentionSets(const CrossBlockWeights& w, const BlockDims& d, float* q
 void InterBlock(const TransformerBlockWeights& w, const BlockDims& d, float* x, int nq, const float* memory, int nk,
                 const AttentionSegment* segments, int num_segments, Scratch scratch, const Exec& ex) {
   Scratch s = scratch;
-  float* hq = s.Take(static_cast<size_t>(nq) * d.dim);
-  float* q = s.Take(static_cast<size_t>(nq) * d.dim);
-  float* attn = s.Take(static_cast<size_t>(nq) * d.dim);
-  float* hk = s.Take(static_cast<size_t>(nk) * d.dim);
-  float* kv = s.Take(static_cast<size_t>(nk) * 2 * d.dim);
-  float* hidden = s.Take(static_cast<size_t>(nq) * d.hidden);
+  float* hq = s.Take(static_cast<size_t>(nq) * static_cast<size_t>(d.dim));
+  float* q = s.Take(static_cast<size_t>(nq) * static_cast<size_t>(d.dim));
+  float* attn = s.Take(static_cast<size_t>(nq) * static_cast<size_t>(d.dim));
+  float* hk = s.Take(static_cast<size_t>(nk) * static_cast<size_t>(d.dim));
+  float* kv = s.Take(static_cast<size_t>(nk) * 2 * static_cast<size_t>(d.dim));
+  float* hidden = s.Take(static_cast<size_t>(nq) * static_cast<size_t>(d.hidden));
   const size_t soft_stride = Pad16(ops::AttendScratchFloats(nk));
   float* soft = s.Take(static_cast<size_t>(ex.workers) * soft_stride);
   auto query_rows = [&](int r0, int r1, int wk) {
-    const size_t o = static_cast<size_t>(r0) * d.dim;
+    const size_t o = static_cast<size_t>(r0) * static_cast<size_t>(d.dim);
     ops::LayerNorm(x + o, d.dim, r1 - r0, d.dim, w.norm1.weight, w.norm1.bias, hq + o, d.dim);
     ops::ProjectQueries(w.attn, d.dim, d.heads, hq + o, d.dim, r1 - r0, q + o, d.dim, ex.gemm + wk);
   };
   ex.ForRows(nq, kRowGrain, query_rows);
   auto memory_rows = [&](int r0, int r1, int wk) {
-    const size_t o = static_cast<size_t>(r0) * d.dim;
+    const size_t o = static_cast<size_t>(r0) * static_cast<size_t>(d.dim);
     ops::LayerNorm(memory + o, d.dim, r1 - r0, d.dim, w.norm1.weight, w.norm1.bias, hk + o, d.dim);  // norm1 shared
     ops::ProjectKeysValues(w.attn, d.dim, hk + o, d.dim, r1 - r0, kv + 2 * o, 2 * d.dim, ex.gemm + wk);
   };
@@ -234,14 +234,14 @@ void InterBlock(const TransformerBlockWeights& w, const BlockDims& d, float* x, 
     a.keys_per_seq = g.k_count;
     a.heads = d.heads;
     a.head_dim = d.dim / d.heads;
-    a.q = q + static_cast<size_t>(g.q_begin) * d.dim;
+    a.q = q + static_cast<size_t>(g.q_begin) * static_cast<size_t>(d.dim);
     a.ldq = d.dim;
-    a.k = kv + static_cast<size_t>(g.k_begin) * 2 * d.dim;
+    a.k = kv + static_cast<size_t>(g.k_begin) * 2 * static_cast<size_t>(d.dim);
     a.v = a.k + d.dim;
     a.ldk = a.ldv = 2 * d.dim;
     a.bias = g.bias;
     a.ld_bias = g.ld_bias;
-    a.out = attn + static_cast<size_t>(g.q_begin) * d.dim;
+    a.out = attn + static_cast<size_t>(g.q_begin) * static_cast<size_t>(d.dim);
     a.ldo = d.dim;
     AttendTasks(a, soft, soft_stride, ex);
   }

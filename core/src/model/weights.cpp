@@ -51,7 +51,7 @@ class Resolver {
     Name(w, "%s.weight", name);
     Name(b, "%s.bias", name);
     ops::LinearWeights l;
-    l.weight = Get(w, static_cast<uint64_t>(out) * in, &l.packed);
+    l.weight = Get(w, static_cast<uint64_t>(out) * static_cast<uint64_t>(in), &l.packed);
     l.bias = bias ? Get(b, static_cast<uint64_t>(out)) : nullptr;
     l.out = out;
     l.in = in;
@@ -72,13 +72,15 @@ class Resolver {
     char n[blob::kTensorNameCapacity + 1];
     ops::MhaWeights a;
     Name(n, "%s.in_proj_weight", prefix);
-    a.in_proj_weight = Get(n, 3ull * d * d, &a.in_proj_packed);
+    a.in_proj_weight =
+        Get(n, 3ull * static_cast<unsigned long long>(d) * static_cast<unsigned long long>(d), &a.in_proj_packed);
     Name(n, "%s.in_proj_bias", prefix);
-    a.in_proj_bias = Get(n, 3ull * d);
+    a.in_proj_bias = Get(n, 3ull * static_cast<unsigned long long>(d));
     Name(n, "%s.out_proj.weight", prefix);
-    a.out_proj_weight = Get(n, 1ull * d * d, &a.out_proj_packed);
+    a.out_proj_weight =
+        Get(n, 1ull * static_cast<unsigned long long>(d) * static_cast<unsigned long long>(d), &a.out_proj_packed);
     Name(n, "%s.out_proj.bias", prefix);
-    a.out_proj_bias = Get(n, 1ull * d);
+    a.out_proj_bias = Get(n, static_cast<uint64_t>(1ull * static_cast<unsigned long long>(d)));
     return a;
   }
 
@@ -326,7 +328,7 @@ Status ResolveSharpWeights(const WeightBlob& blob, const WeightDims& dims, Sharp
   w.decoder_depth = dims.decoder_depth;
   w.target_depth = dims.target_depth;
   char n[blob::kTensorNameCapacity + 1];
-  w.actor_type_embed = r.Get("actor_type_embed", static_cast<uint64_t>(dims.actor_types) * d);
+  w.actor_type_embed = r.Get("actor_type_embed", static_cast<uint64_t>(dims.actor_types) * static_cast<uint64_t>(d));
   w.lane_type_embed = r.Get("lane_type_embed", static_cast<uint64_t>(d));
   w.h_proj = r.Linear("h_proj", d, dims.hist_features);
   for (int i = 0; i < dims.encoder_depth; ++i) {
@@ -351,7 +353,7 @@ Status ResolveSharpWeights(const WeightBlob& blob, const WeightDims& dims, Sharp
   }
   w.decoder.pi = r.TwoLayer("decoder.pi", d, 2 * d, 1);
   w.decoder.loc = r.TwoLayer("decoder.loc", d, 2 * d, 2 * tf);
-  w.decoder.mode_embed = r.Get("decoder.mode_embed.weight", static_cast<uint64_t>(k) * d);
+  w.decoder.mode_embed = r.Get("decoder.mode_embed.weight", static_cast<uint64_t>(k) * static_cast<uint64_t>(d));
   w.dense_predictor = r.TwoLayer("dense_predictor", d, 256, 2 * tf);
   w.scene_interact = r.Interaction("scene_interact", d, f, dims.pose_features, dims.biased_interaction,
                                     dims.interaction_depth);
@@ -392,9 +394,9 @@ Status ResolveMultiAgentWeights(const WeightBlob& blob, const WeightDims& dims, 
   Resolver r(blob);
   MultiAgentWeights w;
   char n[blob::kTensorNameCapacity + 1];
-  w.new_mode_embed = r.Get(kNewModeEmbed, static_cast<uint64_t>(k) * d);
+  w.new_mode_embed = r.Get(kNewModeEmbed, static_cast<uint64_t>(k) * static_cast<uint64_t>(d));
   ConsistencyWeights& c = w.consistency;
-  c.actor_type_embed = r.Get("consitency_module.actor_type_embed", 3ull * d);
+  c.actor_type_embed = r.Get("consitency_module.actor_type_embed", 3ull * static_cast<unsigned long long>(d));
   c.pos_embed = r.TwoLayer("consitency_module.pos_embed", 4, d, d);
   for (int i = 0; i < kConsistencyDepth; ++i) {
     r.Name(n, "consitency_module.blocks1.%d", i);
