@@ -24,9 +24,9 @@ struct PresetOutputView {
   int max_lanes;
   int* num_agents;
   int* num_lanes;
-  float (*x_positions_diff)[T][2];
-  float (*x_velocity_diff)[T];  // null where the configuration has no speed feature
-  bool (*x_valid_mask)[T];
+  float (*x_positions_diff)[size_t{T}][2];
+  float (*x_velocity_diff)[size_t{T}];  // null where the configuration has no speed feature
+  bool (*x_valid_mask)[size_t{T}];
   bool* x_key_valid_mask;
   int32_t* x_type;
   float (*x_centers)[2];
@@ -36,10 +36,10 @@ struct PresetOutputView {
   float* x_angles;
   int angle_steps;
   int64_t* agent_ids;
-  float (*lane_positions)[P][2];
+  float (*lane_positions)[size_t{P}][2];
   float (*lane_centers)[2];
   float* lane_angles;
-  bool (*lane_valid_mask)[P];
+  bool (*lane_valid_mask)[size_t{P}];
   bool* lane_key_valid_mask;
   float* lane_ids;
   float* origin;
@@ -61,7 +61,7 @@ auto VelocityDiff(In& in, int) -> decltype(static_cast<float (*)[T]>(in.x_veloci
   return in.x_velocity_diff;
 }
 template <int T, class In>
-float (*VelocityDiff(In&, long))[T] {
+float (*VelocityDiff(In&, long))[size_t{T}] {
   return nullptr;
 }
 

@@ -77,7 +77,7 @@ struct Av1 {
     const float hx = ox - scene.anchor_xy[target][0];
     const float hy = oy - scene.anchor_xy[target][1];
     const double theta_d = std::atan2(static_cast<double>(hy), static_cast<double>(hx));
-    *f = Frame{ox, oy, std::cos(theta_d), std::sin(theta_d)};
+    *f = Frame{static_cast<double>(ox), static_cast<double>(oy), std::cos(theta_d), std::sin(theta_d)};
     *theta = static_cast<float>(theta_d);
     return Status::kOk;
   }
@@ -90,8 +90,10 @@ struct Av1 {
     float head = 0.0f;
     if (scene.head_valid[j]) {
       float ax, ay, bx, by;
-      preset::Rotate(f, scene.head_xy[j][0][0], scene.head_xy[j][0][1], &ax, &ay);
-      preset::Rotate(f, scene.head_xy[j][1][0], scene.head_xy[j][1][1], &bx, &by);
+      preset::Rotate(f, static_cast<double>(scene.head_xy[j][0][0]), static_cast<double>(scene.head_xy[j][0][1]), &ax,
+                     &ay);
+      preset::Rotate(f, static_cast<double>(scene.head_xy[j][1][0]), static_cast<double>(scene.head_xy[j][1][1]), &bx,
+                     &by);
       head = preset::WrapHeading(torch_math::Atan2(by - ay, bx - ax), 0.0f);
     }
     for (int a = 0; a < out.angle_steps; ++a) out.x_angles[r * out.angle_steps + a] = head;

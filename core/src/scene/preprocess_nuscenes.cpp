@@ -91,7 +91,8 @@ struct Nuscenes {
     *theta = scene.heading[target][kLast];
     if (!(std::fabs(*theta) < torch_math::kTrigArgLimit)) return Status::kSceneHeadingOutOfRange;
     const double theta_d = static_cast<double>(*theta);
-    *f = Frame{scene.xy[target][kLast][0], scene.xy[target][kLast][1], std::cos(theta_d), std::sin(theta_d)};
+    *f = Frame{static_cast<double>(scene.xy[target][kLast][0]), static_cast<double>(scene.xy[target][kLast][1]),
+               std::cos(theta_d), std::sin(theta_d)};
     return Status::kOk;
   }
   static const float* Speed(const PreparedScene&, int) { return nullptr; }  // no speed feature

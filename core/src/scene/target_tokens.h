@@ -63,7 +63,8 @@ int SelectLanes(const Frame& f, const Prepared& scene, float radius, Scratch& ws
     [[maybe_unused]] float box[4] = {INFINITY, INFINITY, -INFINITY, -INFINITY};
     for (int p = 0; p < P; ++p) {
       float x, y;
-      Rotate(f, scene.lane_xy[l][p][0], scene.lane_xy[l][p][1], &x, &y);
+      Rotate(f, static_cast<decltype(f.ox)>(scene.lane_xy[l][p][0]),
+             static_cast<decltype(f.ox)>(scene.lane_xy[l][p][1]), &x, &y);
       if (InBox(x, y, radius)) {
         bits |= 1u << p;
         dist = std::min(dist, Norm2(x, y));
@@ -107,7 +108,8 @@ int SelectAgents(const Frame& f, const Prepared& scene, int target, Dist radius,
     ws.agent_list[num_agents++] = static_cast<int16_t>(j);
     ws.agent_dist[j] = dist;
     if constexpr (kWithPosition) {
-      Rotate(f, scene.xy[j][kLast][0], scene.xy[j][kLast][1], &ws.agent_xy[j][0], &ws.agent_xy[j][1]);
+      Rotate(f, static_cast<decltype(f.ox)>(scene.xy[j][kLast][0]), static_cast<decltype(f.ox)>(scene.xy[j][kLast][1]),
+             &ws.agent_xy[j][0], &ws.agent_xy[j][1]);
     }
   }
   return num_agents;
@@ -143,7 +145,9 @@ int ApplyOutlierRule(const Frame& f, const Prepared& scene, int num_agents, int 
       if (gx >= kOutlierPruneDistance || gy >= kOutlierPruneDistance) continue;
       for (int p = 0; p < P; ++p) {
         float x = 0.0f, y = 0.0f;
-        if (ws.lane_valid_bits[l] & (1u << p)) Rotate(f, scene.lane_xy[l][p][0], scene.lane_xy[l][p][1], &x, &y);
+        if (ws.lane_valid_bits[l] & (1u << p))
+          Rotate(f, static_cast<decltype(f.ox)>(scene.lane_xy[l][p][0]),
+                 static_cast<decltype(f.ox)>(scene.lane_xy[l][p][1]), &x, &y);
         const float d = mm_form ? CdistMm(ax, ay, a_sq, x, y) : CdistDirect(ax, ay, x, y);
         if (d < kOutlierDistance) {
           near = true;
@@ -193,11 +197,13 @@ void FillAgentRow(const PresetOutputView<T, P>& out, int r, const Frame& f, cons
                   const float* speed, int32_t type) {
   static_assert(kWindowOf<Prepared> == T, "the view's window is the scene's");
   const bool* valid = scene.valid[j];
-  float px[T], py[T];
+  float px[size_t{T}], py[size_t{T}];
   bool any = false;
   for (int t = 0; t < T; ++t) {
     px[t] = py[t] = 0.0f;
-    if (valid[t]) Rotate(f, scene.xy[j][t][0], scene.xy[j][t][1], &px[t], &py[t]);
+    if (valid[t])
+      Rotate(f, static_cast<decltype(f.ox)>(scene.xy[j][t][0]), static_cast<decltype(f.ox)>(scene.xy[j][t][1]), &px[t],
+             &py[t]);
     out.x_valid_mask[r][t] = valid[t];
     any = any || valid[t];
   }
@@ -252,8 +258,10 @@ void WriteLanes(const PresetOutputView<T, P>& out, const Frame& f, const Prepare
   static_assert(kPointsOf<Prepared> == P && kPivot + 1 < P, "the view's centerline is the scene's");
   for (int r = 0; r < num_lanes; ++r) {
     const int l = ws.lane_list[r];
-    float x[P], y[P];
-    for (int p = 0; p < P; ++p) Rotate(f, scene.lane_xy[l][p][0], scene.lane_xy[l][p][1], &x[p], &y[p]);
+    float x[size_t{P}], y[size_t{P}];
+    for (int p = 0; p < P; ++p)
+      Rotate(f, static_cast<decltype(f.ox)>(scene.lane_xy[l][p][0]),
+             static_cast<decltype(f.ox)>(scene.lane_xy[l][p][1]), &x[p], &y[p]);
     // cppcheck-suppress uninitvar ; a false positive: the loop above filled x and y through Rotate
     out.lane_centers[r][0] = (x[kPivot] + x[kPivot + 1]) * 0.5f;
     // cppcheck-suppress uninitvar ; a false positive: the loop above filled x and y through Rotate
