@@ -57,8 +57,8 @@ struct MultiAgentStepResult {
   // in input order; set whenever PrepareScene accepted the scene, else 0.
   int32_t num_dropped;
   int64_t dropped_track_ids[scene::kMaxTracks];
-  MultiAgentRowResult<Cfg> rows[kMaxRows];
-  MultiAgentWorld<Cfg> worlds[kK];
+  MultiAgentRowResult<Cfg> rows[size_t{kMaxRows}];
+  MultiAgentWorld<Cfg> worlds[size_t{kK}];
 };
 
 namespace detail {
@@ -228,10 +228,10 @@ class MultiAgentWorldEngine : public MultiAgentEngineCore<Cfg> {
     }
   }
 
-  ModelInput<ModelCfg> input_[kMaxRows];
-  scene::PreprocessInfo<ModelCfg> info_[kMaxRows];
-  const ModelInput<ModelCfg>* rows_[kMaxRows] = {};
-  int stream_[kMaxRows] = {};
+  ModelInput<ModelCfg> input_[size_t{kMaxRows}];
+  scene::PreprocessInfo<ModelCfg> info_[size_t{kMaxRows}];
+  const ModelInput<ModelCfg>* rows_[size_t{kMaxRows}] = {};
+  int stream_[size_t{kMaxRows}] = {};
   MultiAgentOutput<ModelCfg> out_;
   Slots plan_;
   int to_reset_[Core::kSlots + kMaxRows] = {};

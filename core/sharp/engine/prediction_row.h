@@ -5,6 +5,7 @@
 // last frame. Plain data; a row whose status is not kOk holds NaN modes.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 
 #include "sharp/status.h"
@@ -28,8 +29,8 @@ struct PredictionRow {
                          // within 5 m of a lane point kept for this target (preprocess.h); 0 on nuScenes
   double origin[2];  // the focal frame the model used (float32 values widened)
   double theta;
-  double trajectories[kK][kTf][2];
-  float probabilities[kK];  // softmax of the model's logits (float32)
+  double trajectories[size_t{kK}][size_t{kTf}][2];
+  float probabilities[size_t{kK}];  // softmax of the model's logits (float32)
 };
 
 }  // namespace sharp::engine

@@ -15,6 +15,7 @@
 // commit it by assignment, which makes a multi-row step atomic.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 
 namespace sharp::engine {
@@ -105,9 +106,9 @@ class StreamSlots {
   }
 
  private:
-  WorldSlot slots_[kSlots];
-  int32_t spares_[kSpares];
-  uint8_t protected_[kSlots];
+  WorldSlot slots_[size_t{kSlots}];
+  int32_t spares_[size_t{kSpares}];
+  uint8_t protected_[size_t{kSlots}];
 };
 
 }  // namespace sharp::engine

@@ -41,8 +41,8 @@ struct WorldTargetResult : PredictionRow<Cfg> {
   // official model outputs relative to each agent's own current position;
   // here absolute), world frame.
   int32_t num_others;
-  int64_t other_track_ids[kOthers];
-  double others[kOthers][Cfg::kFutureSteps][2];
+  int64_t other_track_ids[size_t{kOthers}];
+  double others[size_t{kOthers}][Cfg::kFutureSteps][2];
 };
 
 // MaxRows: targets per step the result holds (a step with more targets is
@@ -60,7 +60,7 @@ struct WorldStepResult {
   // scene (also when a later step-level check refused the step), else 0.
   int32_t num_dropped;
   int64_t dropped_track_ids[scene::kMaxTracks];
-  WorldTargetResult<Cfg> targets[MaxRows];  // row i: target_ids[i]
+  WorldTargetResult<Cfg> targets[size_t{MaxRows}];  // row i: target_ids[i]
 };
 
 namespace detail {
@@ -204,11 +204,11 @@ class WorldEngine : public WorldEngineCore<Cfg> {
   }
 
   // One per batch row.
-  ModelInput<ModelCfg> inputs_[kBatch];
-  scene::PreprocessInfo<ModelCfg> infos_[kBatch];
-  ModelOutput<ModelCfg> outputs_[kBatch];
-  typename Model::StepRequest requests_[kBatch];
-  int rows_[kBatch] = {};
+  ModelInput<ModelCfg> inputs_[size_t{kBatch}];
+  scene::PreprocessInfo<ModelCfg> infos_[size_t{kBatch}];
+  ModelOutput<ModelCfg> outputs_[size_t{kBatch}];
+  typename Model::StepRequest requests_[size_t{kBatch}];
+  int rows_[size_t{kBatch}] = {};
 };
 
 }  // namespace sharp::engine
