@@ -185,10 +185,10 @@ void CopyRow(const CppRow& a, CRow* b) {
   std::memcpy(b->probabilities, a.probabilities, sizeof b->probabilities);
 }
 
-template <int N>
+template <size_t N>
 void CopyDropped(int32_t num, const int64_t (&ids)[N], int32_t* out_num, int64_t* out_ids) {
   *out_num = num;
-  for (int i = 0; i < num && i < N; ++i) out_ids[i] = ids[i];
+  for (int i = 0; i < num && i < static_cast<int>(N); ++i) out_ids[i] = ids[i];
 }
 
 // The step-level fields every result has; the rows are CopyRow's.
