@@ -156,7 +156,7 @@ PoolStatus WorkerPool::Init(int threads, const WorkerPoolOptions& o) {
     if (status == PoolStatus::kPoolOk && o.cpu[w] >= 0) {
       cpu_set_t set;
       CPU_ZERO(&set);
-      CPU_SET(o.cpu[w], &set);
+      CPU_SET(static_cast<size_t>(o.cpu[w]), &set);
       if (pthread_attr_setaffinity_np(&attr, sizeof set, &set) != 0) status = PoolStatus::kPoolAffinityRefused;
     }
 #endif

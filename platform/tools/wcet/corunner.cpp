@@ -25,7 +25,7 @@ std::vector<int> OtherCpus(int measured) {
   if (sched_getaffinity(0, sizeof set, &set) != 0) return cpus;
   const int skip = measured >= 0 ? measured : sched_getcpu();
   for (int c = 0; c < CPU_SETSIZE; ++c) {
-    if (CPU_ISSET(c, &set) && c != skip) cpus.push_back(c);
+    if (CPU_ISSET(static_cast<size_t>(c), &set) && c != skip) cpus.push_back(c);
   }
   return cpus;
 }
@@ -57,7 +57,7 @@ std::string CpuList(const std::vector<int>& cpus) {
 void Enemy(std::atomic<bool>* stop, uint8_t* p, size_t bytes, int cpu) {
   cpu_set_t set;
   CPU_ZERO(&set);
-  CPU_SET(cpu, &set);
+  CPU_SET(static_cast<size_t>(cpu), &set);
   pthread_setaffinity_np(pthread_self(), sizeof set, &set);
   while (!stop->load(std::memory_order_relaxed)) {
     for (size_t i = 0; i < bytes; i += 64) p[i] = static_cast<uint8_t>(p[i] + 1);

@@ -64,7 +64,7 @@ std::string PinThread(int cpu) {
   if (cpu < 0 || cpu >= CPU_SETSIZE) return "cpu out of range";
   cpu_set_t set;
   CPU_ZERO(&set);
-  CPU_SET(cpu, &set);
+  CPU_SET(static_cast<size_t>(cpu), &set);
   const int e = pthread_setaffinity_np(pthread_self(), sizeof set, &set);
   return e == 0 ? "" : Errno("pthread_setaffinity_np", e);
 }
