@@ -30,6 +30,16 @@ set_property(CACHE SHARP_KERNELS PROPERTY STRINGS auto sse2 avx2 avx512 neon)
 option(SHARP_NATIVE "Compile everything for the host's instruction set (-march=native); default is any x86-64" OFF)
 # libFuzzer targets (tests/fuzz/): clang only; instruments the whole build with
 # ASan + UBSan (float-cast-overflow included). Used by .ci/fuzz.sh in its own build dir.
+# Strict warnings (.ci/strict_warnings.sh): sharp_core, sharp_platform and the
+# tools compile with SHARP_STRICT_WARNING_FLAGS and -Werror (PRIVATE: nothing
+# reaches an application). The public headers are checked with the same flags
+# in a consumer translation unit whatever this says (ctest public_headers_strict).
+option(SHARP_STRICT_WARNINGS "Compile the library, the platform layer and the tools with strict warnings as errors" OFF)
+set(SHARP_STRICT_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wconversion -Wsign-conversion -Wshadow -Wdouble-promotion
+    -Wcast-align -Wold-style-cast -Wnull-dereference)
+# The subset that applies to C (the C99 API, sharp/c/sharp.h).
+set(SHARP_STRICT_C_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wconversion -Wsign-conversion -Wshadow -Wdouble-promotion
+    -Wcast-align -Wnull-dereference)
 option(SHARP_FUZZ "Build the libFuzzer targets of tests/fuzz/ (clang; ASan+UBSan everywhere)" OFF)
 if(SHARP_FUZZ)
   include(tests/fuzz/sanitizer_flags.cmake)

@@ -10,6 +10,9 @@ target_include_directories(sharp_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 # The public headers are C++17 (the C API, sharp/c/sharp.h, is C99).
 target_compile_features(sharp_core PUBLIC cxx_std_17)
 target_compile_options(sharp_core PRIVATE -Wall -Wextra -Wpedantic -fno-exceptions -fno-rtti)
+if(SHARP_STRICT_WARNINGS)
+  target_compile_options(sharp_core PRIVATE ${SHARP_STRICT_WARNING_FLAGS} -Werror)
+endif()
 # The math library (sqrtf, fmaf, fmodf, ...) is part of the link interface, so
 # a C-only application links the static library without naming it (the C++
 # driver adds it implicitly, the C driver does not).

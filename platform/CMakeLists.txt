@@ -6,6 +6,9 @@ set_target_properties(sharp_platform PROPERTIES EXPORT_NAME platform)  # install
 target_include_directories(sharp_platform PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
                                                  $<INSTALL_INTERFACE:include>)
 target_compile_options(sharp_platform PRIVATE -Wall -Wextra)
+if(SHARP_STRICT_WARNINGS)
+  target_compile_options(sharp_platform PRIVATE ${SHARP_STRICT_WARNING_FLAGS} -Werror)
+endif()
 find_package(Threads REQUIRED)
 target_link_libraries(sharp_platform PUBLIC Threads::Threads)
 # kernel_env.cpp sets the library's kernel set from SHARP_KERNELS.

@@ -34,6 +34,9 @@ gtest_discover_tests(sharp_tests
 # The C API and ABI tests (tests/c_api/).
 add_subdirectory(c_api)
 
+# The public headers under the strict warnings, as C++17 and (sharp.h) C99 (tests/public_headers/).
+add_subdirectory(public_headers)
+
 # A separate project using the library as an integrator would (tests/consumer/):
 # against the installed package (C++ and C, and a C-only project; also from
 # a library-only build of the `library` preset), through FetchContent (built
