@@ -56,7 +56,7 @@ inline float MaxFixed(const float* x, int n) {
     F16 v;
     __builtin_memcpy(&v, x + i, sizeof v);
     const I16 gt = v > l;
-    // vector casts reinterpret the bits
+    // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast): vector casts reinterpret the bits
     l = reinterpret_cast<F16>((reinterpret_cast<I16>(v) & gt) | (reinterpret_cast<I16>(l) & ~gt));
   }
   float t[16];

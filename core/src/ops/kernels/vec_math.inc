@@ -24,7 +24,9 @@ inline F16 Splat(float v) { return F16{v, v, v, v, v, v, v, v, v, v, v, v, v, v,
 // Casts between vector types of one size reinterpret the bits (GCC/Clang).
 // mask ? a : b for a comparison mask (all ones / all zeros per lane).
 inline F16 Select(I16 mask, F16 a, F16 b) {
+  // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast): a vector cast reinterprets the lanes' bits (same size), as the kernels need
   const U16 m = reinterpret_cast<U16>(mask);
+  // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast): a vector cast reinterprets the lanes' bits (same size), as the kernels need
   return reinterpret_cast<F16>((reinterpret_cast<U16>(a) & m) | (reinterpret_cast<U16>(b) & ~m));
 }
 
@@ -69,6 +71,7 @@ inline F16 MulAdd(F16 a, F16 b, F16 c) {
 #endif
 }
 
+// NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast): a vector cast reinterprets the lanes' bits (same size), as the kernels need
 inline F16 Pow2I(I16 n) { return reinterpret_cast<F16>(reinterpret_cast<U16>(n + 127) << 23); }
 
 // kNonPositive: the caller guarantees x <= 0 or NaN (softmax's x - max, GELU's
@@ -180,6 +183,7 @@ inline F16 GeluF(F16 xf) {
 #else
 inline F16 GeluF(F16 x) {
   const F16 zs = x * Splat(0.707106781186547524f);
+  // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast): a vector cast reinterprets the lanes' bits (same size), as the kernels need
   const F16 a = reinterpret_cast<F16>(reinterpret_cast<U16>(zs) & 0x7fffffffu);
   const F16 e = ExpImpl<true, false>(-(a * a));  // -a^2 <= 0 or NaN (NaN lanes: x below)
   const F16 t = Splat(1.0f) / MulAdd(a, Splat(kGeluP), Splat(1.0f));
@@ -198,6 +202,7 @@ inline F16 GeluF(F16 x) {
 inline F16 GeluF(F16 x) {
   const F16 one = Splat(1.0f);
   const F16 zs = x * Splat(0.707106781186547524f);
+  // NOLINTNEXTLINE(cppcoreguidelines-pro-type-reinterpret-cast): a vector cast reinterprets the lanes' bits (same size), as the kernels need
   const F16 a = reinterpret_cast<F16>(reinterpret_cast<U16>(zs) & 0x7fffffffu);
   const F16 z = a * a;
   F16 r = Splat(7.923307567e-05f);  // ErfSmallTail
