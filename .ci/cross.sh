@@ -66,7 +66,7 @@ qemu=(qemu-"${arch/armhf/arm}" -L /usr/$triple)
 # Left out of the CI run, by name: under qemu-user every NEON FMLA is four
 # calls of softfloat's float32_muladd, so an engine step runs 60-340x slower
 # than natively, and the whole suite would take about 2.6 core-hours (78 min on
-# the 2 cores: past CI's limit). These 25 tests are 93 % of that time; each is
+# the 2 cores: past CI's limit). These 27 tests are 93 % of that time; each is
 # an engine-level behaviour test (long streams, sweeps, heap counting, slots,
 # presets' streams, thread-count determinism at full capacity) that runs
 # natively in tests/run_all.sh and under the sanitizers. Every ops-level test,
@@ -77,6 +77,8 @@ qemu=(qemu-"${arch/armhf/arm}" -L /usr/$triple)
 # reference machine; emulated seconds measured, or estimated as 250x native.
 excluded=(
   'HardeningLongStream.OneHourOfStepsNoLeaksFiniteSameHashTwice  # 11876 ms native, ~2969 s emulated'
+  'WorstScene.MultiAgentEngineProfileCall  # 8 worst rows twice; 274 s emulated (aarch64, each kernel set)'
+  'WorstScene.WorldEngineProfileCall  # 16 worst targets; 115 s emulated (aarch64, each kernel set)'
   'HardeningSweep.MultiAgentEngineEveryFieldEveryMagnitude  # 9193 ms native, ~2298 s emulated'
   'HardeningSweep.WorldEngineEveryFieldEveryMagnitude  # 2232 ms native, ~558 s emulated'
   'BlobLoader.EverySingleByteFlipIsRejected  # 2149 ms native, ~537 s emulated'
