@@ -6,9 +6,7 @@
 // Weights: $SHARP_TESTDATA/rt_seed1.bin and rt_ma_seed4.bin (make_test_blobs).
 #include <gtest/gtest.h>
 
-#include <cstdlib>
 #include <cstring>
-#include <string>
 
 #include "sharp/engine/multi_agent_engine.h"
 #include "sharp/engine/world_engine.h"
@@ -16,8 +14,8 @@
 #include "sharp/engine_config.h"
 #include "sharp/model/sharp_model.h"
 #include "sharp/scene/preprocess.h"
-#include "sharp_platform/file.h"
 #include "support/fixture_blobs.h"
+#include "support/hardening_world.h"
 
 namespace {
 
@@ -43,22 +41,6 @@ sharp::engine::WorldEngine<WorldCfg> g_world[2];
 sharp::engine::WorldStepResult<WorldCfg, 16> g_world_result[2];
 sharp::engine::MultiAgentWorldEngine<MaCfg> g_ma;
 sharp::engine::MultiAgentStepResult<MaCfg> g_ma_result;
-
-const sharp::WeightBlob* MaBlob() {
-  static sharp::platform::AlignedFile file;
-  static sharp::WeightBlob blob;
-  static int state = 0;  // 0 untried, 1 ok, 2 missing
-  if (state == 0) {
-    state = 2;
-    const char* dir = std::getenv("SHARP_TESTDATA");
-    const std::string path = std::string(dir ? dir : "") + "/rt_ma_seed4.bin";
-    if (dir != nullptr && sharp::platform::ReadFileAligned(path.c_str(), &file) &&
-        sharp::LoadWeightBlob(file.data(), file.size(), MaCfg::kModel, &blob) == Status::kOk) {
-      state = 1;
-    }
-  }
-  return state == 1 ? &blob : nullptr;
-}
 
 TEST(WorstScene, SizesFollowTheConfiguration) {
   EXPECT_EQ(sharp::engine::WorstWorldTargets<WorldCfg>(), 16);
@@ -148,7 +130,7 @@ TEST(WorstScene, WorldEngineProfileCall) {
 
 // MultiAgentWorldEngine: 8 rows of the worst scene, first and streaming, with the call.
 TEST(WorstScene, MultiAgentEngineProfileCall) {
-  const sharp::WeightBlob* blob = MaBlob();
+  const sharp::WeightBlob* blob = sharp::testing::hardening::MaFixtureBlob(MaCfg::kModel);
   if (blob == nullptr) GTEST_SKIP() << "SHARP_TESTDATA/rt_ma_seed4.bin not available";
   ASSERT_EQ(g_ma.Init(*blob), Status::kOk);
   g_ma.SetProfileFullTargetSets(true);
