@@ -11,9 +11,10 @@ void ScaleColumns(float* x, int ldx, int rows, int cols, float divisor) {
 // NOLINTNEXTLINE(bugprone-integer-division): head_dim = dim // heads as in the reference, then its sqrt
 float HeadDivisor(int dim, int heads) { return std::sqrt(static_cast<float>(dim / heads)); }
 
-// Softmax of one logits row; padding keys hold -inf (their weight is 0). A row
-// whose keys are all padding becomes zeros. exp runs 16 lanes at a time
-// (vec::ExpF: the same bits as ExpF per element).
+// Softmax of one logits row of n < 16 keys (BiasedSoftmaxRows' short rows);
+// padding keys hold -inf (their weight is 0). A row whose keys are all padding
+// becomes zeros. exp runs on 16 lanes at once (vec::ExpF: the same bits as
+// ExpF per element).
 void SoftmaxRow(float* row, int n) {
   const float m = MaxFixed(row, n);
   if (m == -std::numeric_limits<float>::infinity()) {
@@ -21,22 +22,13 @@ void SoftmaxRow(float* row, int n) {
     return;
   }
   const vec::F16 mv = vec::Splat(m);
-  int j = 0;
-  for (; j + 16 <= n; j += 16) {
-    vec::F16 v;
-    std::memcpy(&v, row + j, sizeof v);
-    v = vec::ExpNonPositiveF(v - mv);  // v <= max
-    std::memcpy(row + j, &v, sizeof v);
-  }
-  if (j < n) {
-    float t[16] = {};
-    std::memcpy(t, row + j, sizeof(float) * static_cast<size_t>(n - j));
-    vec::F16 v;
-    std::memcpy(&v, t, sizeof v);
-    v = vec::ExpNonPositiveF(v - mv);  // v <= max
-    std::memcpy(t, &v, sizeof v);
-    std::memcpy(row + j, t, sizeof(float) * static_cast<size_t>(n - j));
-  }
+  float t[16] = {};
+  std::memcpy(t, row, sizeof(float) * static_cast<size_t>(n));
+  vec::F16 v;
+  std::memcpy(&v, t, sizeof v);
+  v = vec::ExpNonPositiveF(v - mv);  // v <= max
+  std::memcpy(t, &v, sizeof v);
+  std::memcpy(row, t, sizeof(float) * static_cast<size_t>(n));
   const float inv = 1.0f / SumFixed(row, n);
   for (int i = 0; i < n; ++i) row[i] = row[i] * inv;
 }
