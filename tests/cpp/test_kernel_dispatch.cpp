@@ -121,6 +121,20 @@ TEST(KernelDispatchTest, PicksWhatTheCpuOffers) {
 #endif
 }
 
+// A value outside the enumeration has a name; with every set hidden the
+// pick falls back to a compiled set (which then does not run: the models
+// refuse at Init, EngineInitTest.RefusesACpuWithoutTheKernelSet).
+TEST(KernelDispatchTest, OutOfRangeNameAndEverySetHidden) {
+  EXPECT_STREQ(KernelSetName(static_cast<KernelSet>(kKernelSetCount)), "unknown");
+  HideKernelSetsForTesting(~0u);
+  const KernelSet fallback = BestKernelSet();
+  const bool runnable = KernelSetRunnable();
+  HideKernelSetsForTesting(0);
+  EXPECT_TRUE(KernelSetCompiled(fallback)) << KernelSetName(fallback);
+  EXPECT_FALSE(runnable);
+  EXPECT_TRUE(KernelSetRunnable());
+}
+
 TEST(KernelDispatchTest, UseKernelSetSwitchesOrRefuses) {
   KeepActive keep;
   for (int i = 0; i < kKernelSetCount; ++i) {
@@ -295,6 +309,32 @@ TEST(KernelDispatchTest, FmaSetsAgreeOnAttention) {
                          scratch.data(), gs.get());
     }
     EXPECT_EQ(0, std::memcmp(out[0].data(), out[1].data(), out[0].size() * 4)) << keys << " keys";
+  }
+}
+
+// A sequence whose keys are all padding attends to nothing, in every set
+// and on both softmax paths (fewer than 16 keys, and 16 or more): the
+// attention is 0, so the output is out_proj's bias.
+TEST(KernelDispatchTest, AllKeysPaddedGivesTheOutputBiasInEverySet) {
+  KeepActive keep;
+  const int d = 128, heads = 8;
+  const auto in_w = Random(3 * d * d, 17), in_b = Random(3 * d, 18), out_w = Random(d * d, 19), out_b = Random(d, 20);
+  const MhaWeights w{in_w.data(), in_b.data(), out_w.data(), out_b.data()};
+  auto gs = std::make_unique<GemmScratch>();
+  for (int i = 0; i < kKernelSetCount; ++i) {
+    const auto set = static_cast<KernelSet>(i);
+    if (!UseKernelSet(set)) continue;
+    for (int keys : {4, 20}) {
+      SCOPED_TRACE(std::string(KernelSetName(set)) + ", " + std::to_string(keys) + " keys");
+      const MhaShape s{d, heads, 1, keys, keys};
+      const auto x = Random(static_cast<size_t>(keys) * d, 21 + keys);
+      const std::vector<uint8_t> pad(static_cast<size_t>(keys), 1);
+      std::vector<float> scratch(MultiHeadAttentionScratchFloats(keys, keys, keys, d));
+      std::vector<float> out(static_cast<size_t>(keys) * d, 1.0f);
+      MultiHeadAttention(w, s, x.data(), d, x.data(), d, x.data(), d, pad.data(), nullptr, 0, out.data(), d, false,
+                         scratch.data(), gs.get());
+      for (int j = 0; j < keys * d; ++j) ASSERT_EQ(out[static_cast<size_t>(j)], out_b[static_cast<size_t>(j % d)]) << j;
+    }
   }
 }
 

@@ -35,6 +35,7 @@
 #include "sharp_platform/file.h"
 #include "sharp_platform/worker_pool.h"
 #include "support/alloc_counter.h"
+#include "support/blob_builder.h"
 #include "support/fixture_blobs.h"
 
 namespace {
@@ -335,6 +336,36 @@ TEST(MultiAgentEngineStatus, UnknownIdRefusesTheStepAndNamesTheRow) {
 // farther from every lane are left out of each row's scene and counted in its
 // row (none in the synthetic world itself; a refused step keeps the count of
 // the rows it preprocessed, as it keeps `truncated`).
+// Weights that overflow (every weight matrix scaled by 1e20; the loader takes
+// any finite values): the model refuses the step with kStepNonFiniteOutput,
+// the engine names the row (or -1: the consistency module's worlds) and frees
+// the rows' slots, so the agents start afresh; nothing is committed.
+TEST(MultiAgentEngineStatus, NonFiniteOutputNamesTheRowAndFreesTheSlots) {
+  static sharp::testing::AlignedBuffer bytes = [] {
+    sharp::testing::BlobSpec spec = sharp::testing::MakeValidSpec(Cfg::kModel, 9);
+    for (sharp::testing::TensorEntrySpec& t : spec.tensors) {
+      if (t.name.size() > 7 && t.name.compare(t.name.size() - 7, 7, ".weight") == 0) {
+        for (float& v : t.values) v *= 1e20f;
+      }
+    }
+    return sharp::testing::Serialize(spec);
+  }();
+  static sharp::WeightBlob poisoned;
+  ASSERT_EQ(sharp::LoadWeightBlob(bytes.data(), bytes.size(), Cfg::kModel, &poisoned), Status::kOk);
+  static Engine e;
+  ASSERT_EQ(e.Init(poisoned), Status::kOk);
+  MakeScene(&g_scene, 20, {101, 102});
+  EXPECT_EQ(e.Step(g_scene, &g_result), Status::kStepNonFiniteOutput);
+  EXPECT_GE(g_result.bad_row, -1);
+  EXPECT_LT(g_result.bad_row, 2);
+  if (g_result.bad_row >= 0) EXPECT_EQ(g_result.rows[g_result.bad_row].status, Status::kStepNonFiniteOutput);
+  EXPECT_LT(e.FindSlot(101), 0);
+  EXPECT_LT(e.FindSlot(102), 0);
+  // The same again: a refused step leaves nothing that changes the next one.
+  EXPECT_EQ(e.Step(g_scene, &g_result), Status::kStepNonFiniteOutput);
+  EXPECT_LT(e.FindSlot(101), 0);
+}
+
 TEST(MultiAgentEngineRows, RowsCountTheAgentsTheLaneOutlierRuleLeavesOut) {
   REQUIRE_MA_BLOB();
   Warm(blob);

@@ -226,8 +226,12 @@ TEST(WorldEngineStatus, BadOptionsRejectedByInit) {
   WorldEngineOptions o;
   o.slot_retention_s = 10.0;
   EXPECT_EQ(e.Init(*blob, o), Status::kOk);
+  EXPECT_EQ(e.options().slot_retention_s, 10.0);
   o.slot_retention_s = 0.0;
+  o.max_time_jump_s = 2.5;
   EXPECT_EQ(e.Init(*blob, o), Status::kOk);
+  EXPECT_EQ(e.options().slot_retention_s, 0.0) << "Init keeps the options it accepted";
+  EXPECT_EQ(e.options().max_time_jump_s, 2.5);
 }
 
 TEST(WorldEngineStatus, NonFiniteValue) {

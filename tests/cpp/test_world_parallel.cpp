@@ -14,6 +14,7 @@
 #include <cstring>
 #include <memory>
 #include <set>
+#include <string>
 #include <vector>
 
 #include "sharp/engine/world_engine.h"
@@ -157,6 +158,22 @@ struct Recorder {
     if (i < kCap) r->marks[i] = m;
   }
 };
+
+// Every enumerator has its own name; a value outside the enumeration reads
+// "unknown" (a mark from a newer library, say).
+TEST(WorldEngineTiming, EveryBlockHasItsOwnNameOthersReadUnknown) {
+  std::set<std::string> names;
+  int known = 0;
+  for (int b = 0; b < 256; ++b) {
+    const std::string name = sharp::TimedBlockName(static_cast<sharp::TimedBlock>(b));
+    if (name == "unknown") continue;
+    ++known;
+    names.insert(name);
+  }
+  EXPECT_EQ(known, 15) << "the 15 blocks of timing_hook.h";
+  EXPECT_EQ(names.size(), 15u) << "names are distinct";
+  EXPECT_STREQ(sharp::TimedBlockName(static_cast<sharp::TimedBlock>(255)), "unknown");
+}
 
 TEST(WorldEngineTiming, MarksEveryBlockBalancedPerWorkerAndChangesNothing) {
   const WeightBlob* blob = testing::BiasedFixtureBlob();
