@@ -21,7 +21,7 @@ class Scratch {
 
   float* Take(size_t n) {
     const size_t padded = Pad16(n);
-    if (padded > capacity_ - used_) __builtin_trap();
+    if (padded > capacity_ - used_) __builtin_trap();  // GCOVR_EXCL_BR_LINE capacity-trap
     float* p = base_ + used_;
     used_ += padded;
     return p;

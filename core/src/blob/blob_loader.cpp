@@ -204,7 +204,7 @@ bool FeatureEnabled(Feature feature, const ModelConfig& config) {
     case Feature::kMultiAgent:
       return config.multi_agent != 0;
   }
-  return false;  // an enumerator this loader does not know: treat as off
+  return false;  // an enumerator this loader does not know: treat as off  GCOVR_EXCL_LINE enum-exhaustive
 }
 
 // A block's tensors exist when the configuration's depth is above its layer
@@ -222,7 +222,7 @@ bool DepthEnabled(DepthKey key, uint8_t layer, const ModelConfig& config) {
     case DepthKey::kInteraction:
       return config.interaction_depth > layer;
   }
-  return false;
+  return false;  // GCOVR_EXCL_LINE enum-exhaustive
 }
 
 bool TensorEnabled(const TensorSpec& spec, const ModelConfig& config) {

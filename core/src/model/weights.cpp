@@ -13,8 +13,8 @@ class Resolver {
   void Name(char (&buf)[blob::kTensorNameCapacity + 1], const char* fmt, Args... args) {
     const int n = std::snprintf(buf, sizeof buf, fmt, args...);
     if (n < 0 || n >= static_cast<int>(sizeof buf)) {
-      buf[0] = '\0';
-      status_ = Status::kBlobTensorMissing;
+      buf[0] = '\0';  // GCOVR_EXCL_LINE generated-names
+      status_ = Status::kBlobTensorMissing;  // GCOVR_EXCL_LINE generated-names
     }
   }
 
@@ -32,18 +32,18 @@ class Resolver {
       const float* p = blob_.tensor(id);
       const float* q = panels != nullptr ? blob_.panels(id) : nullptr;
       if (p == nullptr && q == nullptr) {
-        status_ = Status::kBlobTensorMissing;
-        return nullptr;
+        status_ = Status::kBlobTensorMissing;  // GCOVR_EXCL_LINE loader-checked
+        return nullptr;  // GCOVR_EXCL_LINE loader-checked
       }
       if (blob_.numel(id) != numel) {
-        status_ = Status::kBlobTensorShapeMismatch;
-        return nullptr;
+        status_ = Status::kBlobTensorShapeMismatch;  // GCOVR_EXCL_LINE loader-checked
+        return nullptr;  // GCOVR_EXCL_LINE loader-checked
       }
       if (panels != nullptr) *panels = q;
       return p;
     }
-    status_ = Status::kBlobTensorMissing;
-    return nullptr;
+    status_ = Status::kBlobTensorMissing;  // GCOVR_EXCL_LINE generated-names
+    return nullptr;  // GCOVR_EXCL_LINE generated-names
   }
 
   ops::LinearWeights Linear(const char* name, int out, int in, bool bias = true) {
@@ -234,7 +234,7 @@ class Packer final : public WeightVisitor {
   Packer(float* storage, size_t capacity) : storage_(storage), capacity_(capacity) {}
   void Matrix(const float* weight, int n, int k, const float** packed) override {
     const size_t need = ops::PackedWeightFloats(n, k);
-    if (weight == nullptr || need > capacity_ - used_) __builtin_trap();
+    if (weight == nullptr || need > capacity_ - used_) __builtin_trap();  // GCOVR_EXCL_BR_LINE capacity-trap
     float* p = storage_ + used_;
     ops::PackWeights(n, k, weight, k, p);
     *packed = p;

@@ -46,9 +46,9 @@ bool CpuHas(KernelSet set) {
       return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
              __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl") &&
              __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-    case KernelSet::kNeonFma: return false;
+    case KernelSet::kNeonFma: return false;  // GCOVR_EXCL_LINE other-isa
   }
-  return false;
+  return false;  // GCOVR_EXCL_LINE enum-exhaustive
 #elif defined(__aarch64__)
   // Advanced SIMD and its FMLA are part of the AArch64 base architecture
   // (every Linux AArch64 CPU has them, as every x86-64 has SSE2).
@@ -60,7 +60,7 @@ bool CpuHas(KernelSet set) {
 
 // Used when no compiled set runs on this CPU: every op traps (rather than
 // executing instructions the CPU does not have).
-[[noreturn]] void Unsupported() { __builtin_trap(); }
+[[noreturn]] void Unsupported() { __builtin_trap(); }  // GCOVR_EXCL_LINE no-kernel-set
 
 // NOLINTNEXTLINE(cppcoreguidelines-avoid-non-const-global-variables): the one process-wide kernel selection (atomic)
 std::atomic<const KernelTable*> g_active{nullptr};

@@ -297,7 +297,7 @@ void RunSlice(int m, int cols, const TileArgs& base) {
     case 8: RunPanelNv<4, false>(m, t); break;
     case 9: RunPanelNv<4, true>(m, t); break;
 #endif
-    default: __builtin_trap();
+    default: __builtin_trap();  // GCOVR_EXCL_LINE capacity-trap
   }
 }
 
