@@ -49,18 +49,10 @@ def exclusion_ids():
     return ids
 
 
-def line_markers(where, errors):
-    """{file: lines a GCOVR_EXCL_LINE marker names} (functions there are not counted)."""
-    out = {}
-    for rel in where:
-        text = (ROOT / rel).read_text(errors="replace").splitlines()
-        out[rel] = {n for n in where[rel] if "GCOVR_EXCL_LINE" in text[n - 1]}
-    return out
-
-
 def markers(errors):
-    """{file: {line: id}} of every line a marker excludes (lines or branches)."""
-    out = {}
+    """({file: {line: id}} of every line a marker excludes, lines or branches;
+    {file: lines a GCOVR_EXCL_LINE marker excludes}: functions there are not counted)."""
+    out, whole = {}, {}
     for scope in SCOPES:
         for path in sorted((ROOT / scope).rglob("*")):
             if path.suffix not in (".h", ".c", ".cpp", ".inc") or not path.is_file():
@@ -78,6 +70,8 @@ def markers(errors):
                         ident = "(none)"
                     if kind == "LINE":
                         lines[n] = ident
+                        if not br:
+                            whole.setdefault(rel, set()).add(n)
                     else:
                         open_ids[br] = ident
                 for ident in open_ids.values():
@@ -86,7 +80,7 @@ def markers(errors):
                 errors.append(f"{rel}: GCOVR_EXCL_{br}START without STOP")
             if lines:
                 out[rel] = lines
-    return out
+    return out, whole
 
 
 def counts(f):
@@ -239,11 +233,11 @@ def main():
     errors = []
     marked, raw = load(a.marked), load(a.raw)
     ids = exclusion_ids()
-    where = markers(errors)
+    where, whole_lines = markers(errors)
     used = {i for lines in where.values() for i in lines.values()}
     errors += [f"{EXCLUSIONS.name}: marker id `{i}` is not in the table" for i in sorted(used - set(ids) - {"(none)"})]
     errors += [f"{EXCLUSIONS.name}: id `{i}` is used by no marker" for i in sorted(set(ids) - used)]
-    per_dir, uncalled = table(marked, line_markers(where, errors))
+    per_dir, uncalled = table(marked, whole_lines)
     excl = excluded(marked, raw, where)
     if "(no marker)" in excl:
         errors.append(f"lines or branches excluded without a marker: {dict(excl['(no marker)'])}")
