@@ -63,7 +63,7 @@ measure() {
 }
 
 # Synthetic stand-ins of the four runs: i.i.d. laws for three, an AR(1) series for the last,
-# so the check sees both a given and a refused pWCET.
+# so the check sees a given pWCET, a block-maxima bound and a refused one (its GPD).
 synthesise() {
   local gen=(env PYTHONPATH=codegen "$py" -m sharp_codegen.wcet.synthetic --samples "$samples")
   "${gen[@]}" "$out/csv/world_t1_warm.csv" --law gumbel --seed 1 --targets 1
@@ -74,7 +74,7 @@ synthesise() {
 }
 
 # report.md and the plots exist; every run has its section and every subsection once; each
-# run's pWCET lines say "given" or "not given: <why>" for each of the three fits; every linked plot exists.
+# run's pWCET lines say "given (<basis>)" or "not given: <why>" for each of the three fits; every linked plot exists.
 check_report() {
   local rep=$out/report/report.md fail=0 r s n
   [[ -s $rep && -s $out/report/step_exceedance.svg ]] || { echo "FAIL: wcet: report.md or step_exceedance.svg missing" >&2; return 1; }
@@ -89,7 +89,7 @@ check_report() {
     n=$(grep -cx "$s" "$rep" || true)
     ((n == ${#runs[@]})) || { echo "FAIL: wcet: '$s' $n times, expected ${#runs[@]}" >&2; fail=1; }
   done
-  n=$(grep -cE '^- (GEV|Gumbel|GPD): (given \(per step\)|not given: .+)\.$' "$rep" || true)
+  n=$(grep -cE '^- (GEV|Gumbel|GPD): (given \([^()]+\)|not given: .+)\.$' "$rep" || true)
   ((n == 3 * ${#runs[@]})) || { echo "FAIL: wcet: $n pWCET verdict lines, expected $((3 * ${#runs[@]}))" >&2; fail=1; }
   n=0
   for s in $(grep -oE '\(block_[A-Za-z0-9_]+_exceedance\.svg\)' "$rep" | tr -d '()'); do

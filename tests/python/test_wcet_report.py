@@ -1,6 +1,7 @@
 """codegen/sharp-wcet-report (sharp_codegen/wcet/): on synthetic sharp_wcet CSVs, the tail fit
 (GEV, Gumbel, GPD) recovers a known Gumbel law and gives a pWCET that grows as the probability falls; autocorrelated
-steps (AR(1), phi = 0.9) are refused a pWCET; a malformed CSV exits 2 and writes nothing; the
+steps (AR(1), phi = 0.9) are refused the i.i.d. pWCET and get the block-maxima bound only where long blocks'
+maxima pass the tests, regimes lasting hundreds of steps get none; a malformed CSV exits 2 and writes nothing; the
 report, its sections and the SVG plots are written, byte-identical run to run.
 
 Run: PYTHONPATH=codegen /usr/bin/python3 -m unittest discover -s tests/python -p test_wcet_report.py -v
@@ -99,12 +100,41 @@ class TailFitRecoversGumbel(unittest.TestCase):
 
 @unittest.skipIf(MISSING, MISSING)
 class IidTests(unittest.TestCase):
-    def test_ar1_is_rejected_by_every_test_and_refused_a_pwcet(self):
-        x = synthetic.step_times(np.random.default_rng(2), 1000, "ar1", LOC_MS, SCALE_MS, 0.9)
-        a = analysis.analyse(runs.Run("a.csv", "", {}, np.arange(len(x)), x, x, x, {}))
+    @staticmethod
+    def analyse(law, n, seed):
+        x = synthetic.step_times(np.random.default_rng(seed), n, law, LOC_MS, SCALE_MS, 0.9)
+        return analysis.analyse(runs.Run("a.csv", "", {}, np.arange(len(x)), x, x, x, {}))
+
+    def test_ar1_steps_rejected_their_block_maxima_give_a_bound(self):
+        # AR(1), phi = 0.9: neighbouring steps alike, maxima of 10 steps nearly independent.
+        a = self.analyse("ar1", 1000, 2)
         self.assertEqual([t.name for t in a.rejected_tests()], [t.name for t in a.tests])
-        for method in analysis.METHODS:
-            self.assertIn("not given: i.i.d. rejected", a.refusal(method))
+        self.assertEqual([(r.b, r.passes(a.alpha)) for r in a.rungs], [(10, True)])
+        self.assertIn("peaks over a threshold need independent steps", a.refusal("GPD"))
+        gumbel = a.fits["Gumbel"]
+        self.assertTrue(a.gives(gumbel), a.refusal("Gumbel"))
+        self.assertTrue(gumbel.bound)
+        self.assertEqual((gumbel.block, gumbel.n_fit), (10, 100))
+        self.assertIn("bound per step from the maxima of blocks of 10 steps", a.basis("Gumbel"))
+        # The bound reads P(step > x) off the maxima directly, and lies above the marginal's
+        # true quantile: normal(30, 0.5) exceeds 30 + 0.5 * 5.998 ms with probability 1e-9.
+        for p in tail.PROBABILITIES:
+            self.assertAlmostEqual(float(gumbel.step_exceedance(gumbel.pwcet[p])) / p, 1.0, places=6)
+        self.assertGreater(gumbel.pwcet[1e-9] / 1e6, LOC_MS + SCALE_MS * 5.998)
+
+    def test_regimes_refused_at_every_block_size(self):
+        # A slow state lasting ~300 steps: no block of at most 50 steps (20 blocks in 1000) hides it.
+        a = self.analyse("regimes", 1000, 0)
+        self.assertEqual([t.name for t in a.rejected_tests()], [t.name for t in a.tests])
+        self.assertEqual([(r.b, r.passes(a.alpha)) for r in a.rungs], [(10, False), (20, False), (50, False)])
+        self.assertIsNone(a.block_rung())
+        for method in ("GEV", "Gumbel"):
+            self.assertIn("and for the block maxima of every block size tried (b = 10, 20, 50)", a.refusal(method))
+        self.assertFalse(a.any_given())
+
+    def test_too_few_steps_for_a_longer_block_stop_the_ladder(self):
+        a = self.analyse("ar1", 300, 1)
+        self.assertEqual([(r.b, r.blocks) for r in a.rungs], [(10, 30)])
         self.assertFalse(a.any_given())
 
     def test_alternating_series_has_too_many_runs_and_lag1_correlation(self):
@@ -157,9 +187,10 @@ class ReportFiles(unittest.TestCase):
     def test_pwcet_given_for_iid_and_not_for_ar1(self):
         warm, ar1 = self.report.split("## Run `ar1`")[0].split("## Run `warm`")[1], self.report.split("## Run `ar1`")[1]
         for method in analysis.METHODS:
-            self.assertIn(f"- {method}: given (per step).", warm)
+            self.assertIn(f"- {method}: given (per step, i.i.d. steps).", warm)
         self.assertIn("- GEV: not given: i.i.d. rejected (Ljung-Box p = ", ar1)
-        self.assertNotIn("given (per step)", ar1.split("## Plots")[0])
+        self.assertNotIn(": given (", ar1.split("## Plots")[0])
+        self.assertIn("| 10 | 30 |", ar1)  # the block maxima tried
 
     def test_block_maxima_both_ways(self):
         a = analysis.analyse(runs.read_run(self.iid_csv))

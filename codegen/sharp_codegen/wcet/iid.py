@@ -1,10 +1,11 @@
-"""Tests of the step series for independence and identical distribution.
+"""Independence and identical-distribution tests of a series: the steps, or their block maxima.
 
 Extreme-value theory turns observed maxima into exceedance probabilities only
 for i.i.d. samples (or weakly dependent, stationary ones). A run whose steps
 are autocorrelated (a warming cache, a thermal ramp) or drift (the first half
 unlike the second) gives a tail fit that describes nothing but that run, so
-the report gives no pWCET when any of these tests rejects.
+no fit is given a pWCET unless the data it fits pass all of these tests
+(analysis.py).
 """
 from dataclasses import dataclass
 from typing import List

@@ -35,13 +35,20 @@ def _pwcet_cell(a: Analysis, fit, p) -> str:
     return ms(fit.pwcet[p]) if a.gives(fit) else "not given"  # a.gives(None) is False
 
 
+def _iid_cell(a: Analysis) -> str:
+    if not a.rejected_tests():
+        return "not rejected"
+    r = a.block_rung()
+    return "rejected" if r is None else f"rejected; maxima of {r.b} steps not rejected"
+
+
 def comparison(analyses: List[Analysis]) -> List[str]:
     rows = []
     for a in analyses:
         x = a.run.wall_ns
         rows.append([f"`{a.run.name}`", a.run.label(), str(len(x)), ms(np.median(x)), ms(np.mean(x)),
                      ms(x.max()), f"{x.max() / np.median(x):.3f}",
-                     "rejected" if a.rejected_tests() else "not rejected"]
+                     _iid_cell(a)]
                     + [_pwcet_cell(a, f, P_HEADLINE) for f in a.fits.values()])
     head = ["run", "set-up", "steps", "median (ms)", "mean (ms)", "max = WCOT (ms)", "max / median",
             "i.i.d."] + [f"pWCET {P_HEADLINE:.0e} {m} (ms)" for m in METHODS]
@@ -55,8 +62,15 @@ def method(alpha: float) -> List[str]:
             "another status are counted and left out.",
             f"- i.i.d. tests, each at alpha = {alpha}: Ljung-Box on {iid.LJUNG_BOX_LAGS} lags (at most n/5), "
             "Wald-Wolfowitz runs above/below the median (normal approximation), two-sample "
-            "Kolmogorov-Smirnov of the first half against the second. If any rejects, no pWCET is given "
-            "for the run.",
+            "Kolmogorov-Smirnov of the first half against the second.",
+            "- Steps not i.i.d.: the same three tests on the maxima of blocks of b steps, b = "
+            f"{', '.join(str(b) for b in tail.BLOCK_LADDER)} in turn while at least {tail.MIN_BLOCKS} blocks "
+            "remain, up to the first b whose maxima pass. For that b the GEV and the Gumbel are fitted to "
+            "those maxima and read as a bound: a step exceeds x only if its block's maximum does, so "
+            "P(step > x) <= P(block max > x) whatever the dependence inside a block, and the pWCET at p is the "
+            "maxima's quantile at 1 - p. The GPD is refused (peaks over a threshold need independent steps). "
+            "If no b passes, no pWCET is given for the run. The tests at each b are not corrected for the "
+            "search over b: like the goodness of fit below, a pass is weak evidence.",
             f"- GEV: maximum likelihood fit of the maxima of consecutive blocks of b steps, b = n // "
             f"{tail.MIN_BLOCKS} within [{b0}, {b1}] (at least {tail.MIN_BLOCKS} blocks where n allows; "
             f"no fit below {tail.MIN_BLOCKS * b0} steps). A per-step exceedance probability p is a per-block "
@@ -118,9 +132,26 @@ def independence(a: Analysis) -> List[str]:
     lines = ["### Independence and identical distribution", ""]
     lines += table(["test", "null hypothesis", "statistic", "p-value", "detail", f"at alpha = {a.alpha}"],
                    rows, right_from=2)
-    verdict = ("i.i.d. **rejected**: no pWCET is given for this run; the observed maximum is all it shows."
-               if a.rejected_tests() else "No test rejects the i.i.d. hypothesis.")
-    return lines + ["", verdict, ""]
+    if not a.rejected_tests():
+        return lines + ["", "No test rejects the i.i.d. hypothesis.", ""]
+    r = a.block_rung()
+    verdict = ("i.i.d. of the steps **rejected**; " +
+               ("no block size gives i.i.d. maxima either: no pWCET is given for this run; the observed "
+                "maximum is all it shows." if r is None else
+                f"the maxima of blocks of {r.b} steps pass: the GEV and Gumbel pWCET are bounds from those "
+                "maxima, the GPD is refused."))
+    return lines + ["", verdict, ""] + block_maxima_tests(a)
+
+
+def block_maxima_tests(a: Analysis) -> List[str]:
+    """The block sizes tried and the p-values of their maxima's tests."""
+    if not a.rungs:
+        return [f"Too few steps for {tail.MIN_BLOCKS} blocks of {tail.BLOCK_LADDER[0]}: no block maxima tested.", ""]
+    names = [t.name for t in a.rungs[0].tests]
+    rows = [[str(r.b), str(r.blocks)] + [p_fmt(t.p_value) for t in r.tests]
+            + ["not rejected" if r.passes(a.alpha) else "**rejected**"] for r in a.rungs]
+    return (["Block maxima tested (p-values):", ""]
+            + table(["block size b", "blocks"] + names + [f"at alpha = {a.alpha}"], rows) + [""])
 
 
 def tail_fits(a: Analysis) -> List[str]:
@@ -142,7 +173,7 @@ def pwcet(a: Analysis) -> List[str]:
     lines = ["### pWCET", ""]
     for method in METHODS:
         why = a.refusal(method)
-        lines.append(f"- {method}: {why}." if why else f"- {method}: given (per step).")
+        lines.append(f"- {method}: {why}." if why else f"- {method}: given ({a.basis(method)}).")
     rows = [[f"{p:.0e}"] + [_pwcet_cell(a, f, p) for f in a.fits.values()] for p in tail.PROBABILITIES]
     lines += [""] + table(["exceedance probability per step"] + [f"{m} pWCET (ms)" for m in METHODS], rows)
     return lines + ["", f"Observed maximum for comparison: {ms(a.run.wall_ns.max())} ms.", ""]

@@ -2,7 +2,8 @@
 
 Until a run on the target exists, the report's code paths need data shaped
 like the tool's: step times from a chosen law (Gumbel and log-normal i.i.d.,
-or an AR(1) series whose autocorrelation the i.i.d. tests must catch) and
+an AR(1) series whose autocorrelation the i.i.d. tests must catch, or
+regimes: a slow state lasting hundreds of steps, like a shared host's vCPU) and
 block rows nested inside each step the way the engines mark them
 (docs/integration.md section 3). Every file says `machine: synthetic`, so a
 synthetic report can never pass for a measured one.
@@ -22,8 +23,13 @@ MODEL_STAGES = [("kEncoders", 0.14), ("kTargetCentricEncoder", 0.06), ("kContext
                 ("kTrajectoryRelay", 0.05), ("kOutputs", 0.02)]
 
 
+REGIME_DWELL = 300    # regimes: mean steps in a state
+REGIME_SHIFT = 20.0   # regimes: the slow state's offset, in scales
+
+
 def step_times(rng, n, law, loc_ms, scale_ms, phi):
-    """n step wall times in ns. Gumbel/log-normal are i.i.d.; ar1 is loc + AR(1) noise."""
+    """n step wall times in ns. Gumbel/log-normal are i.i.d.; ar1 is loc + AR(1) noise;
+    regimes is Gumbel plus REGIME_SHIFT scales while a two-state chain is in its slow state."""
     if law == "gumbel":
         ms = rng.gumbel(loc_ms, scale_ms, n)
     elif law == "lognormal":
@@ -35,6 +41,10 @@ def step_times(rng, n, law, loc_ms, scale_ms, phi):
         for i in range(1, n):
             x[i] = phi * x[i - 1] + e[i]
         ms = loc_ms + x
+    elif law == "regimes":
+        flips = rng.random(n) < 1.0 / REGIME_DWELL
+        slow = (np.cumsum(flips) + int(rng.integers(2))) % 2
+        ms = rng.gumbel(loc_ms, scale_ms, n) + REGIME_SHIFT * scale_ms * slow
     else:
         raise ValueError(f"unknown law {law!r}")
     return np.maximum(ms, 0.1 * loc_ms) * 1e6
@@ -97,11 +107,13 @@ def parse_args(argv):
     ap = argparse.ArgumentParser(prog="python3 -m sharp_codegen.wcet.synthetic",
                                  description="Write a synthetic sharp_wcet CSV (machine: synthetic).")
     ap.add_argument("out")
-    ap.add_argument("--law", choices=["gumbel", "lognormal", "ar1"], default="gumbel")
+    ap.add_argument("--law", choices=["gumbel", "lognormal", "ar1", "regimes"], default="gumbel")
     ap.add_argument("--samples", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--loc-ms", type=float, default=30.0, help="location (Gumbel), median (log-normal), mean (ar1)")
-    ap.add_argument("--scale-ms", type=float, default=0.5, help="scale (Gumbel), sigma in ms (log-normal, ar1)")
+    ap.add_argument("--loc-ms", type=float, default=30.0,
+                    help="location (Gumbel, regimes' fast state), median (log-normal), mean (ar1)")
+    ap.add_argument("--scale-ms", type=float, default=0.5,
+                    help="scale (Gumbel, regimes), sigma in ms (log-normal, ar1)")
     ap.add_argument("--phi", type=float, default=0.9, help="AR(1) coefficient (law ar1)")
     ap.add_argument("--engine", choices=["world", "ma"], default="world")
     ap.add_argument("--preset", choices=["av2", "av1", "nus"], default="av2")

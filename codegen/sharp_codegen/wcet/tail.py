@@ -9,6 +9,14 @@ given only when that test does not reject. Fits run on standardised data
 back to nanoseconds. Shape xi is the usual EVT sign: xi < 0 bounded tail
 (Weibull domain), 0 exponential (Gumbel), > 0 heavy; scipy's `c` is -xi for
 the GEV and +xi for the GPD.
+
+Two readings of a block-maxima fit. Where the steps are i.i.d., a per-step
+probability p is the per-block probability 1 - (1 - p)^b. Where they are not
+but the maxima of long blocks are (a stationary series whose dependence dies
+out within a block, analysis.py decides), the fit is read as a bound: a step
+exceeds x only if its block's maximum does, so P(step > x) <= P(max > x) for
+any dependence inside a block, and the pWCET at p is the maxima's quantile at
+1 - p.
 """
 from dataclasses import dataclass
 from typing import Dict, Optional
@@ -22,6 +30,8 @@ MIN_BLOCK_SIZE = 10
 MAX_BLOCK_SIZE = 50
 THRESHOLD_QUANTILE = 0.90
 MIN_EXCEEDANCES = 20
+# Block sizes tried, shortest first, when the steps themselves are not i.i.d.
+BLOCK_LADDER = (10, 20, 50, 100, 200, 500, 1000, 2000, 5000)
 
 
 @dataclass
@@ -38,6 +48,7 @@ class TailFit:
     law: object               # the frozen scipy distribution of the fitted data (ns)
     rate: float = 1.0         # GPD: fraction of steps above u; GEV: 1
     block: int = 1            # GEV: block size b; GPD: 1
+    bound: bool = False       # GEV: read as the bound P(step > x) <= P(block max > x)
 
     @property
     def block_maxima(self) -> bool:
@@ -46,6 +57,8 @@ class TailFit:
     def step_exceedance(self, x):
         """P(step > x) per step under the fit (valid in the tail it models)."""
         x = np.asarray(x, dtype=float)
+        if self.bound:
+            return np.clip(self.law.sf(x), 0.0, 1.0)
         if self.block_maxima:
             return -np.expm1(np.log1p(-np.clip(self.law.sf(x), 0.0, 1.0)) / self.block)
         return self.rate * self.law.sf(x - self.loc)
@@ -68,19 +81,29 @@ def _standardise(x):
     return m, (s if s > 0 else 1.0)
 
 
-def fit_gev(x: np.ndarray, xi_zero: bool = False) -> Optional[TailFit]:
+def block_maxima(x: np.ndarray, b: int) -> np.ndarray:
+    """The maxima of the consecutive blocks of b steps (a last partial block is left out)."""
+    k = len(x) // b
+    return x[:k * b].reshape(k, b).max(axis=1)
+
+
+def fit_gev(x: np.ndarray, xi_zero: bool = False, b: Optional[int] = None) -> Optional[TailFit]:
     """GEV (MLE) of the maxima of consecutive blocks of b steps; None with fewer than 200 steps.
+
+    b None: the block size of i.i.d. steps (block_size). A given b is the
+    bound reading (module text); None when it leaves fewer than MIN_BLOCKS blocks.
 
     xi_zero fixes the shape at 0 (Gumbel): with 20-100 blocks the MLE of xi
     has a standard error near 0.1, and a slightly negative estimate bounds
     the tail just above the data; the Gumbel fit is the usual conservative
     counterpart when the data cannot tell xi from 0.
     """
-    b = block_size(len(x))
+    bound = b is not None
+    b = block_size(len(x)) if b is None else (b if len(x) // b >= MIN_BLOCKS else None)
     if b is None:
         return None
-    k = len(x) // b
-    maxima = x[:k * b].reshape(k, b).max(axis=1)
+    maxima = block_maxima(x, b)
+    k = len(maxima)
     m, s = _standardise(maxima)
     z = (maxima - m) / s
     beta0 = max(np.std(z) * np.sqrt(6.0) / np.pi, 1e-3)  # Gumbel moments as the start
@@ -90,9 +113,10 @@ def fit_gev(x: np.ndarray, xi_zero: bool = False) -> Optional[TailFit]:
     law = stats.genextreme(c, loc=m + s * loc, scale=s * scale)
     gof = stats.kstest(maxima, law.cdf)
     fit = TailFit("Gumbel" if xi_zero else "GEV", f"block size b = {b}, {k} blocks", k, -c + 0.0,
-                  m + s * loc, s * scale, float(gof.statistic), float(gof.pvalue), {}, law, block=b)
-    for p in PROBABILITIES:
-        fit.pwcet[p] = float(law.isf(-np.expm1(b * np.log1p(-p))))  # P_block = 1 - (1 - p)^b
+                  m + s * loc, s * scale, float(gof.statistic), float(gof.pvalue), {}, law, block=b,
+                  bound=bound)
+    for p in PROBABILITIES:  # P_block = p (bound) or 1 - (1 - p)^b (i.i.d. steps)
+        fit.pwcet[p] = float(law.isf(p if bound else -np.expm1(b * np.log1p(-p))))
     return fit
 
 
