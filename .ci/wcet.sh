@@ -1,7 +1,8 @@
 #!/bin/bash
 # CI stage wcet: the timing-evidence pipeline end to end (docs/wcet.md). Builds sharp_wcet in
 # the test build, makes the fixture blobs if they are missing, measures four short runs
-# (SHARP_WCET_SAMPLES steps each, default 300):
+# (SHARP_WCET_SAMPLES steps for the 1-target runs, default 300; SHARP_WCET_SAMPLES_MANY for
+# the 16-target and 8-row runs, default 100: at 0.4-0.7 s a step they are most of the stage):
 #   world_t1_warm   rt_seed1.bin     --engine world --targets 1  --mode warm
 #   world_t16_warm  rt_seed1.bin     --engine world --targets 16 --mode warm
 #   ma_t8_warm      rt_ma_seed4.bin  --engine ma    --targets 8  --mode warm
@@ -15,7 +16,8 @@
 #   SHARP_WCET_SYNTHETIC=1 bash .ci/wcet.sh   (synthetic CSVs instead of the tool: the report half)
 #
 # Env: SHARP_BUILD_DIR (default build), SHARP_TESTDATA (default $SHARP_BUILD_DIR/testdata),
-# SHARP_PYTHON (default /usr/bin/python3), SHARP_WCET_SAMPLES (300), SHARP_WCET_OUT (default
+# SHARP_PYTHON (default /usr/bin/python3), SHARP_WCET_SAMPLES (300), SHARP_WCET_SAMPLES_MANY
+# (100), SHARP_WCET_OUT (default
 # $SHARP_BUILD_DIR/wcet), SHARP_WCET_RUN_TIMEOUT (seconds per measured run, default 240).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -25,6 +27,7 @@ build=${SHARP_BUILD_DIR:-build}
 data=${SHARP_TESTDATA:-$build/testdata}
 py=${SHARP_PYTHON:-/usr/bin/python3}
 samples=${SHARP_WCET_SAMPLES:-300}
+samples_many=${SHARP_WCET_SAMPLES_MANY:-100}
 out=${SHARP_WCET_OUT:-$build/wcet}
 runs=(world_t1_warm world_t16_warm ma_t8_warm world_t1_cold)
 rm -rf "$out"
@@ -53,11 +56,13 @@ measure() {
     SHARP_PYTHON=$py bash tests/make_test_blobs.sh "$data" >/dev/null
   fi
   echo "wcet: built $tool and the fixture blobs in $(($(date +%s) - start)) s"
-  local r t0
+  local r t0 n
   for r in "${runs[@]}"; do
     t0=$(date +%s)
+    n=$samples
+    [[ $r == world_t16_warm || $r == ma_t8_warm ]] && n=$samples_many
     # shellcheck disable=SC2046  # run_args is a word list by design
-    timeout "${SHARP_WCET_RUN_TIMEOUT:-240}" "$tool" $(run_args "$r") --samples "$samples" --csv "$out/csv/$r.csv"
+    timeout "${SHARP_WCET_RUN_TIMEOUT:-240}" "$tool" $(run_args "$r") --samples "$n" --csv "$out/csv/$r.csv"
     echo "wcet: $r: $(grep -c ',step,' "$out/csv/$r.csv") steps in $(($(date +%s) - t0)) s"
   done
 }
