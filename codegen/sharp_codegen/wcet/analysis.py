@@ -132,8 +132,9 @@ def analyse(run: runs.Run, alpha: float = ALPHA) -> Analysis:
     x = run.wall_ns
     tests = iid.all_tests(x)
     rungs = block_rungs(x, alpha) if any(t.rejects(alpha) for t in tests) else []
-    chosen = next((r.b for r in rungs if r.passes(alpha)), None)
-    fits = {"GEV": tail.fit_gev(x, b=chosen), "Gumbel": tail.fit_gev(x, xi_zero=True, b=chosen),
-            "GPD": tail.fit_gpd(x)}
-    return Analysis(run=run, tests=tests, fits=fits, rungs=rungs, alpha=alpha,
-                    blocks=[summarise_block(run, b) for b in runs.block_names(run)])
+    a = Analysis(run=run, tests=tests, fits={}, rungs=rungs, alpha=alpha,
+                 blocks=[summarise_block(run, b) for b in runs.block_names(run)])
+    rung = a.block_rung()
+    b = rung.b if rung else None
+    a.fits = {"GEV": tail.fit_gev(x, b=b), "Gumbel": tail.fit_gev(x, xi_zero=True, b=b), "GPD": tail.fit_gpd(x)}
+    return a
