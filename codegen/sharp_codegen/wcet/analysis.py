@@ -92,10 +92,10 @@ class Analysis:
 
     def basis(self, method: str) -> str:
         """What a given pWCET of `method` rests on, in words."""
-        r = self.block_rung()
-        if self.rejected_tests() and r is not None and method != "GPD":
-            return (f"bound per step from the maxima of blocks of {r.b} steps; they pass the i.i.d. tests, "
-                    "the steps do not")
+        fit = self.fits[method]
+        if fit is not None and fit.bound:
+            return (f"bound per step from the maxima of blocks of {fit.block} steps; they pass the i.i.d. "
+                    "tests, the steps do not")
         return "per step, i.i.d. steps"
 
     def any_given(self) -> bool:
@@ -130,10 +130,10 @@ def block_rungs(x: np.ndarray, alpha: float) -> List[BlockRung]:
 def analyse(run: runs.Run, alpha: float = ALPHA) -> Analysis:
     """Everything the report says about one run."""
     x = run.wall_ns
-    tests = iid.all_tests(x)
-    rungs = block_rungs(x, alpha) if any(t.rejects(alpha) for t in tests) else []
-    a = Analysis(run=run, tests=tests, fits={}, rungs=rungs, alpha=alpha,
+    a = Analysis(run=run, tests=iid.all_tests(x), fits={}, alpha=alpha,
                  blocks=[summarise_block(run, b) for b in runs.block_names(run)])
+    if a.rejected_tests():
+        a.rungs = block_rungs(x, alpha)
     rung = a.block_rung()
     b = rung.b if rung else None
     a.fits = {"GEV": tail.fit_gev(x, b=b), "Gumbel": tail.fit_gev(x, xi_zero=True, b=b), "GPD": tail.fit_gpd(x)}
